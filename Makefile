@@ -1,0 +1,26 @@
+# The README's two commands: `make demo` and `make test`. Both run `make setup` first, which is
+# idempotent: it only reinstalls when requirements.txt, setup.py, setup.cfg or package.xml changed.
+VENV ?= .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.setup-stamp
+SCENARIO ?= scarf_head
+
+.PHONY: setup demo test bench clean-venv
+
+setup: $(STAMP)
+
+$(STAMP): requirements.txt setup.py setup.cfg package.xml scripts/setup.sh
+	bash scripts/setup.sh $(VENV)
+	touch $(STAMP)
+
+demo: setup
+	$(VENV)/bin/garment-insertion demo --scenario $(SCENARIO)
+
+test: setup
+	$(PY) -m pytest test
+
+bench: setup
+	$(VENV)/bin/garment-insertion bench all --json bench-results.json
+
+clean-venv:
+	rm -rf $(VENV)

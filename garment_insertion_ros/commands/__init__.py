@@ -1,0 +1,1 @@
+"""Subcommands of the ``garment-insertion`` CLI, one module each (see ``cli.py``)."""
