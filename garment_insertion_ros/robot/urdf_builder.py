@@ -1,0 +1,135 @@
+"""Writes the project's Baxter-like two-arm URDF (``data/robot/baxter_like.urdf``).
+
+The joint origins, axes, position limits and velocity limits follow the published Baxter kinematics
+(baxter_description, arm joints s0 s1 e0 e1 w0 w1 w2); links are plain cylinders because the URDF is only
+used for kinematics. A fixed ``<arm>_gripper`` tool frame sits at the fingertip centre of a 2-finger
+gripper, 0.13 m beyond the wrist flange (``<arm>_hand``): that is the end-effector point the cloth
+simulator's grippers follow.
+
+Regenerate with ``python -m garment_insertion_ros.robot.urdf_builder``; a test checks that the committed
+file matches this generator.
+"""
+import math
+import os
+from dataclasses import dataclass
+
+HALF_PI = math.pi / 2
+ARMS = ('left', 'right')
+JOINT_SUFFIXES = ('s0', 's1', 'e0', 'e1', 'w0', 'w1', 'w2')
+GRIPPER_TOOL_OFFSET_M = 0.13
+URDF_FILE = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                         'data', 'robot', 'baxter_like.urdf')
+
+
+@dataclass(frozen=True)
+class ArmJoint:
+    suffix: str
+    child_link: str
+    xyz: tuple
+    rpy: tuple
+    lower: float
+    upper: float
+    velocity: float  # rad/s
+    effort: float
+
+
+# Parent link of each joint is the previous joint's child (the arm mount for s0).
+ARM_JOINTS = (
+    ArmJoint('s0', 'upper_shoulder', (0.055695, 0.0, 0.011038), (0.0, 0.0, 0.0), -1.70168, 1.70168, 1.5, 50.0),
+    ArmJoint('s1', 'lower_shoulder', (0.069, 0.0, 0.27035), (-HALF_PI, 0.0, 0.0), -2.147, 1.047, 1.5, 50.0),
+    ArmJoint('e0', 'upper_elbow', (0.102, 0.0, 0.0), (HALF_PI, 0.0, HALF_PI), -3.0541, 3.0541, 1.5, 50.0),
+    ArmJoint('e1', 'lower_elbow', (0.069, 0.0, 0.26242), (-HALF_PI, -HALF_PI, 0.0), -0.05, 2.618, 1.5, 50.0),
+    ArmJoint('w0', 'upper_forearm', (0.10359, 0.0, 0.0), (HALF_PI, 0.0, HALF_PI), -3.059, 3.059, 4.0, 15.0),
+    ArmJoint('w1', 'lower_forearm', (0.01, 0.0, 0.2707), (-HALF_PI, -HALF_PI, 0.0), -1.5707, 2.094, 4.0, 15.0),
+    ArmJoint('w2', 'wrist', (0.115975, 0.0, 0.0), (HALF_PI, 0.0, HALF_PI), -3.059, 3.059, 4.0, 15.0),
+)
+
+# Arm mounts on the torso (base frame: x forward, y left, z up, REP 103).
+ARM_MOUNTS = {
+    'left': ((0.024645, 0.219645, 0.118588), (0.0, 0.0, math.pi / 4)),
+    'right': ((0.024645, -0.219645, 0.118588), (0.0, 0.0, -math.pi / 4)),
+}
+
+
+def joint_names(arm):
+    return [f'{arm}_{suffix}' for suffix in JOINT_SUFFIXES]
+
+
+def tool_link(arm):
+    return f'{arm}_gripper'
+
+
+def _fmt(values):
+    return ' '.join(f'{v:.6g}' for v in values)
+
+
+def _link(name, length=0.0, radius=0.04, mass=1.0):
+    """A link with a cylinder along its z axis (for viewers) and a small inertia (PyBullet wants one)."""
+    visual = ''
+    if length > 0.0:
+        visual = (f'    <visual><origin xyz="0 0 {length / 2:.6g}"/>'
+                  f'<geometry><cylinder radius="{radius}" length="{length:.6g}"/></geometry></visual>\n')
+    return (f'  <link name="{name}">\n'
+            f'    <inertial><mass value="{mass}"/>'
+            f'<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>\n'
+            f'{visual}'
+            f'  </link>\n')
+
+
+def _fixed(name, parent, child, xyz, rpy=(0.0, 0.0, 0.0)):
+    return (f'  <joint name="{name}" type="fixed">\n'
+            f'    <parent link="{parent}"/><child link="{child}"/>\n'
+            f'    <origin xyz="{_fmt(xyz)}" rpy="{_fmt(rpy)}"/>\n'
+            f'  </joint>\n')
+
+
+def _revolute(name, parent, child, joint):
+    return (f'  <joint name="{name}" type="revolute">\n'
+            f'    <parent link="{parent}"/><child link="{child}"/>\n'
+            f'    <origin xyz="{_fmt(joint.xyz)}" rpy="{_fmt(joint.rpy)}"/>\n'
+            f'    <axis xyz="0 0 1"/>\n'
+            f'    <limit lower="{joint.lower}" upper="{joint.upper}" velocity="{joint.velocity}" '
+            f'effort="{joint.effort}"/>\n'
+            f'  </joint>\n')
+
+
+def _arm(arm):
+    parts = []
+    mount = f'{arm}_arm_mount'
+    parts.append(_link(mount, mass=0.1))
+    parts.append(_fixed(f'{mount}_joint', 'torso', mount, *ARM_MOUNTS[arm]))
+    parent = mount
+    for index, joint in enumerate(ARM_JOINTS):
+        child = f'{arm}_{joint.child_link}'
+        # The visual of a link spans the distance to the next joint, so the arm looks like an arm.
+        next_xyz = ARM_JOINTS[index + 1].xyz if index + 1 < len(ARM_JOINTS) else (0.0, 0.0, 0.11355)
+        parts.append(_link(child, length=math.sqrt(sum(v * v for v in next_xyz)), mass=1.0))
+        parts.append(_revolute(f'{arm}_{joint.suffix}', parent, child, joint))
+        parent = child
+    parts.append(_link(f'{arm}_hand', length=GRIPPER_TOOL_OFFSET_M, radius=0.03, mass=0.5))
+    parts.append(_fixed(f'{arm}_hand_joint', parent, f'{arm}_hand', (0.0, 0.0, 0.11355)))
+    parts.append(_link(tool_link(arm), mass=0.01))
+    parts.append(_fixed(f'{arm}_gripper_joint', f'{arm}_hand', tool_link(arm), (0.0, 0.0, GRIPPER_TOOL_OFFSET_M)))
+    return ''.join(parts)
+
+
+def build_urdf():
+    return ('<?xml version="1.0"?>\n'
+            '<!-- Generated by garment_insertion_ros.robot.urdf_builder: Baxter-like two-arm robot, '
+            'kinematics only. Do not edit by hand. -->\n'
+            '<robot name="baxter_like">\n'
+            + _link('base', mass=0.0)
+            + _link('torso', length=0.1, radius=0.15, mass=0.0)
+            + _fixed('torso_joint', 'base', 'torso', (0.0, 0.0, 0.0))
+            + _arm('left') + _arm('right')
+            + '</robot>\n')
+
+
+def main():
+    with open(URDF_FILE, 'w', encoding='utf-8') as handle:
+        handle.write(build_urdf())
+    print(URDF_FILE)
+
+
+if __name__ == '__main__':
+    main()
