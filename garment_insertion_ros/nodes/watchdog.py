@@ -1,0 +1,158 @@
+"""Pure health checks for the planner and the nodes: input staleness, reply timeouts, gripper tracking,
+step gating, and a rate-limited logger. No rclpy here: times are plain float seconds, so every rule is
+unit-testable with a fake clock.
+
+A check returns ``None`` when healthy or a one-line reason that tells the operator what is wrong and which
+limit was crossed; the planner holds while any reason is present and resumes by itself once all are gone.
+"""
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+
+def staleness_reason(what, last_stamp_s, now_s, max_age_s):
+    """Why ``what`` (last received at ``last_stamp_s``, None = never) is not fresh enough, or None."""
+    if last_stamp_s is None:
+        return f'no {what} received yet'
+    age = now_s - last_stamp_s
+    if age > max_age_s:
+        return f'{what} is {age:.2f} s old (max_age {max_age_s:.2f} s)'
+    return None
+
+
+def gripper_tracking_error(measured, commanded):
+    """Largest distance (metres) between a measured and a commanded gripper position, (2, 3) each."""
+    measured = np.asarray(measured, dtype=float).reshape(-1, 3)
+    commanded = np.asarray(commanded, dtype=float).reshape(-1, 3)
+    return float(np.linalg.norm(measured - commanded, axis=1).max())
+
+
+def tracking_reason(measured, commanded, tolerance_m, seconds_since_command, motion_timeout_s):
+    """Why the grippers disagree with the last command, or None.
+
+    The robot gets ``motion_timeout_s`` to reach a target; only after that does a remaining error above
+    ``tolerance_m`` count (a target refused or blocked by the robot, a collision, a slipping arm).
+    """
+    if commanded is None or measured is None or seconds_since_command <= motion_timeout_s:
+        return None
+    error = gripper_tracking_error(measured, commanded)
+    if error > tolerance_m:
+        return (f'gripper is {error * 1000:.1f} mm from the last command {seconds_since_command:.1f} s after '
+                f'it was sent (tracking_tolerance {tolerance_m * 1000:.1f} mm)')
+    return None
+
+
+def finite_reason(what, array):
+    """Why ``array`` is unusable (empty, NaN/inf), or None."""
+    array = np.asarray(array)
+    if array.size == 0:
+        return f'{what} is empty'
+    if not np.isfinite(array).all():
+        bad = int((~np.isfinite(array)).sum())
+        return f'{what} holds {bad} NaN/inf values'
+    return None
+
+
+@dataclass
+class StepGate:
+    """Decides when the next planning step may start after a command: the grippers have arrived within
+    ``arrival_tolerance_m`` of the command and an observation taken after the arrival has come in (so the
+    planner never plans from a frame of the cloth still in motion)."""
+
+    arrival_tolerance_m: float
+    command: np.ndarray = None
+    command_time_s: float = None
+    arrival_time_s: float = None
+
+    def commanded(self, targets, now_s):
+        self.command = np.asarray(targets, dtype=float).reshape(2, 3).copy()
+        self.command_time_s = now_s
+        self.arrival_time_s = None
+
+    def clear(self):
+        self.command = self.command_time_s = self.arrival_time_s = None
+
+    def seconds_since_command(self, now_s):
+        return 0.0 if self.command_time_s is None else now_s - self.command_time_s
+
+    def ready(self, measured_grippers, observation_stamp_s, now_s):
+        """True when a new step may be planned."""
+        if self.command is None:
+            return True
+        if self.arrival_time_s is None:
+            if measured_grippers is None or \
+                    gripper_tracking_error(measured_grippers, self.command) > self.arrival_tolerance_m:
+                return False
+            self.arrival_time_s = now_s
+        return observation_stamp_s is not None and observation_stamp_s > self.arrival_time_s
+
+
+class ReplyDeadline:
+    """Tracks whether a request/reply peer (the dynamics_node) is answering within its timeout.
+
+    ``failed(reason)`` after a missed or bad reply makes ``reason()`` report it until the next good reply.
+    """
+
+    def __init__(self, what, timeout_s):
+        self.what = what
+        self.timeout_s = timeout_s
+        self._failure = None
+
+    def succeeded(self):
+        self._failure = None
+
+    def failed(self, detail):
+        self._failure = detail
+
+    def timed_out(self, waited_s):
+        self.failed(f'no {self.what} reply within {self.timeout_s:.2f} s (waited {waited_s:.2f} s)')
+
+    def reason(self):
+        return self._failure
+
+
+class RateLimitedLogger:
+    """Logs each kind of message at most once per ``period_s``; repeats in between are counted and the
+    count is appended to the next line that gets through, so a flood of bad input costs one log line a
+    period instead of one per message, and nothing is hidden.
+
+    ``log_fn`` takes one string (e.g. ``node.get_logger().error``); ``key`` groups repeats (e.g.
+    'depth size'); ``clock`` returns seconds (monotonic by default).
+    """
+
+    def __init__(self, log_fn, period_s=2.0, clock=time.monotonic):
+        self._log = log_fn
+        self.period_s = period_s
+        self._clock = clock
+        self._last = {}
+        self._suppressed = {}
+
+    def __call__(self, key, message):
+        """Log ``message`` unless ``key`` was logged less than period_s ago; returns whether it logged."""
+        now = self._clock()
+        last = self._last.get(key)
+        if last is not None and now - last < self.period_s:
+            self._suppressed[key] = self._suppressed.get(key, 0) + 1
+            return False
+        suppressed = self._suppressed.pop(key, 0)
+        if suppressed:
+            message = f'{message} ({suppressed} more like this in the last {now - last:.1f} s)'
+        self._last[key] = now
+        self._log(message)
+        return True
+
+    def suppressed(self, key):
+        return self._suppressed.get(key, 0)
+
+
+def check_range(name, value, low, high):
+    """A message naming the allowed range when ``value`` is outside [low, high] (or not finite), else None."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        return f'{name} must be a number in [{low}, {high}], got {value!r}'
+    if not math.isfinite(number) or number < low or number > high:
+        return f'{name} = {value} is out of range: allowed [{low}, {high}]'
+    return None

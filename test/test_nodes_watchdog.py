@@ -1,0 +1,78 @@
+"""Pure watchdog helpers: staleness, tracking, step gating, reply deadlines, rate-limited logging."""
+import numpy as np
+
+from garment_insertion_ros.nodes import watchdog
+
+
+def test_staleness_reports_never_received_and_too_old_with_the_limit():
+    assert watchdog.staleness_reason('opening', None, 10.0, 0.5) == 'no opening received yet'
+    assert watchdog.staleness_reason('opening', 9.8, 10.0, 0.5) is None
+    reason = watchdog.staleness_reason('opening', 9.0, 10.0, 0.5)
+    assert '1.00 s old' in reason and 'max_age 0.50 s' in reason
+
+
+def test_tracking_error_is_the_worse_gripper():
+    commanded = np.zeros((2, 3))
+    measured = np.array([[0.0, 0.0, 0.01], [0.03, 0.04, 0.0]])
+    assert np.isclose(watchdog.gripper_tracking_error(measured, commanded), 0.05)
+
+
+def test_tracking_counts_only_after_the_motion_timeout():
+    commanded = np.zeros((2, 3))
+    far = np.array([[0.0, 0.0, 0.1], [0.0, 0.0, 0.0]])
+    assert watchdog.tracking_reason(far, commanded, 0.02, 0.5, 2.0) is None  # still moving
+    reason = watchdog.tracking_reason(far, commanded, 0.02, 2.5, 2.0)
+    assert '100.0 mm' in reason and 'tracking_tolerance 20.0 mm' in reason
+    assert watchdog.tracking_reason(commanded, commanded, 0.02, 2.5, 2.0) is None
+    assert watchdog.tracking_reason(far, None, 0.02, 9.0, 2.0) is None  # nothing commanded yet
+
+
+def test_finite_reason():
+    assert watchdog.finite_reason('body', np.zeros((0, 3))) == 'body is empty'
+    assert 'NaN/inf' in watchdog.finite_reason('body', np.array([[np.nan, 0, 0], [np.inf, 0, 0]]))
+    assert watchdog.finite_reason('body', np.ones((4, 3))) is None
+
+
+def test_step_gate_waits_for_arrival_then_a_newer_observation():
+    gate = watchdog.StepGate(arrival_tolerance_m=0.005)
+    assert gate.ready(None, None, 0.0)  # nothing commanded: plan right away
+    target = np.array([[0.0, 0.0, 0.1], [0.2, 0.0, 0.1]])
+    gate.commanded(target, now_s=1.0)
+    start = target + [0.0, 0.0, 0.05]
+    assert not gate.ready(start, observation_stamp_s=1.5, now_s=1.5)  # not arrived
+    assert not gate.ready(target, observation_stamp_s=1.9, now_s=2.0)  # arrived at 2.0; frame older
+    assert gate.ready(target, observation_stamp_s=2.1, now_s=2.1)
+    assert np.isclose(gate.seconds_since_command(3.0), 2.0)
+    gate.clear()
+    assert gate.ready(None, None, 5.0)
+
+
+def test_reply_deadline_fails_then_recovers():
+    deadline = watchdog.ReplyDeadline('dynamics', 0.5)
+    assert deadline.reason() is None
+    deadline.timed_out(0.51)
+    assert 'no dynamics reply within 0.50 s' in deadline.reason()
+    deadline.succeeded()
+    assert deadline.reason() is None
+
+
+def test_rate_limited_logger_counts_suppressed_repeats():
+    lines, now = [], [0.0]
+    log = watchdog.RateLimitedLogger(lines.append, period_s=1.0, clock=lambda: now[0])
+    assert log('depth', 'bad depth')
+    for t in (0.1, 0.2, 0.3):
+        now[0] = t
+        assert not log('depth', 'bad depth')
+    assert log('encoding', 'bad encoding')  # other keys are independent
+    assert log.suppressed('depth') == 3
+    now[0] = 1.2
+    assert log('depth', 'bad depth')
+    assert lines == ['bad depth', 'bad encoding', 'bad depth (3 more like this in the last 1.2 s)']
+    assert log.suppressed('depth') == 0
+
+
+def test_check_range_names_the_allowed_range():
+    assert watchdog.check_range('rate', 5, 1, 10) is None
+    assert watchdog.check_range('rate', 11, 1, 10) == 'rate = 11 is out of range: allowed [1, 10]'
+    assert 'allowed [1, 10]' in watchdog.check_range('rate', float('nan'), 1, 10)
+    assert 'must be a number' in watchdog.check_range('rate', 'x', 1, 10)
