@@ -1,0 +1,37 @@
+# Perception algorithm parameters (paper Sec. VII-B), read by
+# garment_insertion_ros.perception.PerceptionConfig.from_yaml(). Not a ros__parameters file.
+# Units: metres, pixels, OpenCV HSV (H 0..179, S and V 0..255).
+garment:
+  # The sim's ring is red (0.85, 0.15, 0.1): a hue range that wraps around 0 (lower H > upper H).
+  hsv_lower: [170, 120, 40]
+  hsv_upper: [10, 255, 255]
+  # Things that hold or cover the garment (the sim's yellow grippers): their pixels count as garment when
+  # looking for the opening's contour (so a gripper does not cut the ring in two) but give no depth.
+  occluder_hsv_ranges:
+    - [[18, 120, 40], [35, 255, 255]]
+  depth_range_m: [0.05, 5.0]
+  closing_px: 3
+opening:
+  num_points: 32            # N_o, the sim ring's column count
+  # midline: mean of the ordered hole contour and outer contour = the middle of the cloth band, which is
+  # what the sim calls the opening (mean over the band rows); inner: the hole contour alone (the paper)
+  contour: midline
+  min_contour_area_px: 30
+  min_relative_area: 0.2
+  min_hole_area_px: 12
+  depth_window_px: 1
+  voxel_size_m: 0.003
+  outlier_neighbors: 8
+  outlier_std_ratio: 2.0
+  mls_radius_m: 0.02
+  mls_order: 2
+  mls_manifold: curve       # the opening is a 1-D curve; 'surface' is PCL's behaviour
+  mls_max_neighbors: 24
+  min_points: 12
+body:
+  depth_range_m: [0.05, 2.0]
+  num_points: 256           # N_b
+  depth_extent_m: 0.15
+  opening_px: 3
+  min_area_px: 50
+  include_visible_surface: false

@@ -1,0 +1,73 @@
+"""Body cloud from a depth frame captured before the task starts (Sec. VII-B of the paper).
+
+The body is segmented by depth range; the outer contour of its silhouette is back-projected and
+extended along the camera's z axis by ``depth_extent_m`` (the unseen far side is assumed to continue
+straight away from the camera, e.g. a head seen from above or a hand seen from the front), then
+downsampled to N_b points of roughly uniform density (voxel grid, then farthest-point sampling).
+Points are in the camera optical frame; ``geometry.transform_points(points, base_T_camera)`` moves
+them to a base frame.
+"""
+import cv2
+import numpy as np
+import open3d as o3d
+
+from .errors import BodyNotFound
+from .geometry import back_project
+from .inputs import valid_depth_mask
+from .segmentation import body_mask
+
+
+def silhouette_contour_pixels(mask, min_area_px):
+    """(K,2) pixels (u, v) on the outer contour of the body mask's largest region."""
+    contours, _ = cv2.findContours(mask.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    if not contours:
+        raise BodyNotFound('no body pixels in the configured depth range')
+    largest = max(contours, key=cv2.contourArea)
+    if cv2.contourArea(largest) < min_area_px:
+        raise BodyNotFound(f'body region of {cv2.contourArea(largest):.0f} px is below {min_area_px} px')
+    return largest.reshape(-1, 2)
+
+
+def extend_along_camera_axis(points, depth_extent, layer_spacing):
+    """Copies of (K,3) points shifted by 0, s, 2s, ... up to ``depth_extent`` along +z (away from the
+    camera) -> (K * layers, 3)."""
+    if depth_extent <= 0:
+        return points.copy()
+    layers = max(1, int(np.ceil(depth_extent / layer_spacing)) + 1)
+    shifts = np.linspace(0.0, depth_extent, layers)
+    extended = np.repeat(points[None], layers, axis=0)
+    extended[:, :, 2] += shifts[:, None]
+    return extended.reshape(-1, 3)
+
+
+def uniform_downsample(points, count):
+    """``count`` points of roughly uniform density: farthest-point sampling (Open3D), deterministic."""
+    if len(points) < count:
+        raise BodyNotFound(f'only {len(points)} body points, need {count}')
+    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
+    return np.asarray(cloud.farthest_point_down_sample(count).points)
+
+
+def median_spacing(points):
+    """Median distance between consecutive points of an ordered contour."""
+    return float(np.median(np.linalg.norm(np.diff(points, axis=0), axis=1)))
+
+
+def extract_body(depth, intrinsics, config, exclude=None):
+    """Depth frame (before the task) -> (N_b,3) body points in the camera frame."""
+    mask = body_mask(depth, config.depth_range_m, exclude=exclude, opening_px=config.opening_px)
+    pixels = silhouette_contour_pixels(mask, config.min_area_px)
+    z = depth[pixels[:, 1], pixels[:, 0]].astype(np.float64)
+    keep = valid_depth_mask(z)
+    contour = back_project(pixels[keep, 0], pixels[keep, 1], z[keep], intrinsics)
+    if len(contour) < 3:
+        raise BodyNotFound(f'only {len(contour)} body contour pixels with valid depth')
+    spacing = max(median_spacing(contour), 1e-4)
+    # Layers as dense as the contour, and enough of them to leave farthest-point sampling a choice.
+    if config.depth_extent_m > 0:
+        spacing = min(spacing, config.depth_extent_m / max(1, 2 * config.num_points // len(contour)))
+    cloud = extend_along_camera_axis(contour, config.depth_extent_m, spacing)
+    if config.include_visible_surface:
+        rows, cols = np.nonzero(mask & valid_depth_mask(depth))
+        cloud = np.vstack([cloud, back_project(cols, rows, depth[rows, cols], intrinsics)])
+    return uniform_downsample(cloud, config.num_points)

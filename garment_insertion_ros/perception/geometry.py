@@ -1,0 +1,81 @@
+"""Pinhole camera model and small point-cloud geometry helpers (camera optical frame: x right, y down,
+z forward, metres; depth images hold the z coordinate, not the ray length)."""
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import InputError
+
+
+@dataclass(frozen=True)
+class Intrinsics:
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+    width: int
+    height: int
+
+    @classmethod
+    def from_any(cls, value):
+        """Accept an Intrinsics, a sequence (fx, fy, cx, cy, width, height) like the sim's CameraFrame,
+        a mapping with those keys, or any object with those attributes."""
+        if isinstance(value, cls):
+            return value
+        names = ('fx', 'fy', 'cx', 'cy', 'width', 'height')
+        try:
+            if isinstance(value, dict):
+                fields = [value[name] for name in names]
+            elif all(hasattr(value, name) for name in names):
+                fields = [getattr(value, name) for name in names]
+            else:
+                fields = list(value)
+                if len(fields) != 6:
+                    raise InputError(f'intrinsics need 6 values (fx, fy, cx, cy, width, height), got {len(fields)}')
+            fx, fy, cx, cy = (float(f) for f in fields[:4])
+            width, height = int(fields[4]), int(fields[5])
+        except (KeyError, TypeError, ValueError) as exc:
+            if isinstance(exc, InputError):
+                raise
+            raise InputError(f'unreadable intrinsics {value!r}: {exc}') from exc
+        if not all(np.isfinite([fx, fy, cx, cy])) or fx <= 0 or fy <= 0:
+            raise InputError(f'intrinsics must be finite with fx, fy > 0, got fx={fx} fy={fy} cx={cx} cy={cy}')
+        if width <= 0 or height <= 0:
+            raise InputError(f'image size must be positive, got {width}x{height}')
+        return cls(fx, fy, cx, cy, width, height)
+
+
+def back_project(u, v, z, intrinsics):
+    """Pixels (column u, row v, OpenCV convention: integer index = pixel centre) at depth z -> (N,3)."""
+    u = np.asarray(u, dtype=np.float64)
+    v = np.asarray(v, dtype=np.float64)
+    z = np.asarray(z, dtype=np.float64)
+    x = (u - intrinsics.cx) * z / intrinsics.fx
+    y = (v - intrinsics.cy) * z / intrinsics.fy
+    return np.stack([x, y, z], axis=-1)
+
+
+def project(points, intrinsics):
+    """(N,3) camera-frame points -> (N,2) pixel coordinates (u, v)."""
+    points = np.asarray(points, dtype=np.float64)
+    u = points[:, 0] * intrinsics.fx / points[:, 2] + intrinsics.cx
+    v = points[:, 1] * intrinsics.fy / points[:, 2] + intrinsics.cy
+    return np.stack([u, v], axis=-1)
+
+
+def transform_points(points, target_T_source):
+    """Apply a 4x4 homogeneous transform to (N,3) points (e.g. base_T_camera to go camera -> base)."""
+    transform = np.asarray(target_T_source, dtype=np.float64)
+    if transform.shape != (4, 4) or not np.all(np.isfinite(transform)):
+        raise InputError(f'transform must be a finite 4x4 matrix, got shape {transform.shape}')
+    points = np.asarray(points, dtype=np.float64)
+    return points @ transform[:3, :3].T + transform[:3, 3]
+
+
+def fit_plane(points):
+    """Least-squares plane through (N,3) points -> (centroid (3,), unit normal (3,), in-plane axes (2,3)).
+
+    The normal is the direction of least spread; its sign is arbitrary (callers orient it)."""
+    centroid = points.mean(axis=0)
+    _, _, rows = np.linalg.svd(points - centroid, full_matrices=False)
+    return centroid, rows[2], rows[:2]

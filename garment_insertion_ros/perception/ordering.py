@@ -1,0 +1,88 @@
+"""Turning an unordered opening cloud into N_o points ordered around the opening, the same way frame
+after frame.
+
+1. Order by angle around the centroid in the best-fit plane (the plane normal is oriented towards the
+   camera at the origin, the angle measured from the camera x axis projected into the plane), which is
+   right for any opening that is star-shaped around its centroid.
+2. Resample the closed polyline to N_o points equally spaced in arc length.
+3. With a previous frame: start the resampling at the point of the new curve nearest to the previous
+   point 0 (so the start does not jitter by a sample spacing), try both directions, and keep the one
+   that, after the best cyclic shift, has the smallest summed distance to the previous points.
+"""
+import numpy as np
+
+from .geometry import fit_plane
+
+
+def order_by_angle(points):
+    """(M,3) -> the same points sorted by angle around their centroid in their best-fit plane."""
+    centroid, normal, _ = fit_plane(points)
+    if np.dot(normal, centroid) > 0:  # normal towards the camera, so the angle sense is stable
+        normal = -normal
+    reference = np.array([1.0, 0.0, 0.0])
+    if abs(np.dot(reference, normal)) > 0.9:
+        reference = np.array([0.0, 1.0, 0.0])
+    u_axis = reference - np.dot(reference, normal) * normal
+    u_axis /= np.linalg.norm(u_axis)
+    v_axis = np.cross(normal, u_axis)
+    offsets = points - centroid
+    angles = np.arctan2(offsets @ v_axis, offsets @ u_axis)
+    ordered = points[np.argsort(angles, kind='stable')]
+    # Start at the point nearest to angle 0 so that the first frame has a deterministic start.
+    start = int(np.argmin(np.abs(np.sort(angles))))
+    return np.roll(ordered, -start, axis=0)
+
+
+def _closed_arc_lengths(polyline):
+    segments = np.linalg.norm(np.roll(polyline, -1, axis=0) - polyline, axis=1)
+    return np.concatenate([[0.0], np.cumsum(segments)])
+
+
+def resample_closed(polyline, count, start=0.0):
+    """Resample a closed (M,3) polyline to ``count`` points equally spaced in arc length, the first
+    one at arc length ``start`` from polyline[0]."""
+    arc = _closed_arc_lengths(polyline)
+    length = arc[-1]
+    closed = np.vstack([polyline, polyline[:1]])
+    targets = (start + np.arange(count) * length / count) % length
+    return np.stack([np.interp(targets, arc, closed[:, axis]) for axis in range(3)], axis=1)
+
+
+def nearest_arc_length(polyline, point):
+    """Arc length along a closed polyline of the point on it nearest to ``point``."""
+    following = np.roll(polyline, -1, axis=0)
+    direction = following - polyline
+    length_sq = np.maximum(np.einsum('ij,ij->i', direction, direction), 1e-18)
+    fraction = np.clip(np.einsum('ij,ij->i', point - polyline, direction) / length_sq, 0.0, 1.0)
+    closest = polyline + fraction[:, None] * direction
+    segment = int(np.argmin(np.linalg.norm(closest - point, axis=1)))
+    arc = _closed_arc_lengths(polyline)
+    return arc[segment] + fraction[segment] * np.sqrt(length_sq[segment])
+
+
+def best_cyclic_alignment(points, previous):
+    """Reorder (N,3) ``points`` by the cyclic shift and direction that minimise the summed distance to
+    ``previous`` (N,3); returns (aligned points, summed distance)."""
+    count = len(points)
+    shifts = (np.arange(count)[:, None] + np.arange(count)[None, :]) % count   # (shift, index)
+    best = None
+    for candidate in (points, points[::-1]):
+        costs = np.linalg.norm(candidate[shifts] - previous[None], axis=2).sum(axis=1)
+        shift = int(np.argmin(costs))
+        if best is None or costs[shift] < best[1]:
+            best = (candidate[shifts[shift]], float(costs[shift]))
+    return best
+
+
+def ordered_opening(points, count, previous=None):
+    """Unordered (M,3) opening cloud -> (count,3) ordered points, consistent with ``previous``."""
+    polyline = order_by_angle(points)
+    if previous is None or len(previous) != count:
+        return resample_closed(polyline, count)
+    best = None
+    for direction in (polyline, polyline[::-1].copy()):
+        start = nearest_arc_length(direction, previous[0])
+        candidate = best_cyclic_alignment(resample_closed(direction, count, start), previous)
+        if best is None or candidate[1] < best[1]:
+            best = candidate
+    return best[0]

@@ -1,0 +1,96 @@
+"""The stateful perception pipeline: (rgb, depth, intrinsics) -> ordered opening (N_o,3) and body (N_b,3)
+point arrays in the camera optical frame, metres.
+
+Usage::
+
+    pipeline = PerceptionPipeline(PerceptionConfig.from_yaml())
+    body = pipeline.capture_body(rgb, depth, intrinsics)      # once, before the task starts
+    result = pipeline.process(rgb, depth, intrinsics)          # every frame
+    result.opening, result.body, result.source, result.timings_ms
+
+Every failure is a ``PerceptionError`` (``InputError`` / ``OpeningNotFound`` / ``BodyNotFound``); the
+tracker's state is left untouched by a failed frame, so the next good frame continues the ordering.
+"""
+from dataclasses import dataclass, field
+import time
+
+import numpy as np
+
+from .body import extract_body
+from .config import PerceptionConfig
+from .errors import InputError
+from .inputs import validate_depth, validate_frame
+from .geometry import Intrinsics
+from .opening import extract_opening
+from .segmentation import colour_mask, garment_mask, with_touching_occluders
+
+
+class OpeningTracker:
+    """Keeps the previous frame's ordered opening so that point i stays the same part of the opening."""
+
+    def __init__(self, num_points):
+        self.num_points = num_points
+        self.previous = None
+
+    def reset(self, reference=None):
+        """Forget the history; an optional (N_o,3) reference (e.g. the points the grippers hold, in the
+        order the controller uses) fixes the ordering of the next frame."""
+        if reference is not None:
+            reference = np.asarray(reference, dtype=np.float64)
+            if reference.shape != (self.num_points, 3) or not np.all(np.isfinite(reference)):
+                raise InputError(f'reference opening must be finite ({self.num_points}, 3), got {reference.shape}')
+        self.previous = reference
+
+    def update(self, ordered):
+        self.previous = ordered
+        return ordered
+
+
+@dataclass
+class PerceptionResult:
+    opening: np.ndarray              # (N_o,3) ordered, camera frame
+    body: np.ndarray                 # (N_b,3) camera frame, or None before capture_body
+    source: str                      # 'inner' (hole contour) or 'outer' (fallback)
+    timings_ms: dict = field(default_factory=dict)
+
+
+class PerceptionPipeline:
+    def __init__(self, config=None):
+        self.config = config or PerceptionConfig()
+        self.tracker = OpeningTracker(self.config.opening.num_points)
+        self.body = None
+
+    def reset(self, reference_opening=None):
+        self.tracker.reset(reference_opening)
+
+    def capture_body(self, rgb, depth, intrinsics):
+        """Segment the body by depth (garment-coloured pixels excluded when rgb is given) and keep it."""
+        if rgb is None:
+            validate_depth(depth)
+            intrinsics = Intrinsics.from_any(intrinsics)
+            exclude = None
+        else:
+            intrinsics = validate_frame(rgb, depth, intrinsics)
+            garment = self.config.garment
+            exclude = garment_mask(rgb, depth, garment.colour, garment.depth_range_m, garment.closing_px)
+        self.body = extract_body(depth, intrinsics, self.config.body, exclude=exclude)
+        return self.body
+
+    def process(self, rgb, depth, intrinsics):
+        timings = {}
+        start = time.perf_counter()
+        intrinsics = validate_frame(rgb, depth, intrinsics)
+        garment = self.config.garment
+        mask = garment_mask(rgb, depth, garment.colour, garment.depth_range_m, garment.closing_px)
+        topology = with_touching_occluders(mask, colour_mask(rgb, garment.occluders))
+        timings['segmentation'] = _elapsed_ms(start)
+        opening, source = extract_opening(depth, mask, intrinsics, self.config.opening,
+                                          self.tracker.previous, topology)
+        self.tracker.update(opening)
+        timings['total'] = _elapsed_ms(start)
+        timings['opening'] = timings['total'] - timings['segmentation']
+        return PerceptionResult(opening.copy(), self.body, source, timings)
+
+
+def _elapsed_ms(start):
+    return (time.perf_counter() - start) * 1e3
