@@ -1,0 +1,44 @@
+# Controller, command-guard and success-rule parameters (garment_insertion_ros.control).
+# Lengths are in normalised units (opening radius = 1); each controller multiplies them by its task's
+# `scale` (the real opening radius in the units of the clouds), so the same file serves the simulator
+# (normalised) and the robot (metres). Costs are computed in normalised units too.
+
+mpc:                      # Sec. VI: random shooting, C = C_prog + w * C_cov (eqs. 5-8)
+  n_candidates: 256       # N random bimanual actions per decision
+  delta: 0.3              # fixed step length of each gripper (paper: 0.3 for a 1 m ring)
+  cost_weight: 2.0        # w in eq. 5
+  horizon: 1              # one prediction step (the paper found no gain from more)
+  cross_section_samples: 300
+
+mpc_centroid:             # Sec. VII-B baseline: coverage term replaced by the centroid distance
+  n_candidates: 256
+  delta: 0.3
+  cost_weight: 1.0        # weight of the centroid distance
+  horizon: 1
+  cross_section_samples: 300
+
+visual_feedback:          # Sec. VII-B baseline after [12]: align, then a straight line to the goal depth
+  delta: 0.3              # step length per decision
+  gain: 1.0               # in-plane step = gain * (mean of uncovered body points - opening centroid), capped at delta
+  depth_overshoot: 0.2    # grippers go this far past the target depth
+  cross_section_samples: 300
+  coverage_threshold:     # per task (the paper tuned it per scenario); `default` for other scenes
+    default: 0.9
+
+guard:                    # issue 7 command guard; the MPC's candidate filter applies the same rules
+  delta_max: 0.35         # max motion of each gripper per command (>= every controller's delta)
+  clearance: 0.15         # min distance from each gripper (and its straight path) to the body cloud
+  gripper_distance_min: 0.8
+  gripper_distance_max: 2.4   # the grasped points are 2 apart on the relaxed ring
+  workspace_box: null     # [[xmin, ymin, zmin], [xmax, ymax, zmax]] in cloud units; set it on a robot
+  workspace_margin: 3.0   # without a box: the body's bounding box grown by this margin
+
+success:                  # control/success.py
+  coverage_threshold: 0.95   # share of the body's cross-section at the target level enclosed by the opening
+  depth_tolerance: 0.25      # opening points count as at the target depth within this distance above it
+  depth_quantile: 0.1        # this quantile of the opening's point depths must have reached the target
+  slice_thickness: 0.3       # body band just above the target depth whose cross-section must be enclosed
+  contact_distance: 0.12     # opening points this close to the body count as touching it
+
+evaluation:
+  max_consecutive_holds: 5   # a controller that holds this many decisions in a row ends its trial

@@ -1,0 +1,58 @@
+"""Everything a controller derives from the (static) body cloud, computed once per body: its cross-section
+for the costs and the safety limits whose workspace may be placed around it."""
+from dataclasses import dataclass
+
+import numpy as np
+
+from garment_insertion_ros.control.cross_section import body_cross_section
+from garment_insertion_ros.control.guard import SafetyLimits, finite_body
+
+
+def safety_limits(guard_config, scale, body_points=None):
+    """SafetyLimits from the ``guard`` config section; lengths there are normalised, times ``scale``.
+
+    The workspace is the explicit ``workspace_box`` (already in cloud units) or, without one, the finite body
+    cloud's bounding box grown by ``workspace_margin``.
+    """
+    box = guard_config.get('workspace_box')
+    if box is not None:
+        lo, hi = np.asarray(box, dtype=np.float64).reshape(2, 3)
+    else:
+        body = finite_body(body_points if body_points is not None else np.zeros((0, 3)))
+        if len(body) == 0:
+            raise ValueError('guard.workspace_box is not set and there is no body cloud to place it around')
+        margin = float(guard_config['workspace_margin']) * scale
+        lo, hi = body.min(axis=0) - margin, body.max(axis=0) + margin
+    return SafetyLimits(workspace_min=lo, workspace_max=hi,
+                        delta_max=float(guard_config['delta_max']) * scale,
+                        clearance=float(guard_config['clearance']) * scale,
+                        gripper_distance_min=float(guard_config['gripper_distance_min']) * scale,
+                        gripper_distance_max=float(guard_config['gripper_distance_max']) * scale)
+
+
+@dataclass(frozen=True)
+class BodyContext:
+    body: np.ndarray
+    cross_section: object
+    limits: SafetyLimits
+
+
+class BodyContextCache:
+    """Recomputes the body context only when the body cloud changes (the paper's user is static)."""
+
+    def __init__(self, task, guard_config, cross_section_samples=300):
+        self.task = task
+        self.guard_config = guard_config
+        self.cross_section_samples = int(cross_section_samples)
+        self._key = None
+        self._context = None
+
+    def get(self, body):
+        key = (body.shape, hash(np.ascontiguousarray(body).tobytes()))
+        if key != self._key:
+            cross_section = body_cross_section(body, self.task.frame, max_depth=self.task.target_depth,
+                                               target_samples=self.cross_section_samples)
+            limits = safety_limits(self.guard_config, self.task.scale, body)
+            self._context = BodyContext(body, cross_section, limits)
+            self._key = key
+        return self._context

@@ -1,0 +1,74 @@
+"""MPC costs of the paper's Sec. VI, vectorised over B candidate predictions (no per-candidate loop).
+
+All lengths are divided by the task's ``scale`` (real opening radius per normalised unit), so costs are in
+normalised units (opening radius 1) whatever units the clouds come in, and one weight w fits all scenes.
+
+- eq. 6  C_prog = mean_i |depth(p_i) - target_depth|: depth of each predicted opening point along the body
+  axis (its projection on the axis) against the desired depth.
+- eq. 7  C_cov = 1 - N_in / N_b: share of the body's cross-section samples (uniform density, see
+  cross_section.py) outside the predicted opening projected on the same plane (nonzero winding).
+- eq. 5  C = C_prog + w * C_cov.
+- centroid baseline (Sec. VII-B): C = C_prog + w_c * |centroid(projected opening) - centroid(cross-section)|.
+"""
+from dataclasses import dataclass
+
+import numpy as np
+
+from garment_insertion_ros.control.polygon import points_in_polygons
+
+
+def _as_batch(openings):
+    openings = np.asarray(openings, dtype=np.float64)
+    if openings.ndim == 2:
+        openings = openings[None]
+    if openings.ndim != 3 or openings.shape[-1] != 3:
+        raise ValueError(f'openings must be (B, N_o, 3) or (N_o, 3), got {openings.shape}')
+    return openings
+
+
+def progress_cost(openings, frame, target_depth, scale=1.0):
+    """eq. 6 for every candidate: (B,) mean absolute depth error in normalised units."""
+    depth = frame.depth(_as_batch(openings))
+    return np.abs(depth - target_depth).mean(axis=-1) / scale
+
+
+def coverage_fraction(openings, cross_section):
+    """(B,) share of the cross-section samples inside each projected opening polygon."""
+    polygons = cross_section.frame.project(_as_batch(openings))
+    inside = points_in_polygons(polygons, cross_section.samples)
+    return inside.mean(axis=-1)
+
+
+def coverage_cost(openings, cross_section):
+    """eq. 7 for every candidate: (B,) in [0, 1]."""
+    return 1.0 - coverage_fraction(openings, cross_section)
+
+
+def centroid_distance(openings, cross_section, scale=1.0):
+    """(B,) distance between the projected opening's centroid and the cross-section's, normalised units."""
+    planar = cross_section.frame.project(_as_batch(openings))
+    return np.linalg.norm(planar.mean(axis=1) - cross_section.centroid, axis=-1) / scale
+
+
+@dataclass(frozen=True)
+class CostBreakdown:
+    total: np.ndarray       # (B,)
+    progress: np.ndarray    # (B,) C_prog
+    shape: np.ndarray       # (B,) C_cov for the coverage cost, centroid distance for the centroid cost
+
+
+def coverage_total_cost(openings, cross_section, target_depth, weight, scale=1.0):
+    """eq. 5: C = C_prog + w * C_cov, (B,) each."""
+    progress = progress_cost(openings, cross_section.frame, target_depth, scale)
+    coverage = coverage_cost(openings, cross_section)
+    return CostBreakdown(progress + weight * coverage, progress, coverage)
+
+
+def centroid_total_cost(openings, cross_section, target_depth, weight, scale=1.0):
+    """Centroid baseline: C = C_prog + w_c * centroid distance, (B,) each."""
+    progress = progress_cost(openings, cross_section.frame, target_depth, scale)
+    distance = centroid_distance(openings, cross_section, scale)
+    return CostBreakdown(progress + weight * distance, progress, distance)
+
+
+COST_FUNCTIONS = {'coverage': coverage_total_cost, 'centroid': centroid_total_cost}

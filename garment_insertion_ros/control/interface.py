@@ -1,0 +1,105 @@
+"""The controller contract (docs/architecture.md, "Controllers"): observe the opening, the body and the two
+gripper positions; answer a bimanual target (2, 3) or a hold (targets None, with the reason in info).
+
+Every controller is one class behind ``Controller``; ``make_controller(name, task, config, predictor)``
+builds any of them by name so a ROS node can pick one by a parameter.
+"""
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from garment_insertion_ros.control.frame import AxisFrame
+
+CONTROLLER_NAMES = ('mpc', 'mpc_centroid', 'visual_feedback')
+
+
+def _points(name, array, rows=None):
+    array = np.asarray(array, dtype=np.float64)
+    if array.ndim != 2 or array.shape[1] != 3 or (rows is not None and array.shape[0] != rows):
+        expected = f'({rows}, 3)' if rows is not None else '(N, 3)'
+        raise ValueError(f'{name} must be {expected}, got {array.shape}')
+    return array
+
+
+@dataclass(frozen=True)
+class Observation:
+    opening: np.ndarray     # (N_o, 3) ordered opening points
+    body: np.ndarray        # (N_b, 3) body points of uniform density
+    grippers: np.ndarray    # (2, 3) gripper (end-effector) positions
+
+    def __post_init__(self):
+        object.__setattr__(self, 'opening', _points('opening', self.opening))
+        object.__setattr__(self, 'body', _points('body', self.body))
+        object.__setattr__(self, 'grippers', _points('grippers', self.grippers, rows=2))
+
+
+@dataclass(frozen=True)
+class Task:
+    axis_origin: np.ndarray      # (3,) point on the body axis where depth is 0
+    axis_direction: np.ndarray   # (3,) unit vector in the direction of insertion
+    target_depth: float          # depth along the axis where the opening should end up
+    name: str = ''               # scenario name (selects per-task parameters, e.g. the VF threshold)
+    scale: float = 1.0           # cloud units per normalised unit (real opening radius; 1 in the simulator)
+    step_budget: int = 0         # decisions allowed per episode (0: not set)
+
+    def __post_init__(self):
+        frame = AxisFrame.from_axis(self.axis_origin, self.axis_direction)
+        object.__setattr__(self, 'axis_origin', frame.origin)
+        object.__setattr__(self, 'axis_direction', frame.direction)
+        object.__setattr__(self, 'target_depth', float(self.target_depth))
+        if not (np.isfinite(self.scale) and self.scale > 0):
+            raise ValueError(f'scale must be positive, got {self.scale}')
+        object.__setattr__(self, '_frame', frame)
+
+    @property
+    def frame(self):
+        return self._frame
+
+
+@dataclass
+class Decision:
+    targets: object                     # (2, 3) array, or None to hold (publish no motion)
+    info: dict = field(default_factory=dict)   # 'reason' when holding; costs, timings, counts otherwise
+
+    @property
+    def hold(self):
+        return self.targets is None
+
+
+class Controller:
+    """Base class: ``reset(seed)`` before an episode, then ``act(obs)`` once per decision."""
+
+    name = 'controller'
+
+    def __init__(self, task, config):
+        self.task = task
+        self.config = config
+
+    def reset(self, seed=None):
+        """Forget episode state; seed any randomness."""
+
+    def act(self, obs):
+        raise NotImplementedError
+
+
+def make_controller(name, task, config=None, predictor=None):
+    """Build a controller by name.
+
+    config: the whole control config (see config/control.yaml; None loads it) - the controller reads its
+    own section and the ``guard`` section. predictor: the dynamics model (``predict(opening, body,
+    grippers, targets) -> (B, N_o, 3)``), needed by the two MPCs.
+    """
+    from garment_insertion_ros.control.baselines import VisualFeedbackController
+    from garment_insertion_ros.control.config import load_control_config
+    from garment_insertion_ros.control.mpc import MPCController
+
+    if config is None:
+        config = load_control_config()
+    if name in ('mpc', 'mpc_centroid'):
+        if predictor is None:
+            raise ValueError(f'controller {name!r} needs a dynamics predictor')
+        cost = 'coverage' if name == 'mpc' else 'centroid'
+        return MPCController(task, config, predictor, cost=cost, name=name)
+    if name == 'visual_feedback':
+        return VisualFeedbackController(task, config)
+    raise ValueError(f'unknown controller {name!r}; choose from {", ".join(CONTROLLER_NAMES)}')
