@@ -1,0 +1,35 @@
+"""``garment-insertion play``: publish a rosbag2 bag with its original timing."""
+import sys
+import threading
+
+HELP = 'play a rosbag2 bag (mcap or sqlite3) with its original timing, a rate factor and loop'
+
+
+def add_arguments(parser):
+    parser.add_argument('bag', metavar='BAG', help='bag directory (or a single .mcap / .db3 file)')
+    parser.add_argument('--rate', type=float, default=1.0, help='playback speed factor (2 = twice as fast)')
+    parser.add_argument('--loop', action='store_true', help='start again at the end until Ctrl-C')
+    parser.add_argument('--topics', nargs='+', metavar='TOPIC', help='play only these topics (default: all)')
+    parser.add_argument('--wait-for-subscribers', type=float, default=0.0, metavar='S',
+                        help='first wait up to S seconds until every played topic has a subscriber')
+
+
+def _say(text):
+    print(text, flush=True)
+
+
+def run(args):
+    from garment_insertion_ros.ros.bag import BagError, play_bag
+    from garment_insertion_ros.ros.runtime import SpinningNode, stop_on_signals
+
+    stop = threading.Event()
+    stop_on_signals(stop)
+    with SpinningNode('bag_player') as session:
+        try:
+            published = play_bag(session.node, args.bag, rate=args.rate, loop=args.loop, topics=args.topics,
+                                 wait_for_subscribers_s=args.wait_for_subscribers, stop=stop, say=_say)
+        except BagError as exc:
+            print(f'error: {exc}', file=sys.stderr)
+            return 2
+    _say(f'published {published} messages')
+    return 0

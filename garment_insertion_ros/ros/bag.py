@@ -1,0 +1,313 @@
+"""rosbag2 recording and playback with ``rosbags`` (rosbag2_py is not on PyPI).
+
+Messages stay serialized end to end: the recorder subscribes with ``raw=True`` and writes the CDR bytes
+as received; the player publishes the stored bytes as they are (after checking that they deserialize as
+the recorded type), so a replayed frame is byte-identical to the live one. Both adapt their QoS to the
+publishers' (recorded) QoS the way ``ros2 bag`` does, so a latched topic replays latched.
+"""
+import threading
+import time
+from pathlib import Path
+
+from rclpy.duration import Duration
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.rosbag2 import Reader, StoragePlugin, Writer, WriterError
+from rosbags.typesys import Stores, get_typestore
+
+from garment_insertion_ros.ros.message_types import UnknownMessageType, message_class
+
+STORAGE_PLUGINS = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
+RECORD_QUEUE_DEPTH = 100  # generous: a burst of frames must not be dropped while the disk catches up
+_ZERO_TIME = QosTime(sec=0, nsec=0)  # "system default" (infinite) deadline / lifespan / lease
+
+
+class BagError(RuntimeError):
+    """A bag that cannot be written, opened or read: the message says which and why."""
+
+
+def absolute_topic(topic):
+    return topic if topic.startswith('/') else '/' + topic
+
+
+# --- QoS between rclpy and the rosbags metadata ---------------------------------------------------
+
+def _enum_by_name(enum, name, fallback):
+    return enum[name] if name in enum.__members__ else fallback
+
+
+def qos_to_rosbags(profile):
+    """rclpy QoSProfile -> rosbags Qos (only the policies that matter for matching are kept)."""
+    return Qos(
+        history=_enum_by_name(QosHistory, profile.history.name, QosHistory.UNKNOWN),
+        depth=int(profile.depth),
+        reliability=_enum_by_name(QosReliability, profile.reliability.name, QosReliability.UNKNOWN),
+        durability=_enum_by_name(QosDurability, profile.durability.name, QosDurability.UNKNOWN),
+        deadline=_ZERO_TIME, lifespan=_ZERO_TIME,
+        liveliness=_enum_by_name(QosLiveliness, profile.liveliness.name, QosLiveliness.UNKNOWN),
+        liveliness_lease_duration=_ZERO_TIME, avoid_ros_namespace_conventions=False)
+
+
+def adapted_qos(offered, depth=None):
+    """A QoSProfile that matches every offered profile (rosbags Qos list) and keeps their guarantees:
+    reliable only when all offer reliable, transient local only when all offer it."""
+    reliable = bool(offered) and all(q.reliability == QosReliability.RELIABLE for q in offered)
+    latched = bool(offered) and all(q.durability == QosDurability.TRANSIENT_LOCAL for q in offered)
+    if depth is None:
+        depth = max([q.depth for q in offered if q.history == QosHistory.KEEP_LAST] + [1]) if latched else 10
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+        liveliness=LivelinessPolicy.AUTOMATIC)
+
+
+# --- recording -------------------------------------------------------------------------------------
+
+class BagRecorder:
+    """Records ``topics`` into a new bag at ``path`` once each appears on the graph.
+
+    A topic's type and QoS are taken from its publishers when it is first seen, so topics may appear
+    after recording started. Call ``poll_graph()`` periodically (a timer does it when ``node`` spins)
+    and ``close()`` at the end: only a closed bag has its metadata written.
+    """
+
+    def __init__(self, node, path, topics, storage='mcap', graph_poll_s=0.2, on_event=None):
+        if storage not in STORAGE_PLUGINS:
+            raise BagError(f"storage '{storage}' is not supported, expected one of {', '.join(STORAGE_PLUGINS)}")
+        if not topics:
+            raise BagError('no topics to record')
+        self.node = node
+        self.path = Path(path)
+        self.counts = {}
+        self._on_event = on_event or (lambda text: node.get_logger().info(text))
+        self._pending = list(dict.fromkeys(absolute_topic(t) for t in topics))
+        self._typestore = get_typestore(Stores.ROS2_JAZZY)
+        self._lock = threading.Lock()  # callbacks may run on another executor thread than close()
+        self._writer = Writer(self.path, version=9, storage_plugin=STORAGE_PLUGINS[storage])
+        try:
+            self._writer.open()
+        except WriterError as exc:
+            raise BagError(f'cannot create bag {self.path}: {exc}') from None
+        self._subscriptions = []
+        self._timer = node.create_timer(graph_poll_s, self.poll_graph)
+        self.poll_graph()
+
+    @property
+    def waiting_for(self):
+        return list(self._pending)
+
+    def poll_graph(self):
+        if not self._pending or self._writer is None:
+            return
+        types_by_topic = dict(self.node.get_topic_names_and_types())
+        for topic in list(self._pending):
+            if types_by_topic.get(topic):
+                self._pending.remove(topic)
+                self._start_recording(topic, types_by_topic[topic])
+
+    def _start_recording(self, topic, type_names):
+        type_name = type_names[0]
+        if len(type_names) > 1:
+            self._on_event(f'warning: {topic} has several types {type_names}; recording {type_name}')
+        try:
+            cls = message_class(type_name)
+        except UnknownMessageType as exc:
+            self._on_event(f'warning: not recording {topic}: {exc}')
+            return
+        if type_name not in self._typestore.fielddefs:  # the writer stores rosbags' definition of it
+            self._on_event(f'warning: not recording {topic}: rosbags has no definition of {type_name}')
+            return
+        offered = [qos_to_rosbags(info.qos_profile) for info in self.node.get_publishers_info_by_topic(topic)]
+        with self._lock:
+            connection = self._writer.add_connection(topic, type_name, typestore=self._typestore,
+                                                     offered_qos_profiles=offered)
+            self.counts[topic] = 0
+
+        def write(raw, connection=connection, topic=topic):
+            with self._lock:
+                if self._writer is None:
+                    return
+                self._writer.write(connection, self.node.get_clock().now().nanoseconds, raw)
+                self.counts[topic] += 1
+        self._subscriptions.append(self.node.create_subscription(
+            cls, topic, write, adapted_qos(offered, depth=RECORD_QUEUE_DEPTH), raw=True))
+        self._on_event(f'recording {topic} [{type_name}]')
+
+    def close(self):
+        """Stop recording and write the bag's metadata. Safe to call twice."""
+        self.node.destroy_timer(self._timer)
+        for subscription in self._subscriptions:
+            self.node.destroy_subscription(subscription)
+        self._subscriptions.clear()
+        with self._lock:
+            writer, self._writer = self._writer, None
+            if writer is not None:
+                writer.close()
+
+
+# --- playback --------------------------------------------------------------------------------------
+
+def _open_reader(path):
+    path = Path(path)
+    if not path.exists():
+        raise BagError(f'bag {path} does not exist')
+    reader = Reader(path)
+    try:
+        reader.open()
+    except Exception as exc:  # rosbags raises ReaderError, but also KeyError/struct.error on bad files
+        raise BagError(f'cannot open bag {path}: it is corrupt, truncated or not a rosbag2 bag '
+                       f'({type(exc).__name__}: {exc})') from None
+    return reader
+
+
+class BagPlayer:
+    """Publishes a bag's messages with their recorded timing, scaled by ``rate`` (2.0 = twice as fast).
+
+    ``topics`` restricts playback (topics not in the bag are skipped with a warning). A type that cannot
+    be imported raises BagError before anything is published; so does a message that does not
+    deserialize as its recorded type, or storage that turns out to be corrupt while reading.
+    """
+
+    def __init__(self, node, path, rate=1.0, loop=False, topics=None, on_event=None):
+        if not rate > 0:
+            raise BagError(f'rate must be > 0, got {rate}')
+        self.node = node
+        self.path = Path(path)
+        self.rate = float(rate)
+        self.loop = loop
+        self.published = 0
+        self._on_event = on_event or (lambda text: node.get_logger().info(text))
+        self._reader = _open_reader(self.path)
+        try:
+            self._connections = self._select(topics)
+            self._classes = self._resolve_types()
+            self._publishers = self._create_publishers()
+        except BaseException:
+            self._reader.close()
+            raise
+
+    def _select(self, topics):
+        in_bag = {c.topic for c in self._reader.connections}
+        if not topics:
+            return list(self._reader.connections)
+        wanted = {absolute_topic(t) for t in topics}
+        for topic in sorted(wanted - in_bag):
+            self._on_event(f'warning: topic {topic} is not in {self.path}; skipping it '
+                           f'(the bag has {", ".join(sorted(in_bag)) or "no topics"})')
+        return [c for c in self._reader.connections if c.topic in wanted]
+
+    def _resolve_types(self):
+        classes, unknown = {}, []
+        for connection in self._connections:
+            try:
+                classes[connection.msgtype] = message_class(connection.msgtype)
+            except UnknownMessageType as exc:
+                unknown.append(f'{connection.topic}: {exc}')
+        if unknown:
+            raise BagError(f'cannot play {self.path}: unknown message types ({"; ".join(unknown)}); '
+                           f'leave those topics out with --topics')
+        return classes
+
+    def _create_publishers(self):
+        publishers = {}
+        for connection in self._connections:
+            if connection.topic not in publishers:
+                qos = adapted_qos(connection.ext.offered_qos_profiles)
+                publishers[connection.topic] = self.node.create_publisher(
+                    self._classes[connection.msgtype], connection.topic, qos)
+        return publishers
+
+    @property
+    def topics(self):
+        return sorted(self._publishers)
+
+    def message_count(self):
+        return sum(c.msgcount for c in self._connections)
+
+    def wait_for_subscribers(self, timeout_s, stop=None):
+        """Wait until every played topic has a subscriber; False on timeout."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline and not (stop and stop.is_set()):
+            if all(p.get_subscription_count() > 0 for p in self._publishers.values()):
+                return True
+            time.sleep(0.05)
+        return False
+
+    def play(self, stop=None):
+        """Publish the bag (repeatedly with ``loop``) until done or ``stop`` (threading.Event) is set.
+        Returns the number of messages published."""
+        stop = stop or threading.Event()
+        while not stop.is_set():
+            self._play_once(stop)
+            if not self.loop or self.message_count() == 0:
+                break
+        return self.published
+
+    def _play_once(self, stop):
+        start_wall, first_stamp, index = time.monotonic(), None, 0
+        messages = self._reader.messages(connections=self._connections)
+        while not stop.is_set():
+            try:
+                connection, stamp, raw = next(messages)
+            except StopIteration:
+                return
+            except Exception as exc:  # rosbags surfaces storage damage as many exception types
+                raise BagError(f'bag {self.path} is corrupt or truncated: reading failed after {index} '
+                               f'messages ({type(exc).__name__}: {exc})') from None
+            raw = bytes(raw)
+            self._check_deserializes(connection, raw, index)
+            first_stamp = stamp if first_stamp is None else first_stamp
+            if not self._sleep_until(start_wall + (stamp - first_stamp) / 1e9 / self.rate, stop):
+                return
+            self._publishers[connection.topic].publish(raw)
+            self.published += 1
+            index += 1
+
+    def _check_deserializes(self, connection, raw, index):
+        # Every message: a damaged payload must not reach subscribers (deserializing costs ~memcpy).
+        try:
+            deserialize_message(raw, self._classes[connection.msgtype])
+        except Exception as exc:
+            raise BagError(f'message {index} on {connection.topic} in {self.path} does not deserialize '
+                           f'as {connection.msgtype}: the bag is corrupt ({exc})') from None
+
+    @staticmethod
+    def _sleep_until(deadline, stop):
+        """Sleep in short slices so that stop requests are honoured; False when stopped."""
+        while True:
+            remaining = deadline - time.monotonic()
+            if stop.is_set():
+                return False
+            if remaining <= 0:
+                return True
+            stop.wait(min(remaining, 0.05))
+
+    def close(self):
+        for publisher in self._publishers.values():
+            self.node.destroy_publisher(publisher)
+        self._publishers.clear()
+        if self._reader.is_open:
+            self._reader.close()
+
+    def wait_for_delivery(self, timeout_s=2.0):
+        """Let reliable subscribers acknowledge the last messages before the publishers go away."""
+        for publisher in self._publishers.values():
+            publisher.wait_for_all_acked(Duration(seconds=timeout_s))
+
+
+def play_bag(node, path, rate=1.0, loop=False, topics=None, wait_for_subscribers_s=0.0, stop=None, say=None):
+    """Play a bag once (or until ``stop`` with ``loop``) on ``node``; returns messages published."""
+    say = say or (lambda text: node.get_logger().info(text))
+    player = BagPlayer(node, path, rate=rate, loop=loop, topics=topics, on_event=say)
+    try:
+        say(f'playing {path}: {player.message_count()} messages on {", ".join(player.topics) or "no topics"} '
+            f'at rate {rate}{" in a loop" if loop else ""}')
+        if wait_for_subscribers_s > 0 and not player.wait_for_subscribers(wait_for_subscribers_s, stop):
+            say(f'warning: not every topic has a subscriber after {wait_for_subscribers_s} s; playing anyway')
+        published = player.play(stop)
+        player.wait_for_delivery()
+        return published
+    finally:
+        player.close()
