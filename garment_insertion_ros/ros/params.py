@@ -13,6 +13,7 @@ from pathlib import Path
 
 import yaml
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.parameter import Parameter
 
 from garment_insertion_ros.ros.paths import config_file
@@ -20,6 +21,10 @@ from garment_insertion_ros.ros.paths import config_file
 _INT64_MIN, _INT64_MAX = -2 ** 63, 2 ** 63 - 1
 _LIST_TYPES = {'string': Parameter.Type.STRING_ARRAY, 'double': Parameter.Type.DOUBLE_ARRAY,
                'integer': Parameter.Type.INTEGER_ARRAY, 'bool': Parameter.Type.BOOL_ARRAY}
+
+
+class ParameterError(ValueError):
+    """A parameter value given to a node (file or command line) that its ParamSpec does not allow."""
 
 
 @dataclass(frozen=True)
@@ -65,6 +70,14 @@ class ParamSpec:
         low = '-inf' if self.min is None else self.min
         high = 'inf' if self.max is None else self.max
         return f'[{low}, {high}]'
+
+    def allowed_text(self):
+        kind = type(self.default).__name__
+        if self.choices:
+            return f'{kind}, one of ' + ', '.join(map(str, self.choices))
+        if self.min is not None or self.max is not None:
+            return f'{kind} in {self.range_text()}'
+        return kind
 
     def descriptor(self):
         descriptor = ParameterDescriptor(name=self.name, description=self.description,
@@ -112,18 +125,22 @@ def parameter_validator(specs):
 
 
 def declare_parameters(node, specs):
-    """Declare every spec on ``node`` (values from --params-file override the defaults), install the
-    validator, and return {name: value}. Out-of-range file values raise rclpy's
-    InvalidParameterValueException at declaration, naming the parameter and range."""
+    """Declare every spec on ``node`` (values from --params-file / -p override the defaults), install
+    the validator, and return {name: value}. A given value of the wrong type, out of range or not
+    among the choices raises ParameterError naming the parameter and what is allowed."""
     specs = tuple(specs)
     values = {}
     for spec in specs:
-        value = node.declare_parameter(spec.name, spec.declared_default(), spec.descriptor()).value
+        try:
+            value = node.declare_parameter(spec.name, spec.declared_default(), spec.descriptor()).value
+        except (InvalidParameterValueException, InvalidParameterTypeException) as exc:
+            raise ParameterError(f"node {node.get_name()}: parameter '{spec.name}' (allowed: "
+                                 f'{spec.allowed_text()}) was given a bad value: {exc}') from None
         if value is None and spec.list_type:  # empty-list default and no override
             value = []
         problem = spec.problem(value)
         if problem:  # choices are not in the descriptor, so rclpy lets them through
-            raise ValueError(f'node {node.get_name()}: {problem}')
+            raise ParameterError(f'node {node.get_name()}: {problem}')
         values[spec.name] = value
     node.add_on_set_parameters_callback(parameter_validator(specs))
     return values

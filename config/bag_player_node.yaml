@@ -1,0 +1,9 @@
+# Defaults for bag_player_node (garment_insertion_ros/nodes/bag_player_node.py); override with
+# --ros-args -p name:=value or another --params-file.
+bag_player:
+  ros__parameters:
+    bag: ''
+    rate: 1.0
+    loop: false
+    topics: []
+    wait_for_subscribers_s: 0.0

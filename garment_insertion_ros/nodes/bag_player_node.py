@@ -1,0 +1,59 @@
+"""bag_player_node: publishes a rosbag2 bag with its original timing, as a node with parameters.
+
+The node form of ``garment-insertion play`` (``ros2 run garment_insertion_ros bag_player_node
+--ros-args -p bag:=bags/head``), so recorded camera data can drive perception_node exactly like a live
+camera. Exits when playback ends (never with ``loop``), or on Ctrl-C.
+"""
+import sys
+import threading
+
+from rclpy.utilities import remove_ros_args
+
+from garment_insertion_ros.ros.bag import BagError, play_bag
+from garment_insertion_ros.ros.params import ParamSpec, ParameterError, declare_parameters, with_default_params
+from garment_insertion_ros.ros.runtime import SpinningNode, stop_on_signals
+
+NODE_NAME = 'bag_player'
+PARAMETERS = (
+    ParamSpec('bag', '', 'path of the bag directory (or .mcap / .db3 file) to play'),
+    ParamSpec('rate', 1.0, 'playback speed factor: 2.0 plays twice as fast', min=0.01, max=100.0),
+    ParamSpec('loop', False, 'start again at the end of the bag'),
+    ParamSpec('topics', [], 'topics to play; empty plays every topic', list_type='string'),
+    ParamSpec('wait_for_subscribers_s', 0.0,
+              'before playing, wait up to this long until every played topic has a subscriber',
+              min=0.0, max=600.0),
+)
+
+
+def main(args=None):
+    stop = threading.Event()
+    stop_on_signals(stop)
+    ros_args = with_default_params(args, 'bag_player_node')
+    extra = remove_ros_args(ros_args)[1:]
+    if extra:
+        print(f'bag_player_node takes ROS arguments only (got {extra}); use --ros-args -p bag:=PATH',
+              file=sys.stderr)
+        return 2
+    with SpinningNode(NODE_NAME, args=ros_args) as session:
+        node = session.node
+        try:
+            params = declare_parameters(node, PARAMETERS)
+        except ParameterError as exc:
+            node.get_logger().error(str(exc))
+            return 2
+        if not params['bag']:
+            node.get_logger().error('parameter bag is empty: give it with --ros-args -p bag:=PATH')
+            return 2
+        try:
+            published = play_bag(node, params['bag'], rate=params['rate'], loop=params['loop'],
+                                 topics=params['topics'] or None,
+                                 wait_for_subscribers_s=params['wait_for_subscribers_s'], stop=stop)
+        except BagError as exc:
+            node.get_logger().error(str(exc))
+            return 2
+        node.get_logger().info(f'published {published} messages')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
