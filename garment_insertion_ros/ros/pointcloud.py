@@ -171,11 +171,13 @@ def structured_to_pointcloud2(cloud, frame_id='', stamp=None, *, point_step=None
                        data=to_uint8_array(packed), is_dense=is_dense)
 
 
-def xyz_dtype(extra_fields=None, coordinate_dtype=np.float32):
-    """Structured dtype: x, y, z followed by the extra fields ({name: sample array}) in order."""
+def xyz_dtype(extra_fields=None, point_ndim=1, coordinate_dtype=np.float32):
+    """Structured dtype: x, y, z followed by the extra fields ({name: per-point array}) in order; axes of
+    an extra array beyond the ``point_ndim`` point axes become the field's count."""
     parts = [(axis, coordinate_dtype) for axis in XYZ]
     for name, values in (extra_fields or {}).items():
-        parts.append((name, values.dtype, values.shape[1:]) if values.ndim > 1 else (name, values.dtype))
+        count_shape = values.shape[point_ndim:]
+        parts.append((name, values.dtype, count_shape) if count_shape else (name, values.dtype))
     return np.dtype(parts)
 
 
@@ -201,7 +203,7 @@ def xyz_to_pointcloud2(points, frame_id='', stamp=None, *, extra_fields=None, po
         # (..., 3) float32 has the byte layout of a packed x, y, z structured array: reinterpret, no copy.
         cloud = np.ascontiguousarray(points, dtype=np.float32).view(xyz_dtype())[..., 0]
     else:
-        cloud = np.empty(point_shape, dtype=xyz_dtype(extra_fields))
+        cloud = np.empty(point_shape, dtype=xyz_dtype(extra_fields, point_ndim=len(point_shape)))
         for column, axis in enumerate(XYZ):
             cloud[axis] = points[..., column]
         for name, values in extra_fields.items():
