@@ -1,0 +1,197 @@
+"""Training-data rollouts (paper Sec. V): a random body, the ring held above it by two grippers on
+diametrically opposed nodes, random constant forces on random nodes, and a chain of random gripper
+displacements of fixed size delta; every settled step gives one (state, action, next state) tuple.
+
+Determinism: every rollout draws from numpy SeedSequence(seed, shard index, rollout index) and PyBullet
+is deterministic, so a shard's contents depend only on (config, seed, shard index).
+"""
+import dataclasses
+import hashlib
+import json
+
+import numpy as np
+
+from garment_insertion_ros import __version__
+from garment_insertion_ros.sim import bodies, dataset
+from garment_insertion_ros.sim.ring import RingParams, opposite_column
+from garment_insertion_ros.sim.world import (ClothWorld, InjectedForce, SimParams, hanging_template,
+                                             place_template)
+
+OBJECT_SETS = {
+    'train': bodies.TRAIN_KINDS,
+    'test': bodies.TRAIN_KINDS,      # same shapes as training, different seed (the paper's seen test set)
+    'unseen': bodies.UNSEEN_KINDS,
+}
+
+
+@dataclasses.dataclass
+class GeneratorConfig:
+    ring: RingParams = dataclasses.field(default_factory=RingParams)
+    sim: SimParams = dataclasses.field(default_factory=SimParams)
+    delta: float = 0.3                       # gripper displacement per action (paper: 0.3 m at radius 1 m)
+    steps_per_rollout: int = 8
+    body_points: int = 512                   # N_b
+    start_clearance: tuple = (0.05, 0.4)     # lowest ring node above the body's top at the start
+    start_offset_xy: float = 0.5             # gripper midpoint offset from the body's top point
+    downward_bias: tuple = (0.3, 1.5)        # per rollout: how strongly the random actions point down
+    centring_bias: float = 0.5               # pull of the actions towards the body's vertical axis
+    gripper_separation: tuple = (1.2, 2.05)  # allowed distance between the grippers (diameter 2)
+    gripper_body_margin: float = 0.15        # grippers never come closer to the body than this
+    forces_per_rollout: tuple = (0, 4)       # number of injected forces, inclusive range
+    force_max: float = 0.3                   # magnitude bound of each injected force
+    initial_settle_steps: int = 300
+    tuples_per_shard: int = 250
+
+    def to_dict(self):
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, values):
+        values = dict(values)
+        ring = RingParams.from_dict(values.pop('ring', {}))
+        sim = SimParams.from_dict(values.pop('sim', {}))
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = set(values) - known
+        if unknown:
+            raise ValueError(f'unknown generator parameters: {sorted(unknown)}')
+        values = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()}
+        return cls(ring=ring, sim=sim, **values)
+
+    def hash(self):
+        text = json.dumps(self.to_dict(), sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _unit(v):
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+class RolloutGenerator:
+    """Produces tuples for one process; caches the ring's hanging shape (the expensive first settle)."""
+
+    def __init__(self, config, objects='train', seed=0):
+        if objects not in OBJECT_SETS:
+            raise ValueError(f'objects must be one of {sorted(OBJECT_SETS)}')
+        self.config = config
+        self.objects = objects
+        self.kinds = OBJECT_SETS[objects]
+        self.seed = int(seed)
+        self.template = hanging_template(config.ring, config.sim)
+        self.rejected = 0          # rollouts cut short by a blow-up
+
+    # ------------------------------------------------------------ one rollout
+    def _start(self, rng, body, points):
+        cfg = self.config
+        top = points[np.argmax(points[:, 2])]
+        lowest = self.template[:, 2].min()
+        offset = rng.uniform(-cfg.start_offset_xy, cfg.start_offset_xy, size=2)
+        centre = np.array([top[0] + offset[0], top[1] + offset[1],
+                           top[2] - lowest + rng.uniform(*cfg.start_clearance)])
+        column = int(rng.integers(cfg.ring.columns))
+        yaw = rng.uniform(0, 2 * np.pi)
+        nodes, position, orientation = place_template(self.template, cfg.ring, column, centre, yaw)
+        count = int(rng.integers(cfg.forces_per_rollout[0], cfg.forces_per_rollout[1] + 1))
+        forces = [InjectedForce(int(rng.integers(cfg.ring.nodes)),
+                                tuple(_unit(rng.normal(size=3)) * rng.uniform(0, cfg.force_max)))
+                  for _ in range(count)]
+        return nodes, position, orientation, column, forces
+
+    def _sample_action(self, rng, grippers, body, axis_xy, bias_down):
+        """Targets (2, 3) one random delta-step away, keeping the grippers off the body and the ring
+        neither slack-folded nor over-stretched; None when no such action was found."""
+        cfg = self.config
+        for _ in range(50):
+            direction = rng.normal(size=(2, 3))
+            direction[:, 2] -= bias_down
+            pull = axis_xy - grippers.mean(axis=0)[:2]
+            direction[:, :2] += cfg.centring_bias * pull
+            step = cfg.delta * _unit(direction)
+            targets = grippers + step
+            separation = np.linalg.norm(targets[0] - targets[1])
+            if not cfg.gripper_separation[0] <= separation <= cfg.gripper_separation[1]:
+                continue
+            path = np.concatenate([targets, grippers + 0.5 * step])
+            if body.within(path, cfg.gripper_body_margin).any():
+                continue
+            return targets
+        return None
+
+    def rollout(self, shard_index, rollout_index, max_tuples):
+        """Up to ``max_tuples`` tuples (list of dicts) and a description of the rollout for the metadata."""
+        cfg = self.config
+        rng = np.random.default_rng([self.seed, shard_index, rollout_index])
+        kind = self.kinds[int(rng.integers(len(self.kinds)))]
+        body = bodies.sample_body(kind, rng)
+        points = bodies.surface_points(body, cfg.body_points, seed=int(rng.integers(2 ** 31)))
+        nodes, position, orientation, column, forces = self._start(rng, body, points)
+        bias_down = rng.uniform(*cfg.downward_bias)
+        axis_xy = np.asarray(body.position[:2], float)
+        rollout_id = shard_index * 10000 + rollout_index
+        info = {'rollout_id': rollout_id, 'body': body.to_dict(), 'gripper_column': column,
+                'forces': [dataclasses.asdict(f) for f in forces], 'downward_bias': bias_down, 'end': 'steps'}
+        tuples = []
+        world = ClothWorld(cfg.ring, cfg.sim, body, position, orientation, column, nodes, forces)
+        try:
+            world.settle(cfg.initial_settle_steps)
+            if world.max_strain() > cfg.sim.strain_limit:
+                self.rejected += 1
+                info['end'] = 'blowup'
+                return tuples, info
+            indices = np.array([column, opposite_column(cfg.ring, column)], np.int32)
+            opening, grippers = world.opening_points(), world.gripper_positions()
+            body_bottom = points[:, 2].min()
+            for step in range(max_tuples):
+                targets = self._sample_action(rng, grippers, body, axis_xy, bias_down)
+                if targets is None:
+                    info['end'] = 'no_action'
+                    break
+                result = world.move_grippers(targets)
+                if result.blowup:
+                    self.rejected += 1
+                    info['end'] = 'blowup'
+                    break
+                after, grippers_after = world.opening_points(), world.gripper_positions()
+                tuples.append({
+                    'opening_before': opening, 'opening_after': after,
+                    'grippers_before': grippers, 'grippers_after': grippers_after,
+                    'gripper_indices': indices, 'body_points': points,
+                    'body_center': np.asarray(body.position), 'body_kind': body.kind_code,
+                    'rollout_id': rollout_id, 'step': step,
+                    'contacts': result.contacts, 'settled': result.settled,
+                })
+                opening, grippers = after, grippers_after
+                if after[:, 2].max() < body_bottom - 0.2:
+                    info['end'] = 'passed_body'     # the ring left the body below: no more interaction
+                    break
+        finally:
+            world.close()
+        return tuples, info
+
+    # ------------------------------------------------------------ one shard
+    def shard(self, shard_index, count, progress=None):
+        """Exactly ``count`` tuples for shard ``shard_index``: (arrays dict, metadata dict)."""
+        collected, rollouts = [], []
+        rollout_index = 0
+        rejected_before = self.rejected
+        while len(collected) < count:
+            tuples, info = self.rollout(shard_index, rollout_index, min(self.config.steps_per_rollout,
+                                                                        count - len(collected)))
+            rollout_index += 1
+            collected += tuples
+            rollouts.append(info)
+            if progress is not None:
+                progress(len(tuples), info['end'] == 'blowup')
+        arrays = {key: np.stack([t[key] for t in collected]) for key in collected[0]}
+        metadata = {
+            'seed': self.seed, 'shard_index': shard_index, 'objects': self.objects,
+            'package_version': __version__, 'config_hash': self.config.hash(), 'config': self.config.to_dict(),
+            'body_kinds': list(bodies.BODY_KINDS), 'tuples': count, 'rollouts': rollouts,
+            'rejected_rollouts': self.rejected - rejected_before, 'units': 'normalised (opening radius 1)',
+        }
+        return arrays, metadata
+
+
+def write_generated_shard(generator, path, shard_index, count, progress=None):
+    arrays, metadata = generator.shard(shard_index, count, progress)
+    dataset.write_shard(path, arrays, metadata)
+    return metadata

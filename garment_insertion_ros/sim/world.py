@@ -1,0 +1,243 @@
+"""One PyBullet deformable world: the ring cloth, two kinematic grippers, force-injection helpers and a
+static body. Knows how to move the grippers and settle; knows nothing about data sets or scenes.
+
+Measured PyBullet behaviour this relies on (see /work/shared/NOTES.md):
+- mass-spring cloth from an .obj keeps the vertex order as node order;
+- soft-body applyExternalForce is ignored, so forces go through small dynamic helper spheres anchored to
+  the nodes (mass >= node mass, gravity compensated, filtered out of collisions);
+- sleeping must be disabled or a gripper drags only its anchored nodes;
+- blow-ups never give NaN: the edge strain is what reveals them.
+"""
+import dataclasses
+import os
+import tempfile
+
+import numpy as np
+import pybullet as p
+
+from garment_insertion_ros.sim import geometry, ring as ringmod
+from garment_insertion_ros.sim.bodies import spawn
+
+RING_COLOUR = (0.85, 0.15, 0.1, 1.0)
+GRIPPER_COLOUR = (0.95, 0.8, 0.1, 1.0)
+
+# Segmentation classes (CameraFrame.segmentation): what the perception side separates.
+SEG_BACKGROUND, SEG_GARMENT, SEG_BODY, SEG_GRIPPER = 0, 1, 2, 3
+
+
+@dataclasses.dataclass
+class SimParams:
+    # Defaults chosen by measurement at 32 x 4 nodes (README, "Simulator performance"): 1/500 is stable
+    # at 128 nodes (it is not at 448, NOTES.md) and halves the cost of 1/1000.
+    time_step: float = 1.0 / 500
+    gravity: float = 9.81
+    move_speed: float = 2.0             # gripper speed during a kinematic move (units/s); the settle follows
+    settle_speed: float = 0.1           # settled when the fastest node is slower than this (units/s)
+    settle_check_every: int = 10        # steps between speed checks (mesh reads cost Python time)
+    settle_max_steps: int = 300         # cap on settling after a move (0.6 s of simulated time)
+    strain_limit: float = 0.15          # max |edge length / rest - 1| before a state counts as blown up
+    gripper_radius: float = 0.05        # visual only: grippers have no collision shape
+
+    @classmethod
+    def from_dict(cls, values):
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = set(values) - known
+        if unknown:
+            raise ValueError(f'unknown simulation parameters: {sorted(unknown)}')
+        return cls(**values)
+
+
+@dataclasses.dataclass
+class InjectedForce:
+    """A constant force (normalised units) on one ring node, held fixed during a rollout."""
+    node: int
+    force: tuple
+
+
+@dataclasses.dataclass
+class MoveResult:
+    blowup: bool
+    sim_steps: int
+    settle_steps: int
+    settled: bool
+    max_strain: float
+    contacts: int
+
+
+class ClothWorld:
+    """A freshly built world. ``ring_pose`` places the rest-shape tube; ``initial_nodes`` (optional,
+    (nodes, 3) world positions) replaces the rest shape before grasping, e.g. a cached hanging shape."""
+
+    def __init__(self, ring_params, sim_params, body=None, ring_position=(0, 0, 0), ring_orientation=(0, 0, 0, 1),
+                 gripper_column=0, initial_nodes=None, forces=(), mesh_dir=None):
+        self.ring = ring_params
+        self.sim = sim_params
+        self.body_spec = body
+        self._own_dir = mesh_dir is None
+        self._mesh_dir = mesh_dir or tempfile.mkdtemp(prefix='garment_ring_')
+        self.client = p.connect(p.DIRECT)
+        self._rest_edges = ringmod.ring_edges(ring_params)
+        rest = ringmod.ring_vertices(ring_params)
+        self._rest_lengths = np.linalg.norm(rest[self._rest_edges[:, 0]] - rest[self._rest_edges[:, 1]], axis=1)
+        self._build(ring_position, ring_orientation, gripper_column, initial_nodes, forces)
+
+    # ------------------------------------------------------------ construction
+    def _build(self, ring_position, ring_orientation, gripper_column, initial_nodes, forces):
+        c = self.client
+        p.resetSimulation(p.RESET_USE_DEFORMABLE_WORLD, physicsClientId=c)
+        p.setGravity(0, 0, -self.sim.gravity, physicsClientId=c)       # before loadSoftBody (NOTES.md)
+        p.setTimeStep(self.sim.time_step, physicsClientId=c)
+        obj = ringmod.write_ring_obj(self.ring, self._mesh_dir)
+        r = self.ring
+        self.cloth = p.loadSoftBody(
+            obj, basePosition=list(ring_position), baseOrientation=list(ring_orientation), mass=r.mass,
+            collisionMargin=r.collision_margin, useMassSpring=1, useBendingSprings=1, useNeoHookean=0,
+            springElasticStiffness=r.stretch_stiffness, springBendingStiffness=r.bending_stiffness,
+            springDampingStiffness=r.damping, springDampingAllDirections=1, frictionCoeff=r.friction,
+            useSelfCollision=0, physicsClientId=c)
+        p.changeDynamics(self.cloth, -1, activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING, physicsClientId=c)
+        p.changeVisualShape(self.cloth, -1, rgbaColor=RING_COLOUR, flags=p.VISUAL_SHAPE_DOUBLE_SIDED,
+                            physicsClientId=c)
+        if initial_nodes is not None:
+            p.resetMeshData(self.cloth, vertices=np.asarray(initial_nodes, float).tolist(), physicsClientId=c)
+        self.body_ids = spawn(c, self.body_spec) if self.body_spec is not None else []
+        self.gripper_columns = (gripper_column % r.columns, ringmod.opposite_column(r, gripper_column))
+        self.grippers, self._anchors = [], []
+        nodes = self.node_positions()
+        visual = p.createVisualShape(p.GEOM_SPHERE, radius=self.sim.gripper_radius, rgbaColor=GRIPPER_COLOUR,
+                                     physicsClientId=c)
+        for column in self.gripper_columns:
+            held = ringmod.column_vertices(r, column)
+            gripper = p.createMultiBody(0, -1, visual, nodes[held].mean(axis=0).tolist(), physicsClientId=c)
+            self.grippers.append(gripper)
+            self._anchors.append([p.createSoftBodyAnchor(self.cloth, v, gripper, -1, physicsClientId=c)
+                                  for v in held])
+        self.forces = list(forces)
+        self._helpers = []
+        helper_mass = 2.0 * r.node_mass   # lighter helpers push the node the wrong way (NOTES.md)
+        for injected in self.forces:
+            shape = p.createCollisionShape(p.GEOM_SPHERE, radius=0.01, physicsClientId=c)
+            helper = p.createMultiBody(helper_mass, shape, -1, nodes[injected.node].tolist(), physicsClientId=c)
+            p.setCollisionFilterGroupMask(helper, -1, 0, 0, physicsClientId=c)
+            p.changeDynamics(helper, -1, linearDamping=0, angularDamping=0,
+                             activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING, physicsClientId=c)
+            p.createSoftBodyAnchor(self.cloth, injected.node, helper, -1, physicsClientId=c)
+            lift = np.array([0.0, 0.0, helper_mass * self.sim.gravity])   # the helper's own weight cancelled
+            self._helpers.append((helper, (np.asarray(injected.force, float) + lift).tolist()))
+
+    # ------------------------------------------------------------ state
+    def node_positions(self):
+        _, positions = p.getMeshData(self.cloth, -1, flags=p.MESH_DATA_SIMULATION_MESH, physicsClientId=self.client)
+        return np.asarray(positions, dtype=np.float64)
+
+    def opening_points(self):
+        return ringmod.opening_points(self.node_positions(), self.ring)
+
+    def gripper_positions(self):
+        return np.array([p.getBasePositionAndOrientation(g, physicsClientId=self.client)[0] for g in self.grippers])
+
+    def max_strain(self, nodes=None):
+        nodes = self.node_positions() if nodes is None else nodes
+        if not np.all(np.isfinite(nodes)):
+            return float('inf')
+        lengths = np.linalg.norm(nodes[self._rest_edges[:, 0]] - nodes[self._rest_edges[:, 1]], axis=1)
+        return float(np.max(np.abs(lengths / self._rest_lengths - 1.0)))
+
+    def contact_count(self):
+        if not self.body_ids:
+            return 0
+        return len(p.getContactPoints(bodyA=self.cloth, physicsClientId=self.client))
+
+    # ------------------------------------------------------------ actions
+    def _step(self):
+        for helper, force in self._helpers:
+            p.applyExternalForce(helper, -1, force, [0, 0, 0], p.LINK_FRAME, physicsClientId=self.client)
+        p.stepSimulation(physicsClientId=self.client)
+
+    def _set_grippers(self, positions):
+        for gripper, position in zip(self.grippers, positions):
+            if gripper is not None:
+                p.resetBasePositionAndOrientation(gripper, list(position), [0, 0, 0, 1], physicsClientId=self.client)
+
+    def move_grippers(self, targets, settle=True):
+        """Kinematic straight-line move of both grippers to ``targets`` (2, 3), then settle."""
+        start = self.gripper_positions()
+        targets = np.asarray(targets, float)
+        distance = float(np.max(np.linalg.norm(targets - start, axis=1)))
+        move_steps = max(1, int(np.ceil(distance / (self.sim.move_speed * self.sim.time_step))))
+        for i in range(1, move_steps + 1):
+            self._set_grippers(start + (targets - start) * (i / move_steps))
+            self._step()
+        settle_steps, settled = self.settle() if settle else (0, False)
+        strain = self.max_strain()
+        return MoveResult(blowup=not strain <= self.sim.strain_limit, sim_steps=move_steps + settle_steps,
+                          settle_steps=settle_steps, settled=settled, max_strain=strain,
+                          contacts=self.contact_count())
+
+    def settle(self, max_steps=None):
+        """Step until the fastest node is slower than ``settle_speed`` (or the cap); returns (steps, settled)."""
+        max_steps = self.sim.settle_max_steps if max_steps is None else max_steps
+        every = self.sim.settle_check_every
+        threshold = self.sim.settle_speed * every * self.sim.time_step
+        previous = self.node_positions()
+        steps = 0
+        while steps < max_steps:
+            for _ in range(every):
+                self._step()
+            steps += every
+            current = self.node_positions()
+            moved = np.max(np.abs(current - previous))
+            if not np.isfinite(moved) or moved > 10.0:
+                return steps, False        # exploding: no point in settling further
+            if moved < threshold:
+                return steps, True
+            previous = current
+        return steps, False
+
+    def release(self, which=(0, 1)):
+        """Open the given grippers: remove their anchors (the cloth then falls freely from them)."""
+        for index in np.atleast_1d(which):
+            for anchor in self._anchors[index]:
+                p.removeConstraint(anchor, physicsClientId=self.client)
+            self._anchors[index] = []
+
+    def close(self):
+        if self.client is not None:
+            p.disconnect(self.client)
+            self.client = None
+        if self._own_dir:
+            for name in os.listdir(self._mesh_dir):
+                os.remove(os.path.join(self._mesh_dir, name))
+            os.rmdir(self._mesh_dir)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def hanging_template(ring_params, sim_params, max_settle_steps=6000):
+    """Node positions of the ring hanging from its two grippers at rest (grippers at (+-radius, 0, 0),
+    grasping columns 0 and columns/2), settled once: reused for every rollout so that each episode does
+    not pay seconds of settling from the flat rest shape."""
+    quiet = dataclasses.replace(sim_params, settle_speed=min(sim_params.settle_speed, 0.02))
+    with ClothWorld(ring_params, quiet) as world:
+        world.settle(max_settle_steps)
+        nodes = world.node_positions()
+        grippers = world.gripper_positions()
+    return nodes - grippers.mean(axis=0)
+
+
+def place_template(template, ring_params, gripper_column, centre, yaw):
+    """Rotate the hanging template so that ``gripper_column`` takes the role of column 0, then yaw it about
+    z and move the gripper midpoint to ``centre``. Returns (nodes, rest-shape position, orientation)."""
+    shift = gripper_column % ring_params.columns
+    grid = template.reshape(ring_params.rows, ring_params.columns, 3)
+    # Node (row, shift + k) must take the place of template node (row, k): rolling the columns and rotating
+    # the template by the column's angle keeps the mesh's rest geometry consistent.
+    angle = 2 * np.pi * shift / ring_params.columns
+    rolled = np.roll(grid, shift, axis=1).reshape(-1, 3)
+    q = geometry.quat_from_axis_angle((0, 0, 1), yaw + angle)
+    nodes = geometry.transform_points(rolled, centre, q)
+    return nodes, tuple(np.asarray(centre, float)), tuple(geometry.quat_from_axis_angle((0, 0, 1), yaw))
