@@ -1,0 +1,107 @@
+"""Child processes for tests: the venv's Python or console scripts, with their output collected.
+
+The ROS wheels set LD_LIBRARY_PATH through a .pth bootstrapper that re-executes Python, so children must
+be started with the venv's own interpreter (sys.executable) or its console scripts, not a bare python.
+"""
+import os
+import queue
+import re
+import signal
+import subprocess
+import sys
+import sysconfig
+import threading
+import time
+from pathlib import Path
+
+SCRIPTS_DIR = Path(sysconfig.get_path('scripts'))
+
+
+class ManagedProcess:
+    """A child whose merged stdout/stderr is read line by line on a thread (so it never blocks)."""
+
+    def __init__(self, argv, env=None, cwd=None):
+        self.argv = [str(a) for a in argv]
+        self.popen = subprocess.Popen(self.argv, env=env, cwd=cwd, stdout=subprocess.PIPE,
+                                      stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, text=True, bufsize=1)
+        self.lines = []
+        self._new_lines = queue.Queue()
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self):
+        for line in self.popen.stdout:
+            self.lines.append(line.rstrip('\n'))
+            self._new_lines.put(line)
+        self._new_lines.put(None)
+
+    @property
+    def output(self):
+        return '\n'.join(self.lines)
+
+    def wait_for_line(self, pattern, timeout_s=60.0):
+        """The first output line matching regex ``pattern`` (seen before or after the call)."""
+        regex = re.compile(pattern)
+        for line in list(self.lines):
+            if regex.search(line):
+                return line
+        deadline = time.monotonic() + timeout_s
+        while True:
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                raise AssertionError(f'no line matching {pattern!r} within {timeout_s} s from '
+                                     f'{self.argv}; output so far:\n{self.output}')
+            try:
+                line = self._new_lines.get(timeout=remaining)
+            except queue.Empty:
+                continue
+            if line is None:
+                raise AssertionError(f'{self.argv} exited (rc={self.popen.wait()}) without a line matching '
+                                     f'{pattern!r}; output:\n{self.output}')
+            if regex.search(line):
+                return line.rstrip('\n')
+
+    def wait(self, timeout_s=60.0):
+        """Exit code; AssertionError (with the output) if it does not exit in time."""
+        try:
+            code = self.popen.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            raise AssertionError(f'{self.argv} still running after {timeout_s} s; output:\n{self.output}') from None
+        self._reader.join(timeout=5.0)
+        return code
+
+    def stop(self, signum=signal.SIGINT, timeout_s=30.0):
+        """Send ``signum`` and wait for the exit code."""
+        if self.popen.poll() is None:
+            self.popen.send_signal(signum)
+        return self.wait(timeout_s)
+
+    def kill(self):
+        if self.popen.poll() is None:
+            self.popen.kill()
+            self.popen.wait()
+
+
+class ProcessFactory:
+    """Starts children with a shared environment and kills whatever is still running at teardown."""
+
+    def __init__(self, env=None):
+        self.env = dict(os.environ if env is None else env)
+        self._processes = []
+
+    def python(self, *args, cwd=None):
+        """``sys.executable *args`` (e.g. '-c', code or a script path)."""
+        return self._start([sys.executable, *args], cwd)
+
+    def script(self, name, *args, cwd=None):
+        """A console script of the venv (e.g. 'garment-insertion', 'mpc_node')."""
+        return self._start([SCRIPTS_DIR / name, *args], cwd)
+
+    def _start(self, argv, cwd):
+        process = ManagedProcess(argv, env=self.env, cwd=cwd)
+        self._processes.append(process)
+        return process
+
+    def cleanup(self):
+        for process in self._processes:
+            process.kill()
