@@ -10,7 +10,8 @@ garment:
   occluder_hsv_ranges:
     - [[18, 120, 40], [35, 255, 255]]
   depth_range_m: [0.05, 5.0]
-  closing_px: 3
+  closing_px: 3             # closing of the garment mask itself (single-pixel noise)
+  topology_closing_px: 7    # closing of the mask the contours are searched in: bridges band parts seen edge-on
 opening:
   num_points: 32            # N_o, the sim ring's column count
   # midline: mean of the ordered hole contour and outer contour = the middle of the cloth band, which is
@@ -19,7 +20,9 @@ opening:
   min_contour_area_px: 30
   min_relative_area: 0.2
   min_hole_area_px: 12
-  depth_window_px: 1
+  ring_fill_ratio: 0.5      # no visible hole: a blob filling less than this of its convex hull is a ring (use all
+                            # its pixels, averaged per angular sector); a fuller blob gives its outer contour
+  depth_window_px: 2        # each contour pixel: median depth of +-2 pixels along the contour
   voxel_size_m: 0.003
   outlier_neighbors: 8
   outlier_std_ratio: 2.0

@@ -34,6 +34,7 @@ class GarmentConfig:
     occluder_hsv_ranges: tuple = ()      # ((lower, upper), ...): grippers etc. covering the garment
     depth_range_m: tuple = (0.05, 5.0)
     closing_px: int = 3
+    topology_closing_px: int = 7          # closing of the contour-search mask (bridges edge-on gaps)
 
     @property
     def colour(self):
@@ -47,11 +48,12 @@ class GarmentConfig:
 @dataclass(frozen=True)
 class OpeningConfig:
     num_points: int = 32                  # N_o
-    contour: str = 'inner'                # 'inner' (hole contour, the paper) or 'midline'
+    contour: str = 'midline'              # 'midline' (middle of the band) or 'inner' (hole, the paper)
     min_contour_area_px: float = 30.0     # smaller blobs are noise
     min_relative_area: float = 0.2        # a second blob this big (vs the largest) makes it ambiguous
     min_hole_area_px: float = 12.0
-    depth_window_px: int = 1              # median depth over a (2w+1)^2 window of garment pixels
+    ring_fill_ratio: float = 0.5          # no hole and a blob thinner than this: a ring, use all its pixels
+    depth_window_px: int = 2              # median depth over +-w contour pixels along the contour
     voxel_size_m: float = 0.003
     outlier_neighbors: int = 8
     outlier_std_ratio: float = 2.0

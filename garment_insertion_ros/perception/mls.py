@@ -34,12 +34,22 @@ def radius_neighbors(points, radius, max_neighbors):
 
 def _weighted_solve(design, values, weights):
     """Batched weighted least squares: design (N,K,P), values (N,K,C), weights (N,K) -> (N,P,C)."""
-    weighted = design * weights[..., None]
-    normal = np.einsum('nkp,nkq->npq', weighted, design)
-    rhs = np.einsum('nkp,nkc->npc', weighted, values)
+    weighted_t = (design * weights[..., None]).transpose(0, 2, 1)
+    normal = weighted_t @ design
+    rhs = weighted_t @ values
     # A tiny ridge keeps near-degenerate neighbourhoods solvable without visibly biasing good ones.
     ridge = 1e-9 * np.trace(normal, axis1=1, axis2=2)[:, None, None] + 1e-15
     return np.linalg.solve(normal + ridge * np.eye(design.shape[2]), rhs)
+
+
+def _dot(a, b):
+    """Row-wise dot products of (N,3) arrays."""
+    return (a * b).sum(axis=1)
+
+
+def _project(local, axis):
+    """(N,K,3) neighbour offsets onto one (N,3) axis per point -> (N,K)."""
+    return (local @ axis[:, :, None])[:, :, 0]
 
 
 def _monomials_2d(a, b, order):
@@ -71,17 +81,17 @@ def mls_smooth(points, radius, order=2, manifold='surface', max_neighbors=32):
     count = mask.sum(axis=1)
     centroid = (neighbors * mask[..., None]).sum(axis=1) / count[:, None]
     centred = (neighbors - centroid[:, None]) * mask[..., None]
-    covariance = np.einsum('nki,nkj->nij', centred, centred) / count[:, None, None]
+    covariance = centred.transpose(0, 2, 1) @ centred / count[:, None, None]
     _, axes = np.linalg.eigh(covariance)                 # columns sorted by ascending variance
     smallest, middle, largest = axes[:, :, 0], axes[:, :, 1], axes[:, :, 2]
 
     if manifold == 'surface':
-        along_normal = np.einsum('ni,ni->n', points - centroid, smallest)
+        along_normal = _dot(points - centroid, smallest)
         origin = points - along_normal[:, None] * smallest   # query projected onto the PCA plane
         offset_axes = smallest[:, None, :]                    # (N,1,3): one fitted offset
         needed = 6 if order == 2 else 3
     else:
-        along_line = np.einsum('ni,ni->n', points - centroid, largest)
+        along_line = _dot(points - centroid, largest)
         origin = centroid + along_line[:, None] * largest     # query projected onto the PCA line
         offset_axes = np.stack([middle, smallest], axis=1)    # (N,2,3): two fitted offsets
         needed = 3 if order == 2 else 2
@@ -89,18 +99,17 @@ def mls_smooth(points, radius, order=2, manifold='surface', max_neighbors=32):
     smoothed = origin.copy()
     if order == 2:
         local = neighbors - origin[:, None]
-        weights = mask * np.exp(-np.einsum('nki,nki->nk', local, local) / radius ** 2)
+        weights = mask * np.exp(-(local * local).sum(axis=2) / radius ** 2)
         if manifold == 'surface':
-            design = _monomials_2d(np.einsum('nki,ni->nk', local, largest),
-                                   np.einsum('nki,ni->nk', local, middle), order)
+            design = _monomials_2d(_project(local, largest), _project(local, middle), order)
         else:
-            design = _monomials_1d(np.einsum('nki,ni->nk', local, largest), order)
-        offsets = np.einsum('nki,nci->nkc', local, offset_axes)
+            design = _monomials_1d(_project(local, largest), order)
+        offsets = local @ offset_axes.transpose(0, 2, 1)     # (N,K,C) coordinates along the offset axes
         fit = count >= needed
         if fit.any():
             coefficients = _weighted_solve(design[fit], offsets[fit], weights[fit])
             # The fitted surface/curve at the origin (a = b = 0) is the constant term.
-            smoothed[fit] += np.einsum('nc,nci->ni', coefficients[:, 0, :], offset_axes[fit])
+            smoothed[fit] += (coefficients[:, 0:1, :] @ offset_axes[fit])[:, 0, :]
     too_few = count < 3
     smoothed[too_few] = points[too_few]
     return smoothed

@@ -7,15 +7,22 @@ Contour choice (OpenCV ``findContours`` with the two-level ``RETR_CCOMP`` hierar
   ('several_contours')``; no blob at all -> ``OpeningNotFound('no_contour')``.
 * The opening is the hole of that blob (its inner contour). Two comparable holes (e.g. a ring
   twisted into a figure eight) -> ``OpeningNotFound('several_holes')``.
-* No hole (the ring seen edge-on, or the hole hidden behind the cloth): fall back to the blob's outer
-  contour, which then traces the visible rim of the whole ring; the result says ``source='outer'``
-  so callers can weigh it. Its points are still ordered by angle in their best-fit plane.
+* No hole visible, two fallbacks, told apart by how much of its convex hull the blob fills:
+  - a thin blob (fill < ``ring_fill_ratio``: a ring broken where its band is seen edge-on, or a ring seen
+    nearly edge-on as a whole): all its pixels are back-projected and averaged per angular sector
+    around their centroid in their best-fit plane -> ``source='ring_points'``, the band's centre line;
+  - a filled blob (the hole hidden behind the cloth): its outer contour -> ``source='outer'``.
+  Callers can weigh a fallback frame by ``source``.
 
 With ``contour: midline`` the hole's and the outer contour's ordered points are averaged, which gives the
 middle of the cloth band instead of its inner edge.
 
-Contour pixels take the median depth of the garment pixels in a small window around them (robust to a
-dropped or flying depth pixel at the cloth's edge), are back-projected, voxel-downsampled, cleaned by
+Contours are searched in a "topology" mask: the garment plus the grippers touching it, closed with a
+wider kernel so that a part of the band seen edge-on (thinner than a pixel) does not break the ring.
+Depth is read from garment pixels only: each contour pixel takes the median depth of the garment pixels
+next to it along the contour (robust to a dropped or flying depth pixel at the cloth's edge); contour
+pixels without any (on a gripper, in a bridged gap) are dropped and the resampling interpolates across
+them. The points are back-projected, voxel-downsampled, cleaned by
 Open3D's statistical outlier removal and smoothed by MLS (see ``mls.py``).
 """
 from dataclasses import dataclass
@@ -28,7 +35,7 @@ from .errors import OpeningNotFound
 from .geometry import back_project
 from .inputs import valid_depth_mask
 from .mls import mls_smooth
-from .ordering import ordered_opening
+from .ordering import angular_bin_means, ordered_opening
 
 
 @dataclass(frozen=True)
@@ -36,9 +43,7 @@ class OpeningContours:
     outer: np.ndarray    # (K,2) int (u=column, v=row) pixels of the garment blob's outer contour
     hole: np.ndarray     # (K,2) pixels of the hole's contour, or None when no hole is visible
 
-    @property
-    def source(self):
-        return 'outer' if self.hole is None else 'inner'
+    fill_ratio: float    # blob area / area of its convex hull
 
 
 def find_opening_contours(mask, config):
@@ -65,28 +70,30 @@ def find_opening_contours(mask, config):
         raise OpeningNotFound('several_holes', f'{len(holes)} holes in the garment blob '
                                                f'({areas[holes[0]]:.0f}, {areas[holes[1]]:.0f} px...); expected one')
     hole = contours[holes[0]].reshape(-1, 2) if holes else None
-    return OpeningContours(contours[blob].reshape(-1, 2), hole)
+    # Against the convex hull, a ring broken into a C counts as thin; its own outline would hug it.
+    fill_ratio = areas[blob] / max(cv2.contourArea(cv2.convexHull(contours[blob])), 1.0)
+    return OpeningContours(contours[blob].reshape(-1, 2), hole, fill_ratio)
 
 
-def window_median_depth(depth, mask, pixels, half_width):
-    """Median of valid, masked depth in a (2w+1)^2 window around each pixel; NaN where none."""
-    height, width = depth.shape
-    offsets = np.arange(-half_width, half_width + 1)
-    du, dv = np.meshgrid(offsets, offsets)
-    u = np.clip(pixels[:, 0:1] + du.ravel(), 0, width - 1)
-    v = np.clip(pixels[:, 1:2] + dv.ravel(), 0, height - 1)
-    samples = depth[v, u].astype(np.float64)
-    usable = mask[v, u] & valid_depth_mask(samples)
-    samples[~usable] = np.nan
-    result = np.full(len(pixels), np.nan)
-    has_any = usable.any(axis=1)
+def contour_depths(depth, depth_mask, pixels, half_window):
+    """Depth per contour pixel: the median of the valid garment depths within ``half_window`` pixels
+    along the contour (not across it: across a band seen at a slant the depth changes quickly).
+    NaN where none of them has depth, e.g. where the contour crosses a gripper or a bridged gap."""
+    z = depth[pixels[:, 1], pixels[:, 0]].astype(np.float64)
+    z[~(depth_mask[pixels[:, 1], pixels[:, 0]] & valid_depth_mask(z))] = np.nan
+    if half_window <= 0:
+        return z
+    window = (np.arange(len(z))[:, None] + np.arange(-half_window, half_window + 1)) % len(z)
+    samples = z[window]
+    result = np.full(len(z), np.nan)
+    has_any = np.isfinite(samples).any(axis=1)
     result[has_any] = np.nanmedian(samples[has_any], axis=1)
     return result
 
 
 def contour_points(depth, depth_mask, pixels, intrinsics, depth_window_px):
-    """Back-project contour pixels with their (window-median) depth; pixels without depth are dropped."""
-    z = window_median_depth(depth, depth_mask, pixels, depth_window_px)
+    """Back-project contour pixels with their depth; pixels without depth are dropped."""
+    z = contour_depths(depth, depth_mask, pixels, depth_window_px)
     keep = np.isfinite(z)
     return back_project(pixels[keep, 0], pixels[keep, 1], z[keep], intrinsics)
 
@@ -101,20 +108,36 @@ def filter_cloud(points, config):
     return np.asarray(cloud.points)
 
 
+def _require_points(points, config, what):
+    if len(points) < config.min_points:
+        raise OpeningNotFound('too_few_points', f'{len(points)} {what} points with valid depth after '
+                                                f'filtering (need {config.min_points})')
+
+
 def contour_cloud(depth, depth_mask, pixels, intrinsics, config):
     """Contour pixels -> filtered, MLS-smoothed (M,3) cloud, unordered."""
     points = contour_points(depth, depth_mask, pixels, intrinsics, config.depth_window_px)
     if len(points) >= config.min_points:
         points = filter_cloud(points, config)
-    if len(points) < config.min_points:
-        raise OpeningNotFound('too_few_points', f'{len(points)} opening points with valid depth after '
-                                                f'filtering (need {config.min_points})')
+    _require_points(points, config, 'opening contour')
     return mls_smooth(points, config.mls_radius_m, config.mls_order, config.mls_manifold,
                       config.mls_max_neighbors)
 
 
+def ring_centre_line(depth, garment, intrinsics, config):
+    """All garment pixels with depth -> their per-sector means around the ring (a band's centre line)."""
+    rows, cols = np.nonzero(garment & valid_depth_mask(depth))
+    points = back_project(cols, rows, depth[rows, cols], intrinsics)
+    if len(points) >= config.min_points:
+        points = filter_cloud(points, config)
+    _require_points(points, config, 'ring')
+    centre_line = angular_bin_means(points, 4 * config.num_points)
+    _require_points(centre_line, config, 'ring centre-line')
+    return centre_line
+
+
 def extract_opening(depth, garment, intrinsics, config, previous=None, topology=None):
-    """Garment mask + depth -> ((N_o,3) ordered opening points, contour source 'inner' / 'outer').
+    """Garment mask + depth -> ((N_o,3) ordered opening points, source 'inner' / 'ring_points' / 'outer').
 
     ``topology`` (default: ``garment``) is the mask the contours are searched in, e.g. the garment plus
     the grippers holding it; depth is only ever read from ``garment`` pixels. ``previous`` is the last
@@ -123,12 +146,14 @@ def extract_opening(depth, garment, intrinsics, config, previous=None, topology=
     cloth band, e.g. the sim's ground truth) instead of the hole contour alone.
     """
     contours = find_opening_contours(garment if topology is None else topology, config)
-    if contours.hole is None or config.contour == 'inner':
-        pixels = contours.outer if contours.hole is None else contours.hole
-        cloud = contour_cloud(depth, garment, pixels, intrinsics, config)
-        return ordered_opening(cloud, config.num_points, previous), contours.source
-    inner = ordered_opening(contour_cloud(depth, garment, contours.hole, intrinsics, config),
-                            config.num_points, previous)
-    outer = ordered_opening(contour_cloud(depth, garment, contours.outer, intrinsics, config),
-                            config.num_points, inner)
-    return (inner + outer) / 2, contours.source
+    count = config.num_points
+    if contours.hole is None:
+        if contours.fill_ratio < config.ring_fill_ratio:
+            return ordered_opening(ring_centre_line(depth, garment, intrinsics, config), count, previous), 'ring_points'
+        return ordered_opening(contour_cloud(depth, garment, contours.outer, intrinsics, config), count,
+                               previous), 'outer'
+    inner = ordered_opening(contour_cloud(depth, garment, contours.hole, intrinsics, config), count, previous)
+    if config.contour == 'inner':
+        return inner, 'inner'
+    outer = ordered_opening(contour_cloud(depth, garment, contours.outer, intrinsics, config), count, inner)
+    return (inner + outer) / 2, 'inner'

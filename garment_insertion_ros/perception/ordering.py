@@ -14,8 +14,8 @@ import numpy as np
 from .geometry import fit_plane
 
 
-def order_by_angle(points):
-    """(M,3) -> the same points sorted by angle around their centroid in their best-fit plane."""
+def angles_in_plane(points):
+    """Angle of each (M,3) point around the centroid in the best-fit plane (see the module docstring)."""
     centroid, normal, _ = fit_plane(points)
     if np.dot(normal, centroid) > 0:  # normal towards the camera, so the angle sense is stable
         normal = -normal
@@ -26,11 +26,26 @@ def order_by_angle(points):
     u_axis /= np.linalg.norm(u_axis)
     v_axis = np.cross(normal, u_axis)
     offsets = points - centroid
-    angles = np.arctan2(offsets @ v_axis, offsets @ u_axis)
+    return np.arctan2(offsets @ v_axis, offsets @ u_axis)
+
+
+def order_by_angle(points):
+    """(M,3) -> the same points sorted by angle around their centroid in their best-fit plane."""
+    angles = angles_in_plane(points)
     ordered = points[np.argsort(angles, kind='stable')]
     # Start at the point nearest to angle 0 so that the first frame has a deterministic start.
     start = int(np.argmin(np.abs(np.sort(angles))))
     return np.roll(ordered, -start, axis=0)
+
+
+def angular_bin_means(points, bins):
+    """Mean point per angular sector (empty sectors skipped), in angle order: the centre line of a
+    band of points, e.g. all pixels of a ring whose hole is not visible."""
+    sector = np.floor((angles_in_plane(points) + np.pi) / (2 * np.pi) * bins).astype(int) % bins
+    counts = np.bincount(sector, minlength=bins)
+    sums = np.stack([np.bincount(sector, weights=points[:, axis], minlength=bins) for axis in range(3)], axis=1)
+    filled = counts > 0
+    return sums[filled] / counts[filled, None]
 
 
 def _closed_arc_lengths(polyline):

@@ -83,3 +83,9 @@ def colour_mask(rgb, ranges):
     """Union of several HsvRange masks (None when there are none)."""
     masks = [colour_range.mask(rgb) for colour_range in ranges]
     return np.logical_or.reduce(masks) if masks else None
+
+
+def contour_search_mask(garment, occluders, closing_px):
+    """The mask the opening's contours are searched in: garment plus touching occluders, closed with a
+    kernel wide enough to bridge parts of the cloth band seen edge-on."""
+    return _morphology(with_touching_occluders(garment, occluders), cv2.MORPH_CLOSE, closing_px)

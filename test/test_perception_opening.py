@@ -1,0 +1,124 @@
+"""Opening extraction on synthetic RGB-D frames with known ground truth, and ordering over time."""
+import numpy as np
+import pytest
+
+from garment_insertion_ros.perception import PerceptionConfig, PerceptionPipeline
+from garment_insertion_ros.perception.ordering import best_cyclic_alignment, ordered_opening
+from garment_insertion_ros.perception.synthetic import GRIPPER_RGB, Band, FlatRing, Sphere, render
+
+OPENING_RADIUS = 0.15          # metres, like a scenario scale of 0.15
+BAND_HEIGHT = 0.2 * OPENING_RADIUS   # the sim ring's band width (0.2 normalised)
+HEAD = Sphere((0.0, 0.0, 0.8), 0.09)
+
+
+def config(**opening):
+    return PerceptionConfig.from_yaml(overrides={'opening': opening} if opening else None)
+
+
+def band_scene(band, grippers=True, **render_args):
+    objects = [band, HEAD]
+    if grippers:   # two opposite held points, like the sim's grippers (radius 0.05 normalised)
+        objects += [Sphere(tuple(point), 0.05 * OPENING_RADIUS, GRIPPER_RGB) for point in band.curve(2)]
+    return render(objects, **render_args)
+
+
+def distance_to_curve(points, curve):
+    """Per point, the distance to the nearest point of a densely sampled curve."""
+    return np.linalg.norm(points[:, None] - curve[None], axis=2).min(axis=1)
+
+
+def test_midline_opening_matches_the_band_centre_within_3mm():
+    band = Band(centre=(0.01, -0.02, 0.55), axis=(0.15, 0.05, 1.0), semi_axes=(OPENING_RADIUS,) * 2,
+                height=BAND_HEIGHT)
+    frame = band_scene(band, depth_noise_std=0.001, dropout=0.01)
+    result = PerceptionPipeline(config(contour='midline')).process(frame.rgb, frame.depth, frame.intrinsics)
+    errors = distance_to_curve(result.opening, band.curve(3000))
+    assert result.source == 'inner'
+    assert result.opening.shape == (32, 3)
+    assert errors.mean() < 0.003 and errors.max() < 0.008
+
+
+def test_inner_contour_follows_the_far_rim_of_the_band():
+    # Seen from above, the hole's contour is the band's far (lower) rim: the paper's literal choice.
+    band = Band(centre=(0.0, 0.0, 0.55), semi_axes=(OPENING_RADIUS,) * 2, height=BAND_HEIGHT)
+    frame = band_scene(band, depth_noise_std=0.001)
+    result = PerceptionPipeline(config(contour='inner')).process(frame.rgb, frame.depth, frame.intrinsics)
+    far_rim = band.curve(3000, offset=BAND_HEIGHT / 2)
+    assert distance_to_curve(result.opening, far_rim).mean() < 0.006
+
+
+def test_grippers_covering_the_band_do_not_split_the_opening():
+    band = Band(centre=(0.0, 0.0, 0.55), semi_axes=(OPENING_RADIUS,) * 2, height=BAND_HEIGHT)
+    bigger_grippers = [Sphere(tuple(point), 0.02, GRIPPER_RGB) for point in band.curve(2)]
+    frame = render([band, HEAD] + bigger_grippers)
+    cfg = config()
+    result = PerceptionPipeline(cfg).process(frame.rgb, frame.depth, frame.intrinsics)
+    assert distance_to_curve(result.opening, band.curve(3000)).mean() < 0.004
+    no_occluders = PerceptionConfig.from_yaml(overrides={'garment': {'occluder_hsv_ranges': []}})
+    with pytest.raises(Exception, match='several_contours'):
+        PerceptionPipeline(no_occluders).process(frame.rgb, frame.depth, frame.intrinsics)
+
+
+def test_filled_disc_falls_back_to_the_outer_contour():
+    disc = FlatRing(centre=(0.0, 0.0, 0.6), axis=(0.3, 0.0, 1.0), outer=(OPENING_RADIUS,) * 2, inner=None)
+    frame = render([disc])
+    result = PerceptionPipeline(config()).process(frame.rgb, frame.depth, frame.intrinsics)
+    rim = FlatRing(disc.centre, disc.axis, inner=disc.outer).curve(3000)
+    assert result.source == 'outer'
+    assert distance_to_curve(result.opening, rim).mean() < 0.004
+
+
+def test_reference_fixes_the_ordering_to_the_callers_indices():
+    band = Band(centre=(0.0, 0.0, 0.55), semi_axes=(0.16, 0.13), height=BAND_HEIGHT, angle=0.3)
+    frame = band_scene(band, depth_noise_std=0.001)
+    truth = band.curve(32)
+    pipeline = PerceptionPipeline(config())
+    pipeline.reset(reference_opening=truth[::-1])          # the caller's order runs the other way round
+    opening = pipeline.process(frame.rgb, frame.depth, frame.intrinsics).opening
+    assert np.mean(np.linalg.norm(opening - truth[::-1], axis=1)) < 0.008
+
+
+def material_shift(opening, truth):
+    """Which cyclic shift / direction of the band's own points the output follows."""
+    count = len(truth)
+    costs = {(shift, step): np.linalg.norm(opening - truth[(step * np.arange(count) + shift) % count], axis=1).sum()
+             for shift in range(count) for step in (1, -1)}
+    return min(costs, key=costs.get)
+
+
+def test_ordering_stays_consistent_while_the_ring_rotates():
+    pipeline = PerceptionPipeline(config())
+    shifts = []
+    previous = None
+    spacing = 2 * np.pi * 0.145 / 32
+    for frame_index in range(8):
+        band = Band(centre=(0.005 * frame_index, 0.0, 0.55), axis=(0.05 * frame_index, 0.0, 1.0),
+                    semi_axes=(0.16, 0.13), height=BAND_HEIGHT, angle=np.radians(4.0) * frame_index)
+        frame = band_scene(band, depth_noise_std=0.001, seed=frame_index)
+        opening = pipeline.process(frame.rgb, frame.depth, frame.intrinsics).opening
+        shifts.append(material_shift(opening, band.curve(32)))
+        if previous is not None:   # no index jump: each point moves by its true motion, not by a spacing
+            assert np.linalg.norm(opening - previous, axis=1).max() < 0.75 * spacing
+        previous = opening
+    directions = {step for _, step in shifts}
+    assert len(directions) == 1, shifts
+    for (before, _), (after, _) in zip(shifts, shifts[1:]):
+        assert min((after - before) % 32, (before - after) % 32) <= 1, shifts
+
+
+def test_alignment_undoes_a_shift_and_a_reversal():
+    rng = np.random.default_rng(3)
+    angles = 2 * np.pi * np.arange(32) / 32
+    previous = np.column_stack([0.16 * np.cos(angles), 0.13 * np.sin(angles), np.full(32, 0.5)])
+    scrambled = np.roll(previous, 11, axis=0)[::-1] + rng.normal(0, 0.001, previous.shape)
+    aligned, _ = best_cyclic_alignment(scrambled, previous)
+    assert np.linalg.norm(aligned - previous, axis=1).max() < 0.005
+
+
+def test_unordered_cloud_is_ordered_and_resampled_evenly():
+    rng = np.random.default_rng(4)
+    angles = rng.permutation(np.linspace(0, 2 * np.pi, 400, endpoint=False))
+    cloud = np.column_stack([0.15 * np.cos(angles), 0.15 * np.sin(angles), np.full(400, 0.5)])
+    ordered = ordered_opening(cloud, 32)
+    gaps = np.linalg.norm(np.roll(ordered, -1, axis=0) - ordered, axis=1)
+    assert np.allclose(gaps, 2 * np.pi * 0.15 / 32, rtol=0.02)
