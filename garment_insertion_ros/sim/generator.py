@@ -35,7 +35,7 @@ class GeneratorConfig:
     start_offset_xy: float = 0.5             # gripper midpoint offset from the body's top point
     downward_bias: tuple = (0.3, 1.5)        # per rollout: how strongly the random actions point down
     centring_bias: float = 0.5               # pull of the actions towards the body's vertical axis
-    gripper_separation: tuple = (1.2, 2.05)  # allowed distance between the grippers (diameter 2)
+    gripper_separation: tuple = (1.2, 1.95)  # allowed distance between the grippers (diameter 2)
     gripper_body_margin: float = 0.15        # grippers never come closer to the body than this
     forces_per_rollout: tuple = (0, 4)       # number of injected forces, inclusive range
     force_max: float = 0.3                   # magnitude bound of each injected force
@@ -91,8 +91,10 @@ class RolloutGenerator:
         yaw = rng.uniform(0, 2 * np.pi)
         nodes, position, orientation = place_template(self.template, cfg.ring, column, centre, yaw)
         count = int(rng.integers(cfg.forces_per_rollout[0], cfg.forces_per_rollout[1] + 1))
-        forces = [InjectedForce(int(rng.integers(cfg.ring.nodes)),
-                                tuple(_unit(rng.normal(size=3)) * rng.uniform(0, cfg.force_max)))
+        held = {column % cfg.ring.columns, opposite_column(cfg.ring, column)}
+        free = [n for n in range(cfg.ring.nodes) if n % cfg.ring.columns not in held]
+        forces = [InjectedForce(int(free[rng.integers(len(free))]),
+                                tuple(float(v) for v in _unit(rng.normal(size=3)) * rng.uniform(0, cfg.force_max)))
                   for _ in range(count)]
         return nodes, position, orientation, column, forces
 

@@ -37,6 +37,8 @@ class SimParams:
     settle_max_steps: int = 300         # cap on settling after a move (0.6 s of simulated time)
     strain_limit: float = 0.15          # max |edge length / rest - 1| before a state counts as blown up
     gripper_radius: float = 0.05        # visual only: grippers have no collision shape
+    helper_mass_ratio: float = 2.0      # force-injection helper mass / node mass (must be >= 1, NOTES.md)
+    helper_radius: float = 0.01         # sets the helper's inertia only (it never collides)
 
     @classmethod
     def from_dict(cls, values):
@@ -113,10 +115,14 @@ class ClothWorld:
             self._anchors.append([p.createSoftBodyAnchor(self.cloth, v, gripper, -1, physicsClientId=c)
                                   for v in held])
         self.forces = list(forces)
+        held_nodes = {v for column in self.gripper_columns for v in ringmod.column_vertices(r, column)}
+        if any(f.node in held_nodes for f in self.forces):
+            # A helper anchored to a node a gripper also holds fights the kinematic anchor and explodes.
+            raise ValueError('injected forces must act on nodes that no gripper holds')
         self._helpers = []
-        helper_mass = 2.0 * r.node_mass   # lighter helpers push the node the wrong way (NOTES.md)
+        helper_mass = self.sim.helper_mass_ratio * r.node_mass   # lighter ones push the node the wrong way
         for injected in self.forces:
-            shape = p.createCollisionShape(p.GEOM_SPHERE, radius=0.01, physicsClientId=c)
+            shape = p.createCollisionShape(p.GEOM_SPHERE, radius=self.sim.helper_radius, physicsClientId=c)
             helper = p.createMultiBody(helper_mass, shape, -1, nodes[injected.node].tolist(), physicsClientId=c)
             p.setCollisionFilterGroupMask(helper, -1, 0, 0, physicsClientId=c)
             p.changeDynamics(helper, -1, linearDamping=0, angularDamping=0,
