@@ -14,11 +14,12 @@ def _request_arrays(batch=4, n_opening=10, n_body=30, seed=0):
 
 def test_request_round_trip_keeps_every_block_and_the_id():
     opening, body, grippers, targets = _request_arrays()
-    msg = pm.encode_request(4_000_000_001, opening, body, grippers, targets)
-    assert [d.label for d in msg.layout.dim] == ['request_id', 'opening', 'body', 'grippers', 'targets']
+    msg = pm.encode_request(4_000_000_001, 0.12, opening, body, grippers, targets)
+    assert [d.label for d in msg.layout.dim] == ['request_id', 'scale', 'opening', 'body', 'grippers', 'targets']
     assert pm.request_id_of(msg) == 4_000_000_001
     request = pm.decode_request(msg)
     assert request.request_id == 4_000_000_001
+    assert np.isclose(request.scale, 0.12)
     for got, want in ((request.opening, opening), (request.body, body), (request.grippers, grippers),
                       (request.targets, targets)):
         np.testing.assert_allclose(got, want.astype(np.float32))
@@ -39,18 +40,20 @@ def test_malformed_messages_raise_layout_errors_that_say_what_is_wrong():
     opening, body, grippers, targets = _request_arrays()
     with pytest.raises(pm.LayoutError, match='first layout dim'):
         pm.decode_request(Float32MultiArray(data=[1.0, 2.0]))
-    msg = pm.encode_request(1, opening, body, grippers, targets)
+    msg = pm.encode_request(1, 0.1, opening, body, grippers, targets)
     msg.data = msg.data[:-1]
     with pytest.raises(pm.LayoutError, match='the layout describes'):
         pm.decode_request(msg)
     nan_opening = opening.copy()
     nan_opening[0, 0] = np.nan
     with pytest.raises(pm.LayoutError, match="'opening' holds NaN"):
-        pm.decode_request(pm.encode_request(2, nan_opening, body, grippers, targets))
+        pm.decode_request(pm.encode_request(2, 0.1, nan_opening, body, grippers, targets))
     with pytest.raises(pm.LayoutError, match='grippers must be'):
-        pm.encode_request(3, opening, body, np.zeros((3, 3)), targets)
+        pm.encode_request(3, 0.1, opening, body, np.zeros((3, 3)), targets)
     with pytest.raises(pm.LayoutError, match='request id'):
-        pm.encode_request(-1, opening, body, grippers, targets)
+        pm.encode_request(-1, 0.1, opening, body, grippers, targets)
+    with pytest.raises(pm.LayoutError, match='scale must be one positive'):
+        pm.decode_request(pm.encode_request(6, 0.0, opening, body, grippers, targets))
     reply_as_request = pm.encode_reply(4, np.zeros((2, 10, 3)))
     with pytest.raises(pm.LayoutError, match='blocks must be'):
         pm.decode_request(reply_as_request)

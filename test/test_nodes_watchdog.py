@@ -70,9 +70,3 @@ def test_rate_limited_logger_counts_suppressed_repeats():
     assert lines == ['bad depth', 'bad encoding', 'bad depth (3 more like this in the last 1.2 s)']
     assert log.suppressed('depth') == 0
 
-
-def test_check_range_names_the_allowed_range():
-    assert watchdog.check_range('rate', 5, 1, 10) is None
-    assert watchdog.check_range('rate', 11, 1, 10) == 'rate = 11 is out of range: allowed [1, 10]'
-    assert 'allowed [1, 10]' in watchdog.check_range('rate', float('nan'), 1, 10)
-    assert 'must be a number' in watchdog.check_range('rate', 'x', 1, 10)

@@ -5,7 +5,6 @@ unit-testable with a fake clock.
 A check returns ``None`` when healthy or a one-line reason that tells the operator what is wrong and which
 limit was crossed; the planner holds while any reason is present and resumes by itself once all are gone.
 """
-import math
 import time
 from dataclasses import dataclass
 
@@ -146,13 +145,3 @@ class RateLimitedLogger:
     def suppressed(self, key):
         return self._suppressed.get(key, 0)
 
-
-def check_range(name, value, low, high):
-    """A message naming the allowed range when ``value`` is outside [low, high] (or not finite), else None."""
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        return f'{name} must be a number in [{low}, {high}], got {value!r}'
-    if not math.isfinite(number) or number < low or number > high:
-        return f'{name} = {value} is out of range: allowed [{low}, {high}]'
-    return None

@@ -8,8 +8,9 @@ block holds ``size * stride`` floats. Two kinds of block carry no floats (``stri
 ``layout.data_offset`` is 0. All coordinates are metres in one frame (the planner's ``base`` frame).
 
 Request, planner -> dynamics_node (topic ``/dynamics/request``), blocks in this order:
-  request_id (id, 0) | opening (N_o, 3) | body (N_b, 3) | grippers (2, 3) | targets (B, 6)
-  where a targets row is [left x, y, z, right x, y, z], the candidate gripper positions after the action.
+  request_id (id, 0) | scale (1, 1) | opening (N_o, 3) | body (N_b, 3) | grippers (2, 3) | targets (B, 6)
+  where scale is the real opening radius in metres (the model works in units of it) and a targets row is
+  [left x, y, z, right x, y, z], the candidate gripper positions after the action.
 Reply, dynamics_node -> planner (topic ``/dynamics/reply``):
   request_id (id, 0) | predictions (B, N_o * 3)   [row b: predicted opening for candidate b, point-major]
   or, when the request could not be served:  request_id (id, 0) | error:<reason> (0, 0)
@@ -22,8 +23,8 @@ from std_msgs.msg import Float32MultiArray, MultiArrayDimension, MultiArrayLayou
 
 REQUEST_ID = 'request_id'
 ERROR_PREFIX = 'error:'
-REQUEST_BLOCKS = ('opening', 'body', 'grippers', 'targets')
-REQUEST_WIDTHS = {'opening': 3, 'body': 3, 'grippers': 3, 'targets': 6}
+REQUEST_BLOCKS = ('scale', 'opening', 'body', 'grippers', 'targets')
+REQUEST_WIDTHS = {'scale': 1, 'opening': 3, 'body': 3, 'grippers': 3, 'targets': 6}
 MAX_REQUEST_ID = 2 ** 32 - 1
 
 
@@ -34,6 +35,7 @@ class LayoutError(ValueError):
 @dataclass
 class PredictionRequest:
     request_id: int
+    scale: float          # real opening radius, metres
     opening: np.ndarray   # (N_o, 3)
     body: np.ndarray      # (N_b, 3)
     grippers: np.ndarray  # (2, 3)
@@ -98,9 +100,9 @@ def request_id_of(msg):
 
 # --- request ----------------------------------------------------------------------------------------
 
-def encode_request(request_id, opening, body, grippers, targets):
+def encode_request(request_id, scale, opening, body, grippers, targets):
     """A Float32MultiArray request; ``targets`` (B, 2, 3) or (B, 6)."""
-    arrays = {'opening': np.asarray(opening, dtype=np.float32), 'body': np.asarray(body, dtype=np.float32),
+    arrays = {'scale': np.asarray([[scale]], dtype=np.float32), 'opening': np.asarray(opening, dtype=np.float32), 'body': np.asarray(body, dtype=np.float32),
               'grippers': np.asarray(grippers, dtype=np.float32),
               'targets': np.asarray(targets, dtype=np.float32).reshape(-1, 6)}
     for name, width in REQUEST_WIDTHS.items():
@@ -132,7 +134,10 @@ def decode_request(msg):
     for name in REQUEST_BLOCKS:
         if not np.isfinite(blocks[name]).all():
             raise LayoutError(f"request {request_id}: block '{name}' holds NaN/inf")
-    return PredictionRequest(request_id, blocks['opening'].copy(), blocks['body'].copy(),
+    scale = float(blocks['scale'].reshape(-1)[0]) if blocks['scale'].size == 1 else 0.0
+    if not scale > 0:
+        raise LayoutError(f'request {request_id}: scale must be one positive number, got {blocks["scale"].tolist()}')
+    return PredictionRequest(request_id, scale, blocks['opening'].copy(), blocks['body'].copy(),
                              blocks['grippers'].copy(), blocks['targets'].reshape(-1, 2, 3).copy())
 
 

@@ -1,0 +1,9 @@
+# dynamics_node parameters (garment_insertion_ros/nodes/dynamics_node.py declares each with its range).
+dynamics_node:
+  ros__parameters:
+    checkpoint: ''                    # empty: the shipped garment_insertion_ros/data/checkpoints/argcn.pt
+    max_batch: 4096                   # the MPC asks for n_candidates (256) per request
+    opening_topic: /perception/opening_points
+    body_topic: /perception/body_points
+    arrival_tolerance: 0.005          # m; same as mpc_node, so the error is measured on the frame it plans from
+    error_log_period_s: 2.0

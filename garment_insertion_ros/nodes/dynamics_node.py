@@ -1,0 +1,259 @@
+"""dynamics_node: serves the learned opening dynamics (ARGCN, paper Sec. IV) to the planner over ROS, and
+monitors how well it predicts the executed actions.
+
+Request/reply (layout in garment_insertion_ros/ros/prediction_msgs.py, matched by request id):
+  /dynamics/request  std_msgs/Float32MultiArray  state + B candidate gripper targets (metres, base frame)
+  /dynamics/reply    std_msgs/Float32MultiArray  B predicted openings, or an error block saying why not
+Monitoring of the executed action (subscribes /bimanual_target, the opening and body clouds, /ee_poses):
+  /dynamics/executed_prediction  sensor_msgs/PointCloud2  the opening predicted for each published target
+  /dynamics/prediction_error     std_msgs/Float32  mean distance (m) between that prediction and the first
+                                 opening observed after the grippers arrived (points matched by order)
+  /dynamics/status               std_msgs/String JSON {checkpoint, model, loaded, error, requests, failed,
+                                 last_predict_ms, last_batch, last_prediction_error_m}
+A missing or mismatched checkpoint does not stop the node: every request gets an error reply naming the
+problem (so the planner holds and says why), until the ``checkpoint`` parameter names a loadable file.
+"""
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import PoseArray
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+from sensor_msgs.msg import PointCloud2
+from std_msgs.msg import Float32, Float32MultiArray, String
+
+import garment_insertion_ros
+from garment_insertion_ros.dynamics.checkpoint import CheckpointError
+from garment_insertion_ros.dynamics.predictor import Predictor
+from garment_insertion_ros.nodes.watchdog import RateLimitedLogger, StepGate
+from garment_insertion_ros.ros import prediction_msgs
+from garment_insertion_ros.ros.header import time_msg_to_ns
+from garment_insertion_ros.ros.params import ParamSpec, ParameterError, declare_parameters, with_default_params
+from garment_insertion_ros.ros.pointcloud import pointcloud2_to_xyz, xyz_to_pointcloud2
+from garment_insertion_ros.ros.qos import command_qos, latched_qos, sensor_data_qos
+
+NODE_NAME = 'dynamics_node'
+SHIPPED_CHECKPOINT = Path(garment_insertion_ros.__file__).parent / 'data' / 'checkpoints' / 'argcn.pt'
+PARAMETERS = (
+    ParamSpec('checkpoint', '', f'dynamics checkpoint (.pt); empty = the shipped {SHIPPED_CHECKPOINT.name}'),
+    ParamSpec('max_batch', 4096, 'largest number of candidates served in one request', min=1, max=65536),
+    ParamSpec('opening_topic', '/perception/opening_points', 'observed opening, for the prediction error'),
+    ParamSpec('body_topic', '/perception/body_points', 'body cloud (latched), for the executed prediction'),
+    ParamSpec('arrival_tolerance', 0.005, 'grippers within this (m) of the target count as arrived',
+              min=1e-4, max=0.1),
+    ParamSpec('error_log_period_s', 2.0, 'the same kind of error is logged at most once per this period',
+              min=0.1, max=600.0),
+)
+
+
+def checkpoint_path(value):
+    return Path(value) if value else SHIPPED_CHECKPOINT
+
+
+def pose_array_positions(msg, count=2):
+    """(count, 3) positions of a PoseArray; ValueError when it has another length or NaN/inf."""
+    if len(msg.poses) != count:
+        raise ValueError(f'expected a PoseArray of {count} poses [left, right], got {len(msg.poses)}')
+    points = np.array([[p.position.x, p.position.y, p.position.z] for p in msg.poses])
+    if not np.isfinite(points).all():
+        raise ValueError('PoseArray holds NaN/inf positions')
+    return points
+
+
+class DynamicsNode(Node):
+    def __init__(self):
+        super().__init__(NODE_NAME)
+        self.params = declare_parameters(self, PARAMETERS)
+        self.report_error = RateLimitedLogger(self.get_logger().error, self.params['error_log_period_s'])
+        self.model_error = None
+        self._predictors = {}   # scale -> Predictor (the model works in units of the opening radius)
+        self._payload_path = None
+        self._load(self.params['checkpoint'])
+        # Loading is checked before a new checkpoint is accepted (after the range checks of params.py).
+        self.add_on_set_parameters_callback(self._check_checkpoint_parameter)
+        self.add_post_set_parameters_callback(self._parameters_set)
+        self.counts = {'requests': 0, 'failed': 0}
+        self.last = {'predict_ms': None, 'batch': None, 'prediction_error_m': None}
+        self.last_request_scale = None
+
+        self.opening = self.body = self.grippers = None
+        self.opening_stamp_s = None
+        self.gate = StepGate(self.params['arrival_tolerance'])
+        self.pending_prediction = None
+
+        self.reply_pub = self.create_publisher(Float32MultiArray, '/dynamics/reply', command_qos())
+        self.create_subscription(Float32MultiArray, '/dynamics/request', self._on_request, command_qos())
+        self.executed_pub = self.create_publisher(PointCloud2, '/dynamics/executed_prediction', 10)
+        self.error_pub = self.create_publisher(Float32, '/dynamics/prediction_error', 10)
+        self.status_pub = self.create_publisher(String, '/dynamics/status', latched_qos())
+        self.create_subscription(PoseArray, '/bimanual_target', self._on_target, command_qos())
+        self.create_subscription(PoseArray, '/ee_poses', self._on_ee_poses, sensor_data_qos())
+        self.create_subscription(PointCloud2, self.params['opening_topic'], self._on_opening, sensor_data_qos())
+        self.create_subscription(PointCloud2, self.params['body_topic'], self._on_body, latched_qos())
+        self.create_timer(1.0, self._publish_status)
+
+    # --- model --------------------------------------------------------------------------------------
+
+    def _load(self, checkpoint):
+        path = checkpoint_path(checkpoint)
+        try:
+            self._predictors = {1.0: Predictor.from_checkpoint(str(path))}
+        except CheckpointError as exc:
+            self._predictors = {}
+            self.model_error = str(exc)
+            self.get_logger().error(f'{exc}; every request is answered with this error until the '
+                                    f"'checkpoint' parameter names a loadable file")
+        else:
+            self.model_error = None
+            self.get_logger().info(f'loaded {path} ({self._predictors[1.0].model_name})')
+        self._payload_path = path
+
+    def _predictor(self, scale):
+        if scale not in self._predictors:
+            base = next(iter(self._predictors.values()))
+            self._predictors[scale] = Predictor(base.model, base.model_name, base.graph_config, scale=scale)
+        return self._predictors[scale]
+
+    def _check_checkpoint_parameter(self, parameters):
+        for parameter in parameters:
+            if parameter.name == 'checkpoint':
+                path = checkpoint_path(parameter.value)
+                try:
+                    Predictor.from_checkpoint(str(path))
+                except CheckpointError as exc:
+                    return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    def _parameters_set(self, parameters):
+        for parameter in parameters:
+            self.params[parameter.name] = parameter.value
+            if parameter.name == 'checkpoint':
+                self._load(parameter.value)
+        self.report_error.period_s = self.params['error_log_period_s']
+        self.gate.arrival_tolerance_m = self.params['arrival_tolerance']
+        self._publish_status()
+
+    # --- batched requests from the planner ------------------------------------------------------------
+
+    def _on_request(self, msg):
+        self.counts['requests'] += 1
+        request_id = prediction_msgs.request_id_of(msg)
+        try:
+            request = prediction_msgs.decode_request(msg)
+            if self.model_error:
+                raise ValueError(self.model_error)
+            if len(request.targets) > self.params['max_batch']:
+                raise ValueError(f'{len(request.targets)} candidates exceed max_batch {self.params["max_batch"]}')
+            self.last_request_scale = request.scale
+            start = time.perf_counter()
+            predictions = self._predictor(request.scale).predict(request.opening, request.body,
+                                                                  request.grippers, request.targets)
+            self.last.update(predict_ms=(time.perf_counter() - start) * 1e3, batch=len(request.targets))
+            if not np.isfinite(predictions).all():
+                raise ValueError('the model predicted NaN/inf for this state')
+            reply = prediction_msgs.encode_reply(request.request_id, predictions)
+        except Exception as exc:  # a bad request (or a model failure) gets an error reply, never a crash
+            self.counts['failed'] += 1
+            self.report_error(f'request:{type(exc).__name__}', f'prediction request {request_id} failed: {exc}')
+            if request_id is None:
+                return  # nothing to match a reply to
+            reply = prediction_msgs.encode_error_reply(request_id, exc)
+        self.reply_pub.publish(reply)
+
+    # --- monitoring the executed action ------------------------------------------------------------
+
+    def _on_ee_poses(self, msg):
+        try:
+            self.grippers = pose_array_positions(msg)
+        except ValueError as exc:
+            self.report_error('ee_poses', f'/ee_poses rejected: {exc}')
+
+    def _on_body(self, msg):
+        try:
+            self.body = pointcloud2_to_xyz(msg, skip_nans=True)
+        except ValueError as exc:
+            self.report_error('body', f'body cloud rejected: {exc}')
+
+    def _on_opening(self, msg):
+        try:
+            opening = pointcloud2_to_xyz(msg)
+        except ValueError as exc:
+            self.report_error('opening', f'opening cloud rejected: {exc}')
+            return
+        if opening.size == 0 or not np.isfinite(opening).all():
+            self.report_error('opening', 'opening cloud is empty or holds NaN/inf')
+            return
+        self.opening, self.opening_stamp_s = opening, time_msg_to_ns(msg.header.stamp) * 1e-9
+        now_s = self._now_s()
+        if self.pending_prediction is not None and self.gate.ready(self.grippers, self.opening_stamp_s, now_s):
+            predicted = self.pending_prediction
+            self.pending_prediction = None
+            self.gate.clear()
+            if predicted.shape == opening.shape:
+                error = float(np.linalg.norm(predicted - opening, axis=1).mean())
+                self.last['prediction_error_m'] = error
+                self.error_pub.publish(Float32(data=error))
+                self._publish_status()
+
+    def _on_target(self, msg):
+        try:
+            targets = pose_array_positions(msg)
+        except ValueError as exc:
+            self.report_error('target', f'/bimanual_target not monitored: {exc}')
+            return
+        if self.model_error or self.opening is None or self.body is None or self.grippers is None:
+            return  # nothing to predict from yet
+        try:
+            scale = self._monitor_scale()
+            predicted = self._predictor(scale).predict(self.opening, self.body, self.grippers, targets[None])[0]
+        except Exception as exc:
+            self.report_error('executed', f'prediction of the executed action failed: {exc}')
+            return
+        self.pending_prediction = predicted
+        self.gate.commanded(targets, self._now_s())
+        self.executed_pub.publish(xyz_to_pointcloud2(predicted.astype(np.float32), msg.header.frame_id or 'base',
+                                                     msg.header.stamp))
+
+    def _monitor_scale(self):
+        """The scale of the planner's requests; with an in-process planner (no requests) the observed
+        opening's mean radius, which is the scale by definition up to the cloth's deformation."""
+        if self.last_request_scale is not None:
+            return self.last_request_scale
+        return float(np.linalg.norm(self.opening - self.opening.mean(axis=0), axis=1).mean())
+
+    # --- status ---------------------------------------------------------------------------------------
+
+    def _now_s(self):
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _publish_status(self):
+        model = next(iter(self._predictors.values())).model_name if self._predictors else None
+        status = dict(self.counts, checkpoint=str(self._payload_path), model=model,
+                      loaded=self.model_error is None, error=self.model_error,
+                      **{f'last_{k}': v for k, v in self.last.items()})
+        self.status_pub.publish(String(data=json.dumps(status)))
+
+
+def main(args=None):
+    rclpy.init(args=with_default_params(args, NODE_NAME))
+    try:
+        node = DynamicsNode()
+    except ParameterError as exc:
+        print(f'{NODE_NAME}: {exc}', file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,228 @@
+"""perception_node: RGB-D camera topics -> the garment opening and the body as point clouds (paper Sec. VII-B).
+
+Subscribes (sensor-data QoS unless said):
+  /camera/color/image_raw                 sensor_msgs/Image rgb8 (bgr8 accepted)
+  /camera/aligned_depth_to_color/image_raw sensor_msgs/Image 16UC1 mm or 32FC1 m (REP 118), aligned to colour
+  /camera/color/camera_info               sensor_msgs/CameraInfo
+  /camera/pose                            geometry_msgs/PoseStamped base_T_camera (latched), for output_frame=base
+Publishes:
+  /perception/body_points     sensor_msgs/PointCloud2, latched (transient local): the body, captured once from
+                              the first good frame (again after /perception/capture_body)
+  /perception/opening_points  sensor_msgs/PointCloud2 (sensor-data QoS): N_o ordered opening points every
+                              frame, stamped with the frame's stamp (the latency chain starts there)
+  /perception/processing_ms   std_msgs/Float32: time spent on the frame
+  /perception/status          std_msgs/String JSON {frames, published, errors, last_error, source, timings_ms}
+Services: /perception/capture_body (std_srvs/Trigger): re-capture the body and restart the opening ordering.
+
+Bad input (wrong encodings, sizes, a missing CameraInfo or camera pose, an opening that cannot be found)
+publishes nothing for that frame and logs one clear error per kind per ``error_log_period_s``.
+"""
+import json
+import sys
+import time
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import PoseStamped
+from rclpy.node import Node
+from sensor_msgs.msg import CameraInfo, Image, PointCloud2
+from std_msgs.msg import Float32, String
+from std_srvs.srv import Trigger
+
+from garment_insertion_ros.nodes.watchdog import RateLimitedLogger
+from garment_insertion_ros.perception.config import PerceptionConfig
+from garment_insertion_ros.perception.errors import OpeningNotFound, PerceptionError
+from garment_insertion_ros.perception.geometry import Intrinsics, transform_points
+from garment_insertion_ros.perception.pipeline import PerceptionPipeline
+from garment_insertion_ros.ros.camera_info import camera_info_to_intrinsics
+from garment_insertion_ros.ros.header import time_msg_to_ns
+from garment_insertion_ros.ros.image import depth_to_metres, image_to_numpy
+from garment_insertion_ros.ros.params import ParamSpec, ParameterError, declare_parameters, with_default_params
+from garment_insertion_ros.ros.pointcloud import xyz_to_pointcloud2
+from garment_insertion_ros.ros.qos import latched_qos, sensor_data_qos
+from garment_insertion_ros.sim.geometry import quat_to_matrix
+
+NODE_NAME = 'perception_node'
+PARAMETERS = (
+    ParamSpec('output_frame', 'base', 'frame of the published clouds: base (through /camera/pose) or camera '
+              "(the image's frame_id)", choices=('base', 'camera')),
+    ParamSpec('base_frame', 'base', 'frame_id written on clouds published in the base frame'),
+    ParamSpec('perception_config', '', 'path of the perception algorithm YAML; empty = shipped '
+              'config/perception.yaml'),
+    ParamSpec('sync_tolerance_s', 0.02, 'colour and depth images whose stamps differ by at most this are '
+              'one frame', min=0.0, max=1.0),
+    ParamSpec('error_log_period_s', 2.0, 'the same kind of error is logged at most once per this period',
+              min=0.1, max=600.0),
+)
+
+
+def pose_to_matrix(pose):
+    """4x4 transform of a geometry_msgs/Pose; ValueError for NaN/inf or a zero quaternion."""
+    q = np.array([pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w])
+    t = np.array([pose.position.x, pose.position.y, pose.position.z])
+    norm = np.linalg.norm(q)
+    if not (np.isfinite(q).all() and np.isfinite(t).all()) or norm < 1e-9:
+        raise ValueError(f'pose must be finite with a non-zero quaternion, got position {t.tolist()} '
+                         f'orientation {q.tolist()}')
+    matrix = np.eye(4)
+    matrix[:3, :3] = quat_to_matrix(q / norm)
+    matrix[:3, 3] = t
+    return matrix
+
+
+def colour_to_rgb(msg):
+    """uint8 (H, W, 3) RGB from an rgb8 or bgr8 Image; ValueError naming the encoding otherwise."""
+    if msg.encoding not in ('rgb8', 'bgr8'):
+        raise ValueError(f"colour image encoding '{msg.encoding}' is not supported, expected rgb8 or bgr8")
+    pixels = image_to_numpy(msg)
+    return np.ascontiguousarray(pixels[..., ::-1] if msg.encoding == 'bgr8' else pixels)
+
+
+class PerceptionNode(Node):
+    def __init__(self):
+        super().__init__(NODE_NAME)
+        self.params = declare_parameters(self, PARAMETERS)
+        self.add_post_set_parameters_callback(self._parameters_set)
+        config_path = self.params['perception_config'] or None
+        self.pipeline = PerceptionPipeline(PerceptionConfig.from_yaml(config_path))
+        self.report_error = RateLimitedLogger(self.get_logger().error, self.params['error_log_period_s'])
+        self.intrinsics = None
+        self.base_T_camera = None
+        self.body_published = False
+        self._colour = self._depth = None
+        self.counts = {'frames': 0, 'published': 0, 'errors': 0}
+        self.last_error = None
+
+        sensor = sensor_data_qos(depth=1)  # only the newest frame matters; older ones would add latency
+        self.create_subscription(Image, '/camera/color/image_raw', self._on_colour, sensor)
+        self.create_subscription(Image, '/camera/aligned_depth_to_color/image_raw', self._on_depth, sensor)
+        self.create_subscription(CameraInfo, '/camera/color/camera_info', self._on_camera_info, sensor_data_qos())
+        self.create_subscription(PoseStamped, '/camera/pose', self._on_camera_pose, latched_qos())
+        self.body_pub = self.create_publisher(PointCloud2, '/perception/body_points', latched_qos())
+        self.opening_pub = self.create_publisher(PointCloud2, '/perception/opening_points', sensor_data_qos())
+        self.time_pub = self.create_publisher(Float32, '/perception/processing_ms', 10)
+        self.status_pub = self.create_publisher(String, '/perception/status', 10)
+        self.create_service(Trigger, '/perception/capture_body', self._on_capture_body)
+
+    # --- inputs ---------------------------------------------------------------------------------
+
+    def _parameters_set(self, parameters):
+        for parameter in parameters:
+            self.params[parameter.name] = parameter.value
+        self.report_error.period_s = self.params['error_log_period_s']
+
+    def _on_camera_info(self, msg):
+        try:
+            self.intrinsics = Intrinsics.from_any(camera_info_to_intrinsics(msg))
+        except (ValueError, PerceptionError) as exc:
+            self.intrinsics = None
+            self._error('camera_info', f'CameraInfo rejected: {exc}')
+
+    def _on_camera_pose(self, msg):
+        try:
+            self.base_T_camera = pose_to_matrix(msg.pose)
+        except ValueError as exc:
+            self._error('camera_pose', f'/camera/pose rejected: {exc}')
+
+    def _on_colour(self, msg):
+        self._colour = msg
+        self._process_if_paired()
+
+    def _on_depth(self, msg):
+        self._depth = msg
+        self._process_if_paired()
+
+    def _on_capture_body(self, request, response):
+        self.pipeline.body = None
+        self.pipeline.reset()
+        self.body_published = False
+        response.success, response.message = True, 'body is captured again from the next good frame'
+        return response
+
+    # --- one frame ----------------------------------------------------------------------------------
+
+    def _process_if_paired(self):
+        if self._colour is None or self._depth is None:
+            return
+        gap_s = abs(time_msg_to_ns(self._colour.header.stamp) - time_msg_to_ns(self._depth.header.stamp)) * 1e-9
+        if gap_s > self.params['sync_tolerance_s']:
+            return  # wait for the partner of the newer image; the older one is replaced when it arrives
+        colour, depth = self._colour, self._depth
+        self._colour = self._depth = None
+        self.counts['frames'] += 1
+        start = time.perf_counter()
+        try:
+            timings, source = self._process(colour, depth)
+        except OpeningNotFound as exc:
+            self._error(f'opening:{exc.reason}', f'opening not found: {exc}')
+        except (ValueError, PerceptionError) as exc:
+            self._error(type(exc).__name__ + str(exc)[:40], f'frame rejected: {exc}')
+        except Exception as exc:  # a bug must not take the camera pipeline down; it is still reported
+            self._error('unexpected' + type(exc).__name__, f'unexpected {type(exc).__name__} on a frame: {exc}')
+        else:
+            self.counts['published'] += 1
+            self._publish_status(timings, source)
+        finally:
+            self.time_pub.publish(Float32(data=float((time.perf_counter() - start) * 1e3)))
+
+    def _process(self, colour_msg, depth_msg):
+        if self.intrinsics is None:
+            raise ValueError('no valid CameraInfo on /camera/color/camera_info received yet')
+        base_T_camera = None
+        if self.params['output_frame'] == 'base':
+            if self.base_T_camera is None:
+                raise ValueError('output_frame is base but no /camera/pose received yet')
+            base_T_camera = self.base_T_camera
+        rgb = colour_to_rgb(colour_msg)
+        depth = depth_to_metres(depth_msg)
+        if self.pipeline.body is None:
+            self.pipeline.capture_body(rgb, depth, self.intrinsics)
+        result = self.pipeline.process(rgb, depth, self.intrinsics)
+        frame_id = self.params['base_frame'] if base_T_camera is not None else colour_msg.header.frame_id
+        stamp = colour_msg.header.stamp
+        if not self.body_published:
+            self.body_pub.publish(xyz_to_pointcloud2(self._in_output_frame(result.body, base_T_camera),
+                                                     frame_id, stamp))
+            self.body_published = True
+        self.opening_pub.publish(xyz_to_pointcloud2(self._in_output_frame(result.opening, base_T_camera),
+                                                    frame_id, stamp))
+        return result.timings_ms, result.source
+
+    @staticmethod
+    def _in_output_frame(points, base_T_camera):
+        points = np.asarray(points, dtype=np.float64)
+        return (points if base_T_camera is None else transform_points(points, base_T_camera)).astype(np.float32)
+
+    # --- reporting ----------------------------------------------------------------------------------
+
+    def _error(self, key, message):
+        self.counts['errors'] += 1
+        self.last_error = message
+        self.report_error(key, message)
+        self._publish_status(None, None)
+
+    def _publish_status(self, timings, source):
+        status = dict(self.counts, last_error=self.last_error, source=source,
+                      timings_ms={k: round(v, 2) for k, v in (timings or {}).items()})
+        self.status_pub.publish(String(data=json.dumps(status)))
+
+
+def main(args=None):
+    rclpy.init(args=with_default_params(args, NODE_NAME))
+    try:
+        node = PerceptionNode()
+    except ParameterError as exc:
+        print(f'{NODE_NAME}: {exc}', file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    sys.exit(main())
