@@ -80,3 +80,38 @@ def run_fake_episode(controller, body, task, success_rule, offset=(0.8, 0.3), se
         if success_rule.assess(obs.opening).success:
             return True, step + 1
     return False, task.step_budget
+
+
+class FakeStep:
+    def __init__(self, blowup=False):
+        self.blowup, self.sim_steps = blowup, 1
+
+
+class FakeRingEnv:
+    """InsertionEnv stand-in over the fake world: seeded start offset above a cylinder."""
+
+    def __init__(self, body=None, blowup_after=None):
+        self.body = cylinder_cloud(radius=0.5) if body is None else body
+        self.blowup_after = blowup_after
+        self.grippers = None
+        self.moves = 0
+
+    def reset(self, seed):
+        rng = np.random.default_rng(seed)
+        offset = rng.uniform(-0.8, 0.8, 2)
+        self.grippers = start_observation(self.body, offset).grippers
+        self.moves = 0
+
+    def opening_points(self):
+        return ring_through(self.grippers[None])[0]
+
+    def body_points(self):
+        return self.body
+
+    def gripper_positions(self):
+        return self.grippers.copy()
+
+    def move_grippers(self, targets):
+        self.grippers = np.asarray(targets, dtype=np.float64).copy()
+        self.moves += 1
+        return FakeStep(blowup=self.blowup_after is not None and self.moves >= self.blowup_after)

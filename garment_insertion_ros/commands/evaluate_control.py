@@ -1,0 +1,52 @@
+"""``garment-insertion evaluate-control``: closed-loop trials of the controllers on scene files (Table I
+and Fig. 6 of the paper, in simulation)."""
+import os
+import shlex
+import sys
+
+HELP = 'closed-loop insertion trials of mpc / mpc_centroid / visual_feedback on scenes; table + figures'
+DESCRIPTION = ('Run seeded closed-loop trials (same varied start per trial for every controller) in parallel '
+               'processes and write a Markdown table, JSON rows and one trajectory figure per scenario.')
+
+
+def add_arguments(parser):
+    parser.add_argument('--scenarios', default='all',
+                        help='"all" (every config/scenes/*.yaml) or a comma list of scene names')
+    parser.add_argument('--scene', default=None, metavar='FILE', help='evaluate this scene YAML instead')
+    parser.add_argument('--controllers', default='mpc,mpc_centroid,visual_feedback')
+    parser.add_argument('--trials', type=int, default=10, help='trials per scenario and controller')
+    parser.add_argument('--seed', type=int, default=0, help='base seed of the trial starts')
+    parser.add_argument('--workers', type=int, default=max(1, (os.cpu_count() or 1)),
+                        help='parallel worker processes (1 runs in this process)')
+    parser.add_argument('--checkpoint', default=None,
+                        help='ARGCN checkpoint (default: the shipped one); "zero" = zero-displacement ablation')
+    parser.add_argument('--config', default=None, help='control config YAML (default: config/control.yaml)')
+    parser.add_argument('--out', default='results/control', help='output folder (table, trials, figures)')
+    parser.add_argument('--json', default=None, metavar='PATH', help='summary rows JSON (default: OUT/results.json)')
+
+
+def run(args):
+    from garment_insertion_ros.control.config import load_control_config
+    from garment_insertion_ros.control.evaluate import evaluate, resolve_scenarios
+    from garment_insertion_ros.control.interface import CONTROLLER_NAMES
+
+    controllers = [c.strip() for c in args.controllers.split(',') if c.strip()]
+    unknown = [c for c in controllers if c not in CONTROLLER_NAMES]
+    if unknown:
+        print(f'unknown controller(s) {unknown}; choose from {", ".join(CONTROLLER_NAMES)}', file=sys.stderr)
+        return 2
+    if args.trials < 1:
+        print('--trials must be >= 1', file=sys.stderr)
+        return 2
+    scenarios = resolve_scenarios(args.scenarios, args.scene)
+    config = load_control_config(args.config)
+    command = 'garment-insertion ' + ' '.join(shlex.quote(a) for a in sys.argv[1:])
+    print(f'{len(scenarios)} scenario(s) x {len(controllers)} controller(s) x {args.trials} trials, '
+          f'{args.workers} worker(s)', file=sys.stderr)
+    _, summary, wall_s = evaluate(scenarios, controllers, args.trials, args.seed, args.checkpoint, config,
+                                  args.workers, args.out, args.json, command)
+    for row in summary:
+        print(f'{row["scenario"]:>20} {row["controller"]:>16}: {row["successes"]}/{row["trials"]}  '
+              f'failures {row["failures"]}')
+    print(f'wall time {wall_s:.0f} s; wrote {args.out}/results.md')
+    return 0

@@ -1,0 +1,88 @@
+"""One closed-loop insertion trial: controller -> command guard -> simulator, until success or failure.
+
+Success and failure reasons follow control/success.py. A hold (no target) consumes one decision of the
+step budget; ``max_consecutive_holds`` holds in a row end the trial (the controller is stuck).
+"""
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from garment_insertion_ros.control.context import safety_limits
+from garment_insertion_ros.control.guard import CommandGuard
+from garment_insertion_ros.control.interface import Observation
+from garment_insertion_ros.control.success import SuccessRule
+
+
+@dataclass
+class EpisodeResult:
+    success: bool
+    failure: str = ''            # one of success.FAILURE_REASONS when not successful
+    steps: int = 0               # decisions taken (holds included)
+    moves: int = 0               # commands executed
+    holds: int = 0
+    decision_ms: list = field(default_factory=list)
+    coverage: float = 0.0        # final coverage of the target-level cross-section
+    depth_quantile: float = 0.0  # final depth quantile of the opening
+    detail: str = ''             # guard reasons, hold reason, ...
+    openings: list = field(default_factory=list)   # (N_o, 3) per step, when recorded
+    grippers: list = field(default_factory=list)   # (2, 3) per step, when recorded
+
+
+def _observe(env):
+    return Observation(env.opening_points(), env.body_points(), env.gripper_positions())
+
+
+def run_episode(env, controller, task, config, seed, record=False):
+    """Reset env and controller with ``seed`` and run one trial within task.step_budget decisions."""
+    env.reset(seed)
+    controller.reset(seed)
+    obs = _observe(env)
+    rule = SuccessRule(task, obs.body, config['success'])
+    guard = CommandGuard(safety_limits(config['guard'], task.scale, obs.body))
+    max_holds = int(config['evaluation']['max_consecutive_holds'])
+    result = EpisodeResult(success=False)
+    consecutive_holds = 0
+
+    def remember(observation):
+        if record:
+            result.openings.append(observation.opening.copy())
+            result.grippers.append(observation.grippers.copy())
+
+    def finish(failure, detail=''):
+        assessment = rule.assess(obs.opening) if np.all(np.isfinite(obs.opening)) else None
+        if assessment is not None:
+            result.coverage, result.depth_quantile = assessment.coverage, assessment.depth_quantile
+        if failure is None:
+            failure = rule.failure_reason(assessment) if assessment is not None else 'blowup'
+        result.failure, result.detail = failure, detail
+        return result
+
+    remember(obs)
+    for _ in range(task.step_budget):
+        result.steps += 1
+        start = time.perf_counter()
+        decision = controller.act(obs)
+        result.decision_ms.append((time.perf_counter() - start) * 1e3)
+        if decision.targets is None:
+            result.holds += 1
+            consecutive_holds += 1
+            if consecutive_holds >= max_holds:
+                return finish(None, f'held {consecutive_holds} times: {decision.info.get("reason", "")}')
+            continue
+        consecutive_holds = 0
+        targets, verdict = guard.gate(obs.grippers, decision.targets, obs.body)
+        if targets is None:
+            return finish('unsafe', '; '.join(verdict.reasons))
+        step = env.move_grippers(targets)
+        result.moves += 1
+        obs = _observe(env)
+        remember(obs)
+        if getattr(step, 'blowup', False) or not np.all(np.isfinite(obs.opening)):
+            return finish('blowup', 'simulator blow-up')
+        assessment = rule.assess(obs.opening)
+        if assessment.success:
+            result.success = True
+            result.coverage, result.depth_quantile = assessment.coverage, assessment.depth_quantile
+            return result
+    return finish(None, 'step budget used up')

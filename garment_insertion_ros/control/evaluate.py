@@ -1,0 +1,232 @@
+"""Closed-loop evaluation (Table I and Fig. 6 of the paper, in simulation).
+
+Every (scenario, controller, trial) is one episode; trial i of a scenario is reset with the same seed for
+every controller, so all controllers start from the same varied initial gripper pose. Episodes run in
+worker processes (spawned, one torch thread each); each worker keeps one simulator per scene and one
+predictor per checkpoint.
+"""
+import glob
+import json
+import multiprocessing
+import os
+import sys
+import time
+import zlib
+from collections import Counter
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+
+import numpy as np
+
+from garment_insertion_ros.control.config import load_control_config
+from garment_insertion_ros.control.interface import Task, make_controller
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    scenario: str        # label in the tables
+    scene: str           # scene name or YAML path for load_scene
+    controller: str
+    trial: int
+    seed: int
+    checkpoint: object   # path, None (shipped) or 'zero'
+    config: dict
+    record: bool
+
+
+def trial_seed(base_seed, scenario, trial):
+    """Same for every controller: depends on the base seed, the scenario and the trial index only."""
+    entropy = [int(base_seed), zlib.crc32(scenario.encode()), int(trial)]
+    return int(np.random.SeedSequence(entropy).generate_state(1)[0])
+
+
+def scene_directory():
+    here = os.path.dirname(os.path.abspath(__file__))
+    return os.path.normpath(os.path.join(here, '..', '..', 'config', 'scenes'))
+
+
+def resolve_scenarios(scenarios, scene_file=None):
+    """[(label, scene name or path)] for ``all`` (every config/scenes/*.yaml), a comma list, or --scene."""
+    if scene_file:
+        return [(os.path.splitext(os.path.basename(scene_file))[0], scene_file)]
+    if scenarios in (None, '', 'all'):
+        names = sorted(os.path.splitext(os.path.basename(p))[0]
+                       for p in glob.glob(os.path.join(scene_directory(), '*.yaml')))
+        if not names:
+            raise FileNotFoundError(f'no scene files in {scene_directory()}')
+        return [(name, name) for name in names]
+    return [(name.strip(), name.strip()) for name in scenarios.split(',') if name.strip()]
+
+
+def task_from_scene(scene, label):
+    """Task of a Scene (normalised units: the simulator's clouds have scale 1)."""
+    task = scene.task
+    return Task(axis_origin=task.axis_origin, axis_direction=task.axis_direction,
+                target_depth=task.target_depth, name=label, scale=1.0, step_budget=int(task.step_budget))
+
+
+# ---------------------------------------------------------------- worker side
+_WORKER = {'envs': {}, 'predictors': {}}
+
+
+def _init_worker():
+    import torch
+    torch.set_num_threads(1)
+
+
+def _env_for(scene_ref):
+    if scene_ref not in _WORKER['envs']:
+        from garment_insertion_ros.sim.env import InsertionEnv
+        from garment_insertion_ros.sim.scene import load_scene
+        scene = load_scene(scene_ref)
+        _WORKER['envs'][scene_ref] = (scene, InsertionEnv(scene))
+    return _WORKER['envs'][scene_ref]
+
+
+def _predictor_for(checkpoint):
+    key = str(checkpoint)
+    if key not in _WORKER['predictors']:
+        from garment_insertion_ros.control.predictors import load_predictor
+        _WORKER['predictors'][key] = load_predictor(checkpoint)
+    return _WORKER['predictors'][key]
+
+
+def run_trial(spec):
+    """One episode -> a JSON-able result row (plus the trajectory when recorded)."""
+    from garment_insertion_ros.control.episode import run_episode
+    scene, env = _env_for(spec.scene)
+    task = task_from_scene(scene, spec.scenario)
+    predictor = _predictor_for(spec.checkpoint) if spec.controller.startswith('mpc') else None
+    controller = make_controller(spec.controller, task, spec.config, predictor)
+    started = time.perf_counter()
+    result = run_episode(env, controller, task, spec.config, spec.seed, record=spec.record)
+    row = {'scenario': spec.scenario, 'controller': spec.controller, 'trial': spec.trial, 'seed': spec.seed,
+           'success': result.success, 'failure': result.failure, 'steps': result.steps, 'moves': result.moves,
+           'holds': result.holds, 'coverage': result.coverage, 'depth_quantile': result.depth_quantile,
+           'median_decision_ms': float(np.median(result.decision_ms)) if result.decision_ms else 0.0,
+           'decision_ms': [float(v) for v in result.decision_ms], 'detail': result.detail,
+           'wall_s': time.perf_counter() - started}
+    if spec.record:
+        row['trajectory'] = {'openings': np.asarray(result.openings), 'grippers': np.asarray(result.grippers),
+                             'body': env.body_points(), 'axis_direction': task.axis_direction}
+    return row
+
+
+# ---------------------------------------------------------------- driver side
+def build_specs(scenarios, controllers, trials, seed, checkpoint, config, record_trials=1):
+    return [TrialSpec(label, scene_ref, controller, trial, trial_seed(seed, label, trial), checkpoint, config,
+                      record=trial < record_trials)
+            for label, scene_ref in scenarios for controller in controllers for trial in range(trials)]
+
+
+def _progress(done, total, started, row, stream):
+    elapsed = time.time() - started
+    eta = elapsed / done * (total - done) if done else 0.0
+    width = 24
+    bar = '#' * int(width * done / total) + '.' * (width - int(width * done / total))
+    outcome = f'success in {row["steps"]} steps' if row['success'] else f'{row["failure"]} after {row["steps"]} steps'
+    print(f'[{bar}] {done}/{total} {elapsed:6.0f}s eta {eta:5.0f}s | {row["scenario"]} {row["controller"]} '
+          f'trial {row["trial"]}: {outcome}', file=stream, flush=True)
+
+
+def run_trials(specs, workers=1, stream=sys.stderr):
+    """Run all trials (in parallel when workers > 1); rows in spec order."""
+    rows, started = [None] * len(specs), time.time()
+    if workers <= 1:
+        _init_worker()
+        for index, spec in enumerate(specs):
+            rows[index] = run_trial(spec)
+            _progress(index + 1, len(specs), started, rows[index], stream)
+        return rows
+    context = multiprocessing.get_context('spawn')
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_init_worker) as pool:
+        futures = {pool.submit(run_trial, spec): index for index, spec in enumerate(specs)}
+        for done, future in enumerate(as_completed(futures), start=1):
+            rows[futures[future]] = future.result()
+            _progress(done, len(specs), started, rows[futures[future]], stream)
+    return rows
+
+
+def summarise(rows):
+    """One row per (scenario, controller): trials, successes, steps, time per decision, failure reasons."""
+    groups = {}
+    for row in rows:
+        groups.setdefault((row['scenario'], row['controller']), []).append(row)
+    table = []
+    for (scenario, controller), group in groups.items():
+        decisions = np.concatenate([r['decision_ms'] for r in group if r['decision_ms']] or [np.zeros(0)])
+        wins = [r for r in group if r['success']]
+        table.append({
+            'scenario': scenario, 'controller': controller, 'trials': len(group), 'successes': len(wins),
+            'mean_steps_success': float(np.mean([r['steps'] for r in wins])) if wins else None,
+            'mean_steps': float(np.mean([r['steps'] for r in group])),
+            'median_decision_ms': float(np.median(decisions)) if len(decisions) else None,
+            'p95_decision_ms': float(np.percentile(decisions, 95)) if len(decisions) else None,
+            'failures': dict(Counter(r['failure'] for r in group if not r['success'])),
+        })
+    return table
+
+
+def markdown_table(summary, controllers, command=None, wall_s=None, model=None):
+    scenarios = list(dict.fromkeys(row['scenario'] for row in summary))
+    cell = {(r['scenario'], r['controller']): r for r in summary}
+    lines = ['# Closed-loop insertion results (simulation)', '']
+    if command:
+        lines += [f'Command: `{command}`', '']
+    if model:
+        lines += [f'Dynamics model: {model}', '']
+    if wall_s is not None:
+        lines += [f'Wall time of the whole table: {wall_s:.0f} s', '']
+    lines += ['## Successes / trials', '', '| controller | ' + ' | '.join(scenarios) + ' | total |',
+              '|---|' + '---|' * (len(scenarios) + 1)]
+    for controller in controllers:
+        parts = [cell.get((s, controller)) for s in scenarios]
+        wins = sum(p['successes'] for p in parts if p)
+        trials = sum(p['trials'] for p in parts if p)
+        lines.append(f'| {controller} | ' + ' | '.join(f'{p["successes"]}/{p["trials"]}' if p else '-' for p in parts)
+                     + f' | {wins}/{trials} |')
+    lines += ['', '## Details', '',
+              '| scenario | controller | successes | mean steps (successes) | mean steps (all) | '
+              'decision ms (median / p95) | failure reasons |', '|---|---|---|---|---|---|---|']
+    fmt = lambda v, spec='.1f': '-' if v is None else format(v, spec)  # noqa: E731
+    for r in summary:
+        failures = ', '.join(f'{k} {v}' for k, v in sorted(r['failures'].items())) or '-'
+        lines.append(f'| {r["scenario"]} | {r["controller"]} | {r["successes"]}/{r["trials"]} | '
+                     f'{fmt(r["mean_steps_success"])} | {fmt(r["mean_steps"])} | '
+                     f'{fmt(r["median_decision_ms"])} / {fmt(r["p95_decision_ms"])} | {failures} |')
+    return '\n'.join(lines) + '\n'
+
+
+def write_outputs(rows, summary, controllers, out_dir, json_path=None, command=None, wall_s=None, model=None):
+    """results.md, results.json (summary rows), trials.json (every trial) and one figure per scenario."""
+    from garment_insertion_ros.control.figures import trajectory_figure
+    os.makedirs(out_dir, exist_ok=True)
+    with open(os.path.join(out_dir, 'results.md'), 'w') as f:
+        f.write(markdown_table(summary, controllers, command, wall_s, model))
+    with open(json_path or os.path.join(out_dir, 'results.json'), 'w') as f:
+        json.dump(summary, f, indent=2)
+    with open(os.path.join(out_dir, 'trials.json'), 'w') as f:
+        json.dump([{k: v for k, v in r.items() if k != 'trajectory'} for r in rows], f, indent=1)
+    figures = []
+    for scenario in dict.fromkeys(r['scenario'] for r in rows):
+        recorded = [r for r in rows if r['scenario'] == scenario and 'trajectory' in r and r['trial'] == 0]
+        if recorded:
+            path = os.path.join(out_dir, f'{scenario}_trajectories.png')
+            trajectory_figure(recorded, scenario, path)
+            figures.append(path)
+    return figures
+
+
+def evaluate(scenarios, controllers, trials, seed, checkpoint=None, config=None, workers=1, out_dir=None,
+             json_path=None, command=None, stream=sys.stderr):
+    config = config or load_control_config()
+    specs = build_specs(scenarios, controllers, trials, seed, checkpoint, config)
+    started = time.time()
+    rows = run_trials(specs, workers, stream)
+    wall_s = time.time() - started
+    summary = summarise(rows)
+    if out_dir:
+        model = 'zero-displacement ablation' if checkpoint == 'zero' else (checkpoint or 'shipped checkpoint')
+        write_outputs(rows, summary, controllers, out_dir, json_path, command, wall_s, model)
+    return rows, summary, wall_s
+

@@ -1,0 +1,99 @@
+"""The closed-loop episode runner, the success rule, the summary table and the Fig. 6 figure, on the
+analytic fake world (no simulator needed)."""
+import numpy as np
+import pytest
+
+from control_fixtures import FakeRingEnv, RingPredictor, cylinder_cloud, head_task, ring
+from garment_insertion_ros.control.config import load_control_config
+from garment_insertion_ros.control.episode import run_episode
+from garment_insertion_ros.control.evaluate import markdown_table, summarise, trial_seed
+from garment_insertion_ros.control.interface import Decision, make_controller
+from garment_insertion_ros.control.success import SuccessRule
+
+BODY = cylinder_cloud(radius=0.5)
+
+
+@pytest.fixture(scope='module')
+def config():
+    return load_control_config(overrides={'mpc': {'n_candidates': 96}})
+
+
+def test_success_rule_on_hand_made_openings(config):
+    task = head_task(target_depth=1.5)
+    rule = SuccessRule(task, BODY, config['success'])
+    assert rule.assess(ring([0, 0, -1.5])).success                       # around, at the target
+    above = rule.assess(ring([0, 0, 0.3]))
+    assert above.coverage == 1.0 and not above.depth_reached and not above.success
+    beside = rule.assess(ring([2.5, 0, -1.5]))
+    assert beside.coverage == 0.0 and not beside.success and rule.failure_reason(beside) == 'step_budget'
+    snagged = rule.assess(ring([0.9, 0, -0.3], radius=0.5))             # resting against the side
+    assert snagged.touching and rule.failure_reason(snagged) == 'caught_on_body'
+
+
+def test_mpc_episode_succeeds_and_records(config):
+    task = head_task()
+    controller = make_controller('mpc', task, config, RingPredictor())
+    result = run_episode(FakeRingEnv(), controller, task, config, seed=3, record=True)
+    assert result.success and result.failure == ''
+    assert len(result.openings) == result.moves + 1 and len(result.decision_ms) == result.steps
+
+
+def test_blowup_ends_the_episode(config):
+    task = head_task()
+    controller = make_controller('mpc', task, config, RingPredictor())
+    result = run_episode(FakeRingEnv(blowup_after=2), controller, task, config, seed=3)
+    assert not result.success and result.failure == 'blowup' and result.moves == 2
+
+
+def test_unsafe_target_is_not_executed(config):
+    task = head_task()
+
+    class Reckless:
+        def reset(self, seed=None):
+            pass
+
+        def act(self, obs):
+            return Decision(obs.grippers + [[0, 0, -1.0], [0, 0, -1.0]])    # a 1.0 jump > delta_max
+
+    env = FakeRingEnv()
+    result = run_episode(env, Reckless(), task, config, seed=0)
+    assert result.failure == 'unsafe' and env.moves == 0 and 'delta_max' in result.detail
+
+
+def test_holding_controller_stops_after_max_holds(config):
+    task = head_task()
+
+    class Holder:
+        def reset(self, seed=None):
+            pass
+
+        def act(self, obs):
+            return Decision(None, {'reason': 'testing'})
+
+    result = run_episode(FakeRingEnv(), Holder(), task, config, seed=0)
+    assert result.steps == config['evaluation']['max_consecutive_holds'] and 'testing' in result.detail
+    assert result.failure in ('step_budget', 'caught_on_body')
+
+
+def test_same_start_for_every_controller_and_summary(config, tmp_path):
+    assert trial_seed(0, 'scarf_head', 3) == trial_seed(0, 'scarf_head', 3) != trial_seed(0, 'scarf_head', 4)
+    task = head_task()
+    rows = []
+    for name in ('mpc', 'visual_feedback'):
+        for trial in range(2):
+            env = FakeRingEnv()
+            controller = make_controller(name, task, config, RingPredictor())
+            result = run_episode(env, controller, task, config, seed=trial_seed(0, 'fake', trial), record=True)
+            rows.append({'scenario': 'fake', 'controller': name, 'trial': trial, 'success': result.success,
+                         'failure': result.failure, 'steps': result.steps, 'decision_ms': result.decision_ms,
+                         'trajectory': {'openings': np.asarray(result.openings),
+                                        'grippers': np.asarray(result.grippers), 'body': BODY,
+                                        'axis_direction': task.axis_direction}})
+    summary = summarise(rows)
+    assert [(r['controller'], r['trials']) for r in summary] == [('mpc', 2), ('visual_feedback', 2)]
+    assert summary[0]['successes'] == sum(r['success'] for r in rows[:2])
+    table = markdown_table(summary, ['mpc', 'visual_feedback'], command='garment-insertion evaluate-control')
+    assert '| mpc | ' in table and 'failure reasons' in table
+    from garment_insertion_ros.control.figures import trajectory_figure
+    path = trajectory_figure([r for r in rows if r['trial'] == 0], 'fake', str(tmp_path / 'fig.png'))
+    assert (tmp_path / 'fig.png').stat().st_size > 10_000
