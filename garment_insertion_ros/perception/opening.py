@@ -84,11 +84,18 @@ def contour_depths(depth, depth_mask, pixels, half_window):
     if half_window <= 0:
         return z
     window = (np.arange(len(z))[:, None] + np.arange(-half_window, half_window + 1)) % len(z)
-    samples = z[window]
-    result = np.full(len(z), np.nan)
-    has_any = np.isfinite(samples).any(axis=1)
-    result[has_any] = np.nanmedian(samples[has_any], axis=1)
-    return result
+    return _row_nanmedian(z[window])
+
+
+def _row_nanmedian(samples):
+    """Median of the finite values of each row, NaN for rows without any (np.nanmedian is 10x slower
+    on many short rows)."""
+    ordered = np.sort(samples, axis=1)          # NaNs sort last
+    valid = np.isfinite(samples).sum(axis=1)
+    rows = np.arange(len(samples))
+    low = ordered[rows, np.maximum(valid - 1, 0) // 2]
+    high = ordered[rows, valid // 2 - (valid == 0)]
+    return np.where(valid > 0, (low + high) / 2, np.nan)
 
 
 def contour_points(depth, depth_mask, pixels, intrinsics, depth_window_px):
