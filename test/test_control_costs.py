@@ -134,6 +134,7 @@ def test_matches_matplotlib_on_star_shaped_polygons(seed, n_vertices):
     theta = np.sort(rng.uniform(0, 2 * np.pi, n_vertices))
     radius = rng.uniform(0.2, 1.0, n_vertices)
     polygon = np.stack([radius * np.cos(theta), radius * np.sin(theta)], -1)
-    points = rng.uniform(-1, 1, (200, 2))
-    expected = Path(polygon).contains_points(points)
-    assert inside(polygon, points) == expected.tolist()
+    scattered = rng.uniform(-1, 1, (200, 2))                        # full path
+    lattice = np.stack(np.meshgrid(np.linspace(-1, 1, 15), np.linspace(-1, 1, 15)), -1).reshape(-1, 2) + 0.007
+    for points in (scattered, lattice):                                # lattice path
+        assert inside(polygon, points) == Path(polygon).contains_points(points).tolist()

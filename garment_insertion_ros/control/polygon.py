@@ -6,14 +6,18 @@ vertex or an edge met twice: coincident edges traversed in opposite directions c
 self-overlapping ones (a cloth loop folded over itself still encloses what is under both layers, which
 an even-odd rule would call outside). Points exactly on an edge may fall either way.
 
-Two code paths with identical results: when the query points lie on few distinct rows (the body's
-cross-section samples lie on a grid) the edge/row intersections are computed once per row, which leaves
-one comparison per (polygon, point, edge); otherwise a chunked full broadcast is used.
+Two code paths with identical results:
+- lattice path, when the points take few distinct y (rows) and x (columns) values, as the body's
+  cross-section samples do: each edge's crossing of each row is binned to the first column right of it,
+  and a suffix sum over the columns gives the winding number of every lattice cell at once. Work is
+  O(B * rows * edges + B * rows * columns), independent of the number of points;
+- full path otherwise: a chunked broadcast over (polygon, point, edge).
 """
 import numpy as np
 
-# Above this many distinct y values the per-row path stops paying off.
-_MAX_ROWS_FOR_ROW_PATH = 96
+# The lattice path is used while rows * columns stays below this multiple of the point count (+ slack).
+_LATTICE_CELLS_PER_POINT = 8
+_LATTICE_SLACK = 4096
 # Elements per temporary array of the full-broadcast path (bounds memory to tens of MB).
 _CHUNK_ELEMENTS = 2_000_000
 
@@ -24,16 +28,40 @@ def _edges(polygons):
     return start[..., 0], start[..., 1], end[..., 0], end[..., 1]
 
 
-def _winding_on_row(x0, y0, x1, y1, row_y, row_x):
-    """Winding numbers (B, M_row) of points (row_x, row_y) for edges given as (B, E) arrays."""
-    upward = (y0 <= row_y) & (y1 > row_y)
-    downward = (y1 <= row_y) & (y0 > row_y)
-    sign = upward.astype(np.int16) - downward.astype(np.int16)            # (B, E)
-    dy = np.where(sign != 0, y1 - y0, 1.0)
-    x_cross = x0 + (row_y - y0) * (x1 - x0) / dy                        # (B, E)
-    x_cross = np.where(sign != 0, x_cross, -np.inf)                       # never right of a point
-    right_of_point = row_x[None, :, None] < x_cross[:, None, :]          # (B, M_row, E)
-    return np.einsum('bme,be->bm', right_of_point.astype(np.int16), sign, dtype=np.int32)
+def _winding_on_lattice(x0, y0, x1, y1, rows, row_of_point, columns, column_of_point):
+    n_polygons, n_rows, n_columns = x0.shape[0], len(rows), len(columns)
+    # Per edge once: its y span (half-open [low, high), so a vertex on a row counts once), direction, slope.
+    low, high = np.minimum(y0, y1), np.maximum(y0, y1)
+    sign = np.where(y1 > y0, 1.0, -1.0)
+    slope = (x1 - x0) / np.where(y1 != y0, y1 - y0, 1.0)
+    row_y = rows[None, :, None]
+    polygon, row, edge = np.nonzero((low[:, None, :] <= row_y) & (high[:, None, :] > row_y))   # (B, R, E)
+    x_cross = x0[polygon, edge] + (rows[row] - y0[polygon, edge]) * slope[polygon, edge]
+    # A crossing counts for the points strictly left of it: columns [0, first_right).
+    first_right = np.searchsorted(columns, x_cross, side='left')
+    histogram = np.bincount((polygon * n_rows + row) * (n_columns + 1) + first_right,
+                            weights=sign[polygon, edge], minlength=n_polygons * n_rows * (n_columns + 1))
+    histogram = histogram.reshape(n_polygons, n_rows, n_columns + 1)
+    # winding at column c = sum of the crossings binned at c + 1 or later
+    suffix = np.cumsum(histogram[..., :0:-1], axis=-1)[..., ::-1]
+    winding = suffix.reshape(n_polygons, n_rows * n_columns)
+    return np.rint(winding[:, row_of_point * n_columns + column_of_point]).astype(np.int32)
+
+
+def _winding_full(x0, y0, x1, y1, points):
+    n_polygons, n_edges = x0.shape
+    result = np.zeros((n_polygons, len(points)), dtype=np.int32)
+    chunk = max(1, _CHUNK_ELEMENTS // (n_polygons * n_edges))
+    a_x, a_y, b_x, b_y = (c[:, None, :] for c in (x0, y0, x1, y1))
+    for begin in range(0, len(points), chunk):
+        px = points[begin:begin + chunk, 0][None, :, None]
+        py = points[begin:begin + chunk, 1][None, :, None]
+        # isLeft > 0: point left of the directed edge.
+        is_left = (b_x - a_x) * (py - a_y) - (px - a_x) * (b_y - a_y)
+        up = (a_y <= py) & (b_y > py) & (is_left > 0)
+        down = (b_y <= py) & (a_y > py) & (is_left < 0)
+        result[:, begin:begin + chunk] = up.sum(-1, dtype=np.int32) - down.sum(-1, dtype=np.int32)
+    return result
 
 
 def winding_numbers(polygons, points):
@@ -48,29 +76,15 @@ def winding_numbers(polygons, points):
         raise ValueError(f'polygons must be (B, N, 2), got {polygons.shape}')
     if points.ndim != 2 or points.shape[-1] != 2:
         raise ValueError(f'points must be (M, 2), got {points.shape}')
-    n_polygons, n_points = polygons.shape[0], points.shape[0]
-    result = np.zeros((n_polygons, n_points), dtype=np.int32)
-    if n_polygons == 0 or n_points == 0 or polygons.shape[1] < 3:
-        return result
+    if polygons.shape[0] == 0 or len(points) == 0 or polygons.shape[1] < 3:
+        return np.zeros((polygons.shape[0], len(points)), dtype=np.int32)
     x0, y0, x1, y1 = _edges(polygons)
     rows, row_of_point = np.unique(points[:, 1], return_inverse=True)
-    if len(rows) <= _MAX_ROWS_FOR_ROW_PATH:
-        for row_index, row_y in enumerate(rows):
-            members = np.flatnonzero(row_of_point == row_index)
-            result[:, members] = _winding_on_row(x0, y0, x1, y1, row_y, points[members, 0])
-        return result
-    n_edges = polygons.shape[1]
-    chunk = max(1, _CHUNK_ELEMENTS // (n_polygons * n_edges))
-    for begin in range(0, n_points, chunk):
-        px = points[begin:begin + chunk, 0][None, :, None]
-        py = points[begin:begin + chunk, 1][None, :, None]
-        a_x, a_y, b_x, b_y = (c[:, None, :] for c in (x0, y0, x1, y1))
-        # isLeft > 0: point left of the directed edge.
-        is_left = (b_x - a_x) * (py - a_y) - (px - a_x) * (b_y - a_y)
-        up = (a_y <= py) & (b_y > py) & (is_left > 0)
-        down = (b_y <= py) & (a_y > py) & (is_left < 0)
-        result[:, begin:begin + chunk] = up.sum(-1, dtype=np.int32) - down.sum(-1, dtype=np.int32)
-    return result
+    columns, column_of_point = np.unique(points[:, 0], return_inverse=True)
+    if len(rows) * len(columns) <= _LATTICE_CELLS_PER_POINT * len(points) + _LATTICE_SLACK:
+        return _winding_on_lattice(x0, y0, x1, y1, rows, row_of_point.reshape(-1), columns,
+                                   column_of_point.reshape(-1))
+    return _winding_full(x0, y0, x1, y1, points)
 
 
 def points_in_polygons(polygons, points):
