@@ -16,23 +16,25 @@ CURRENT = np.array([[-1.0, 0.0, 0.5], [1.0, 0.0, 0.5]])
 
 
 def reference_violations(limits, current, target, body):
-    """Loop-based restatement of the rules; the path is checked on 200 points along it."""
+    """Plain restatement of the rules: per gripper, with the path checked on 200 points along it."""
     found = set()
     if not (np.all(np.isfinite(target)) and np.all(np.isfinite(current))):
         return {'finite'}
+
+    def nearest(point):
+        return np.sqrt(((body - point) ** 2).sum(-1)).min()
+
     for g in range(2):
         if np.any(target[g] < limits.workspace_min) or np.any(target[g] > limits.workspace_max):
             found.add('workspace')
         if np.linalg.norm(target[g] - current[g]) > limits.delta_max:
             found.add('step')
-        now = min(np.linalg.norm(p - current[g]) for p in body)
-        if min(np.linalg.norm(p - target[g]) for p in body) < limits.clearance:
+        if nearest(target[g]) < limits.clearance:
             found.add('clearance')
-        for t in np.linspace(0, 1, 200):
-            point = current[g] + t * (target[g] - current[g])
-            if min(np.linalg.norm(p - point) for p in body) < min(limits.clearance, now) - 1e-9:
-                found.add('clearance')
-                break
+        allowed = min(limits.clearance, nearest(current[g])) - 1e-9
+        path = current[g] + np.linspace(0, 1, 200)[:, None] * (target[g] - current[g])
+        if np.sqrt(((path[:, None] - body[None]) ** 2).sum(-1)).min() < allowed:
+            found.add('clearance')
     spread = np.linalg.norm(target[0] - target[1])
     if not limits.gripper_distance_min <= spread <= limits.gripper_distance_max:
         found.add('gripper_distance')
