@@ -1,7 +1,7 @@
 """Vectorised Moving Least Squares smoothing (Open3D has none).
 
 For every point, the neighbours within ``radius`` (Open3D's hybrid KD-tree search, at most
-``max_neighbors`` nearest) define a local frame by PCA of their (unweighted) covariance, as PCL's
+``max_neighbors`` nearest; with a cap above the densest neighbourhood this is PCL's radius search) define a local frame by PCA of their (unweighted) covariance, as PCL's
 ``MovingLeastSquares`` does. Then:
 
 * ``manifold='surface'`` (PCL's behaviour): the point is projected onto the local plane; with
@@ -27,8 +27,9 @@ def radius_neighbors(points, radius, max_neighbors):
     tensor = o3d.core.Tensor(np.ascontiguousarray(points, dtype=np.float64))
     search = o3d.core.nns.NearestNeighborSearch(tensor)
     search.hybrid_index(radius)
-    indices, _, _ = search.hybrid_search(tensor, radius, max_neighbors)
-    indices = indices.numpy().astype(np.int64)
+    indices, _, counts = search.hybrid_search(tensor, radius, max_neighbors)
+    # Neighbours come nearest first, -1 padded; drop the columns no point needs.
+    indices = indices.numpy()[:, :max(1, int(counts.numpy().max()))].astype(np.int64)
     return np.where(indices >= 0, indices, 0), indices >= 0
 
 
