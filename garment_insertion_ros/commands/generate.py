@@ -116,13 +116,11 @@ def _generate(args, config):
         progress.finish()
         return 0
     if args.workers <= 1:
-        import queue as queue_module
-        events = queue_module.SimpleQueue()
-        _init_worker(config.to_dict(), args.objects, args.seed, events)
+        class Direct:   # same interface as the worker queue, but updates the bar at once
+            put = staticmethod(lambda event: progress.update(*event))
+        _init_worker(config.to_dict(), args.objects, args.seed, Direct)
         for job in todo:
             _make_shard(job)
-            while not events.empty():
-                progress.update(*events.get())
     else:
         import multiprocessing as mp
         context = mp.get_context('spawn')   # fresh interpreters: no PyBullet state shared by fork

@@ -13,7 +13,8 @@ from garment_insertion_ros.sim import geometry, meshio
 from garment_insertion_ros.sim.primitives import Primitive, contains, local_mesh
 
 # Integer codes stored in the shards (names go to the shard metadata).
-BODY_KINDS = ('cylinder', 'sphere', 'box', 'diagonal_boxes', 't_shape', 'head', 'hand', 'mesh')
+# Append only: codes already written to shards must keep their meaning.
+BODY_KINDS = ('cylinder', 'sphere', 'box', 'diagonal_boxes', 't_shape', 'head', 'hand', 'mesh', 'compound')
 TRAIN_KINDS = ('cylinder', 'sphere', 'box')
 UNSEEN_KINDS = ('diagonal_boxes', 't_shape')
 

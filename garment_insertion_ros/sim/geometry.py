@@ -58,3 +58,32 @@ def transform_points(points, position, quaternion):
 
 def inverse_transform_points(points, position, quaternion):
     return (np.asarray(points) - np.asarray(position)) @ quat_to_matrix(quaternion)
+
+
+def matrix_to_quat(m):
+    """Rotation matrix (3, 3) -> quaternion (x, y, z, w)."""
+    m = np.asarray(m, float)
+    trace = np.trace(m)
+    if trace > 0:
+        s = 2.0 * np.sqrt(trace + 1.0)
+        q = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s]
+    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
+        s = 2.0 * np.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
+        q = [0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s, (m[2, 1] - m[1, 2]) / s]
+    elif m[1, 1] > m[2, 2]:
+        s = 2.0 * np.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
+        q = [(m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s, (m[0, 2] - m[2, 0]) / s]
+    else:
+        s = 2.0 * np.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
+        q = [(m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s, (m[1, 0] - m[0, 1]) / s]
+    q = np.asarray(q)
+    return q / np.linalg.norm(q)
+
+
+def frame_quat(x_axis, z_axis):
+    """Quaternion of the frame whose z axis is ``z_axis`` and whose x axis is ``x_axis`` made orthogonal."""
+    z = np.asarray(z_axis, float) / np.linalg.norm(z_axis)
+    x = np.asarray(x_axis, float) - np.dot(x_axis, z) * z
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    return matrix_to_quat(np.column_stack([x, y, z]))
