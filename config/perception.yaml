@@ -23,6 +23,8 @@ opening:
   ring_fill_ratio: 0.5      # no visible hole: a blob filling less than this of its convex hull is a ring (use all
                             # its pixels, averaged per angular sector); a fuller blob gives its outer contour
   depth_window_px: 2        # each contour pixel: median depth of +-2 pixels along the contour
+  occlusion_margin_m: 0.01  # drop contour pixels next to something nearer than the garment by this much
+  occlusion_window_px: 2    # (an occluder's outline, not the garment's edge); 0 disables
   voxel_size_m: 0.003
   outlier_neighbors: 8
   outlier_std_ratio: 2.0

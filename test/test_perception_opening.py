@@ -122,3 +122,20 @@ def test_unordered_cloud_is_ordered_and_resampled_evenly():
     ordered = ordered_opening(cloud, 32)
     gaps = np.linalg.norm(np.roll(ordered, -1, axis=0) - ordered, axis=1)
     assert np.allclose(gaps, 2 * np.pi * 0.15 / 32, rtol=0.02)
+
+
+def test_an_occluder_in_front_of_the_inner_edge_is_not_taken_for_the_opening():
+    ring = FlatRing(centre=(0.0, 0.0, 0.6), outer=(0.19, 0.19), inner=(0.15, 0.15))
+    in_front = Sphere((0.095, 0.0, 0.45), 0.03)     # covers part of the ring's inner edge in the image
+    frame = render([ring, in_front], 640, 480, depth_noise_std=0.0005)
+    truth = ring.curve(4000)
+
+    def errors(margin):
+        cfg = config(contour='inner', occlusion_margin_m=margin)
+        result = PerceptionPipeline(cfg).process(frame.rgb, frame.depth, frame.intrinsics)
+        assert result.source == 'inner'
+        return distance_to_curve(result.opening, truth)
+
+    checked, unchecked = errors(0.01), errors(0.0)
+    assert checked.max() < 0.007 and checked.mean() < 0.0015
+    assert unchecked.max() > 2 * checked.max()     # the sphere's outline would bend the opening inwards

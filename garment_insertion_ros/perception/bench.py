@@ -7,6 +7,7 @@ band 0.03 m) 0.55 m below the camera, tilted and shifted frame to frame, a head 
 grippers on it, 1 mm depth noise and 1 % dropped depth pixels. ``--scene NAME`` adds rows measured on the
 simulator's own camera (``InsertionEnv.render()``) when the sim provides it.
 """
+from dataclasses import replace
 import time
 
 import numpy as np
@@ -102,7 +103,8 @@ def mls_clouds(config):
     mask = garment_mask(frame.rgb, frame.depth, garment_cfg.colour, garment_cfg.depth_range_m, garment_cfg.closing_px)
     topology = contour_search_mask(mask, colour_mask(frame.rgb, garment_cfg.occluders), garment_cfg.topology_closing_px)
     hole = find_opening_contours(topology, config.opening).hole
-    contour = contour_points(frame.depth, mask, hole, frame.intrinsics, 0)   # raw: no along-contour median
+    raw = replace(config.opening, depth_window_px=0)   # raw depths: no along-contour median
+    contour = contour_points(frame.depth, mask, hole, frame.intrinsics, raw)
     far_rim = band.curve(4000, offset=band.height / 2)
     return [
         ('noisy_plane', plane, lambda p: np.abs(p[:, 2] - 0.5)),

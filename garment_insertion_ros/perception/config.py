@@ -54,6 +54,8 @@ class OpeningConfig:
     min_hole_area_px: float = 12.0
     ring_fill_ratio: float = 0.5          # no hole and a blob thinner than this: a ring, use all its pixels
     depth_window_px: int = 2              # median depth over +-w contour pixels along the contour
+    occlusion_margin_m: float = 0.01       # contour pixel next to something this much nearer: dropped
+    occlusion_window_px: int = 2          # (0 disables the check)
     voxel_size_m: float = 0.003
     outlier_neighbors: int = 8
     outlier_std_ratio: float = 2.0

@@ -21,8 +21,9 @@ Contours are searched in a "topology" mask: the garment plus the grippers touchi
 wider kernel so that a part of the band seen edge-on (thinner than a pixel) does not break the ring.
 Depth is read from garment pixels only: each contour pixel takes the median depth of the garment pixels
 next to it along the contour (robust to a dropped or flying depth pixel at the cloth's edge); contour
-pixels without any (on a gripper, in a bridged gap) are dropped and the resampling interpolates across
-them. The points are back-projected, voxel-downsampled, cleaned by
+pixels without any (on a gripper, in a bridged gap) are dropped, and so are pixels where something
+nearer than the garment lies just across the edge (an occluder's outline, e.g. the body in front of the
+band); the resampling interpolates across such gaps. The points are back-projected, voxel-downsampled, cleaned by
 Open3D's statistical outlier removal and smoothed by MLS (see ``mls.py``).
 """
 from dataclasses import dataclass
@@ -98,10 +99,29 @@ def _row_nanmedian(samples):
     return np.where(valid > 0, (low + high) / 2, np.nan)
 
 
-def contour_points(depth, depth_mask, pixels, intrinsics, depth_window_px):
-    """Back-project contour pixels with their depth; pixels without depth are dropped."""
-    z = contour_depths(depth, depth_mask, pixels, depth_window_px)
+def occluded_edge(depth, depth_mask, pixels, z, half_window, margin):
+    """True for contour pixels beside a non-garment pixel nearer to the camera than the garment by more
+    than ``margin``: there the mask's edge is the outline of something in front (the body, an arm), not
+    the garment's own edge."""
+    height, width = depth.shape
+    offsets = np.arange(-half_window, half_window + 1)
+    du, dv = np.meshgrid(offsets, offsets)
+    u = np.clip(pixels[:, 0:1] + du.ravel(), 0, width - 1)
+    v = np.clip(pixels[:, 1:2] + dv.ravel(), 0, height - 1)
+    around = depth[v, u].astype(np.float64)
+    foreign = ~depth_mask[v, u] & valid_depth_mask(around)
+    nearest_foreign = np.where(foreign, around, np.inf).min(axis=1)
+    return nearest_foreign < z - margin
+
+
+def contour_points(depth, depth_mask, pixels, intrinsics, config):
+    """Back-project contour pixels with their depth; pixels without depth or on an occluded edge are
+    dropped (the ordered resampling interpolates across the gaps)."""
+    z = contour_depths(depth, depth_mask, pixels, config.depth_window_px)
     keep = np.isfinite(z)
+    if config.occlusion_margin_m > 0:
+        keep[keep] = ~occluded_edge(depth, depth_mask, pixels[keep], z[keep], config.occlusion_window_px,
+                                    config.occlusion_margin_m)
     return back_project(pixels[keep, 0], pixels[keep, 1], z[keep], intrinsics)
 
 
@@ -123,7 +143,7 @@ def _require_points(points, config, what):
 
 def contour_cloud(depth, depth_mask, pixels, intrinsics, config):
     """Contour pixels -> filtered, MLS-smoothed (M,3) cloud, unordered."""
-    points = contour_points(depth, depth_mask, pixels, intrinsics, config.depth_window_px)
+    points = contour_points(depth, depth_mask, pixels, intrinsics, config)
     if len(points) >= config.min_points:
         points = filter_cloud(points, config)
     _require_points(points, config, 'opening contour')
