@@ -3,7 +3,8 @@
 Both tool points move along straight lines in Cartesian space, together (one atomic bimanual command,
 so the garment held between the grippers is never stretched by one arm arriving first). The lines are
 cut into waypoints about ``cartesian_step_m`` (and 0.1 rad of tool rotation) apart; each waypoint is solved by IK seeded from the
-previous one and checked by FK. The command is refused as a whole, and the robot does not move, when any
+previous one and checked by FK. The joints are timed within ``speed_scale`` x their velocity limits and
+the tool points within ``max_tool_speed_mps`` (the paper's quasi-static low speeds). The command is refused as a whole, and the robot does not move, when any
 waypoint is unreachable or the IK would jump more than ``max_joint_step_rad`` between neighbouring
 waypoints (a singularity or a change of arm configuration: that would swing the arm through space).
 """
@@ -53,12 +54,13 @@ def slerp(q_from, q_to, fraction):
 
 class BimanualMotionPlanner:
     def __init__(self, kinematics, cartesian_step_m=0.01, max_joint_step_rad=0.35, speed_scale=0.3,
-                 max_travel_m=0.5):
+                 max_travel_m=0.5, max_tool_speed_mps=0.1):
         self.kinematics = kinematics
         self.cartesian_step_m = float(cartesian_step_m)
         self.max_joint_step_rad = float(max_joint_step_rad)
         self.speed_scale = float(speed_scale)
         self.max_travel_m = float(max_travel_m)
+        self.max_tool_speed_mps = float(max_tool_speed_mps)
 
     def plan(self, current_joints, targets):
         """``targets``: {'left': ToolTarget, 'right': ToolTarget}. Returns a MotionPlan."""
@@ -102,6 +104,9 @@ class BimanualMotionPlanner:
                                   ik_seconds=time.perf_counter() - started, waypoint_count=count)
             waypoints.append(joints)
             seed = joints
-        trajectory = JointTrajectory(waypoints, self.kinematics.limits.velocity, self.speed_scale)
+        # Quasi-static dressing: the tool points, not only the joints, are speed-limited.
+        segment_length = max(travel.values()) / count
+        trajectory = JointTrajectory(waypoints, self.kinematics.limits.velocity, self.speed_scale,
+                                     min_segment_durations=np.full(count, segment_length / self.max_tool_speed_mps))
         return MotionPlan(True, trajectory=trajectory, ik_seconds=time.perf_counter() - started,
                           waypoint_count=count, details={'travel_m': travel})

@@ -12,7 +12,8 @@ import numpy as np
 class JointTrajectory:
     """Piecewise-linear joint motion starting at time 0; holds the last waypoint after ``duration``."""
 
-    def __init__(self, waypoints, velocity_limits, speed_scale=1.0):
+    def __init__(self, waypoints, velocity_limits, speed_scale=1.0, min_segment_durations=None):
+        """``min_segment_durations`` (K,) lets a caller slow segments further, e.g. to cap tool speed."""
         waypoints = np.atleast_2d(np.asarray(waypoints, float))
         velocity_limits = np.asarray(velocity_limits, float)
         if waypoints.shape[1] != velocity_limits.shape[0]:
@@ -25,6 +26,8 @@ class JointTrajectory:
         self.max_velocity = velocity_limits * speed_scale
         steps = np.abs(np.diff(waypoints, axis=0))
         segment_durations = np.max(steps / self.max_velocity, axis=1) if len(steps) else np.zeros(0)
+        if min_segment_durations is not None:
+            segment_durations = np.maximum(segment_durations, np.asarray(min_segment_durations, float))
         self._times = np.concatenate([[0.0], np.cumsum(segment_durations)])
 
     @classmethod

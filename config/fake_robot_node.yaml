@@ -1,0 +1,25 @@
+# fake_robot_node (garment_insertion_ros/nodes/fake_robot_node.py): the simulated Baxter-like robot,
+# RGB-D camera and cloth scene. Lengths in metres, base frame (REP 103). Every parameter is documented
+# (with its allowed range) in the node's ParamSpecs and in the README.
+fake_robot_node:
+  ros__parameters:
+    scene: scarf_head              # config/scenes/<name>.yaml, or a scene YAML path
+    seed: 0                        # initial state rebuilt by /sim/reset
+    scene_origin_in_base: []       # [] = default placement: dressing motion centred 0.65 m in front of the base
+    base_frame: base
+    camera_frame: camera_color_optical_frame
+    start_running: true
+    control_rate_hz: 50.0          # arm control period 20 ms; /joint_states and /ee_poses at this rate
+    camera_rate_hz: 10.0           # RGB-D + ground-truth clouds
+    status_rate_hz: 2.0
+    depth_encoding: 16UC1          # 16UC1 (mm) like the RealSense driver, or 32FC1 (m)
+    speed_scale: 0.3               # 30 % of Baxter's joint velocity limits (1.5 rad/s shoulder/elbow, 4 rad/s wrist)
+    max_tool_speed: 0.1            # m/s: quasi-static, about the simulator's own gripper speed at these scales
+    max_travel: 0.5                # m: a target farther from the current tool point is refused
+    cartesian_step: 0.01           # m between IK waypoints along the straight tool paths
+    max_joint_step: 0.35           # rad between neighbouring waypoints, else refused (singularity / flip)
+    ik_position_tolerance: 0.002   # m: FK of the IK solution must land this close, else unreachable
+    ik_orientation_tolerance: 0.05 # rad, only with track_orientation
+    track_orientation: false       # the cloth grippers are points: position-only IK by default
+    settle_chunk_steps: 100        # cloth settling steps per control period after a motion
+    log_period_s: 2.0

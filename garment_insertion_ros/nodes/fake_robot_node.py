@@ -1,0 +1,318 @@
+"""fake_robot_node: a simulated Baxter-like robot, its RGB-D camera and the cloth scene, in place of hardware.
+
+The cloth scene (sim.env.InsertionEnv of the ``scene`` parameter) runs in normalised units; this node
+speaks metres at the scene's real scale in the robot ``base`` frame (REP 103: x forward, y left, z up).
+The arms (data/robot/baxter_like.urdf, 7 DOF each) live in their own kinematic PyBullet client and never
+collide with the garment or the body: after every control period the simulated grippers are moved to the
+arms' tool points. The simulator's origin sits at ``scene_origin_in_base`` in the base frame.
+
+Subscribes (reliable):
+  /bimanual_target          geometry_msgs/PoseArray [left, right] tool poses, frame base: one atomic command
+  /left_arm/target_pose     geometry_msgs/PoseStamped, frame base: moves the left arm only
+  /right_arm/target_pose    geometry_msgs/PoseStamped, frame base: moves the right arm only
+  Orientations are ignored unless ``track_orientation``. A target that is unreachable (IK + FK check),
+  too far, NaN/inf, in another frame or of the wrong length is refused as a whole: the robot keeps its
+  current motion, the reason goes to /robot/command_status and a rate-limited warning.
+Publishes:
+  /joint_states             sensor_msgs/JointState (14 joints, left_s0 .. right_w2) every control period
+  /left_arm/ee_pose, /right_arm/ee_pose  geometry_msgs/PoseStamped tool poses, frame base
+  /ee_poses                 geometry_msgs/PoseArray [left, right], frame base
+  /camera/color/image_raw   sensor_msgs/Image rgb8         (sensor-data QoS, frame camera_color_optical_frame)
+  /camera/aligned_depth_to_color/image_raw  sensor_msgs/Image 16UC1 mm or 32FC1 m (REP 118, ``depth_encoding``)
+  /camera/color/camera_info sensor_msgs/CameraInfo (pinhole, no distortion)
+  /camera/pose              geometry_msgs/PoseStamped base_T_camera_color_optical_frame (latched): there is no
+                            tf2 on PyPI, so this pose stands in for the static transform
+  /sim/opening_points       sensor_msgs/PointCloud2 ground-truth ordered opening (x, y, z float32), frame base,
+                            stamped like the camera frame it goes with
+  /sim/body_points          sensor_msgs/PointCloud2 ground-truth body surface, frame base (latched + periodic)
+  /sim/task_status          std_msgs/String JSON: seed, ready, moving, commands_accepted/refused, sim_steps,
+                            depth_m, depth_quantile_m, target_depth_m, coverage, depth_reached, success,
+                            touching, blowup, sim_steps_per_s, tick_ms_*, real_time_factor, running, error
+  /robot/command_status     std_msgs/String JSON per command: accepted, reason, source, ik_ms, duration_s
+Services (std_srvs):
+  /sim/reset        Trigger: rebuild the scene at parameter ``seed`` (the seeded initial state)
+  /sim/set_running  SetBool: true runs the simulation and the arms, false pauses both (the camera keeps
+                    publishing the paused scene, as a real camera would)
+"""
+import json
+import sys
+import threading
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import Pose, PoseArray, PoseStamped
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+from sensor_msgs.msg import CameraInfo, Image, JointState, PointCloud2
+from std_msgs.msg import String
+from std_srvs.srv import SetBool, Trigger
+
+from garment_insertion_ros.nodes.watchdog import RateLimitedLogger
+from garment_insertion_ros.robot.fake_robot import FakeRobot, FakeRobotConfig, Outcome
+from garment_insertion_ros.robot.frames import matrix_to_quaternion, scene_frame_for
+from garment_insertion_ros.robot.runner import RobotRunner
+from garment_insertion_ros.ros.camera_info import Intrinsics, intrinsics_to_camera_info
+from garment_insertion_ros.ros.header import make_header
+from garment_insertion_ros.ros.image import metres_to_depth_image, numpy_to_image
+from garment_insertion_ros.ros.params import ParamSpec, ParameterError, declare_parameters, with_default_params
+from garment_insertion_ros.ros.pointcloud import xyz_to_pointcloud2
+from garment_insertion_ros.ros.qos import command_qos, latched_qos, sensor_data_qos
+
+NODE_NAME = 'fake_robot_node'
+PARAMETERS = (
+    ParamSpec('scene', 'scarf_head', 'scenario: a name in config/scenes/ (e.g. scarf_head) or a scene YAML path',
+              read_only=True),
+    ParamSpec('seed', 0, 'seed of the initial state that /sim/reset rebuilds', min=0, max=2 ** 31 - 1),
+    ParamSpec('scene_origin_in_base', [], 'position [x, y, z] (m, base frame) of the simulator origin (its axes '
+              'are parallel to the base axes); empty: the default placement in front of the robot '
+              '(robot.frames.default_scene_origin)', list_type='double', read_only=True),
+    ParamSpec('base_frame', 'base', 'frame_id of the robot base (poses, targets, clouds)', read_only=True),
+    ParamSpec('camera_frame', 'camera_color_optical_frame', 'frame_id of the images and CameraInfo',
+              read_only=True),
+    ParamSpec('start_running', True, 'run the simulation from start-up (else wait for /sim/set_running)',
+              read_only=True),
+    ParamSpec('control_rate_hz', 50.0, 'arm control and joint-state rate (robot time per tick = 1/rate)',
+              min=1.0, max=500.0, read_only=True),
+    ParamSpec('camera_rate_hz', 10.0, 'RGB-D frame rate (and ground-truth clouds)', min=0.1, max=60.0,
+              read_only=True),
+    ParamSpec('status_rate_hz', 2.0, '/sim/task_status rate', min=0.1, max=50.0, read_only=True),
+    ParamSpec('depth_encoding', '16UC1', 'aligned depth encoding (REP 118): 16UC1 millimetres or 32FC1 metres',
+              choices=('16UC1', '32FC1'), read_only=True),
+    ParamSpec('speed_scale', 0.3, 'fraction of the joint velocity limits the trajectories may use',
+              min=0.01, max=1.0, read_only=True),
+    ParamSpec('max_tool_speed', 0.1, 'tool point speed limit (m/s): quasi-static dressing', min=0.001, max=1.0,
+              read_only=True),
+    ParamSpec('max_travel', 0.5, 'targets farther than this (m) from the current tool point are refused',
+              min=0.001, max=2.0, read_only=True),
+    ParamSpec('cartesian_step', 0.01, 'spacing (m) of the IK waypoints along the straight tool paths',
+              min=0.001, max=0.1, read_only=True),
+    ParamSpec('max_joint_step', 0.35, 'largest joint change (rad) allowed between neighbouring waypoints',
+              min=0.01, max=3.0, read_only=True),
+    ParamSpec('ik_position_tolerance', 0.002, 'FK check: an IK solution missing the target by more (m) is '
+              'unreachable', min=0.0001, max=0.05, read_only=True),
+    ParamSpec('ik_orientation_tolerance', 0.05, 'FK check for orientations (rad), with track_orientation',
+              min=0.001, max=1.0, read_only=True),
+    ParamSpec('track_orientation', False, 'follow the targets\' orientations too (else position-only IK; '
+              'the cloth grippers are points)', read_only=True),
+    ParamSpec('settle_chunk_steps', 100, 'simulator steps of cloth settling per control period after a '
+              'motion (bounds the work per tick)', min=1, max=5000, read_only=True),
+    ParamSpec('log_period_s', 2.0, 'the same kind of refusal or error is logged at most once per this period',
+              min=0.1, max=600.0),
+)
+
+
+def build_robot(params):
+    """The FakeRobot for the node's parameters (scene loaded, arms ready, not yet reset)."""
+    from garment_insertion_ros.robot.sim_adapter import open_scene
+    env, scene, task_monitor_factory = open_scene(params['scene'])
+    frame = scene_frame_for(scene, params['scene_origin_in_base'])
+    config = FakeRobotConfig(
+        control_period_s=1.0 / params['control_rate_hz'], speed_scale=params['speed_scale'],
+        max_tool_speed_mps=params['max_tool_speed'], cartesian_step_m=params['cartesian_step'],
+        max_joint_step_rad=params['max_joint_step'], max_travel_m=params['max_travel'],
+        ik_position_tolerance_m=params['ik_position_tolerance'],
+        ik_orientation_tolerance_rad=params['ik_orientation_tolerance'],
+        track_orientation=params['track_orientation'], settle_chunk_steps=params['settle_chunk_steps'])
+    return FakeRobot(env, frame, config, task_monitor_factory=task_monitor_factory)
+
+
+def _pose(position, quaternion):
+    pose = Pose()
+    pose.position.x, pose.position.y, pose.position.z = (float(v) for v in position)
+    pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = (float(v) for v in quaternion)
+    return pose
+
+
+def _position_of(pose):
+    return np.array([pose.position.x, pose.position.y, pose.position.z], float)
+
+
+def _orientation_of(pose):
+    return np.array([pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w], float)
+
+
+class FakeRobotNode(Node):
+    def __init__(self, **node_kwargs):
+        super().__init__(NODE_NAME, **node_kwargs)
+        self.params = declare_parameters(self, PARAMETERS)
+        self._base = self.params['base_frame']
+        self._log_lock = threading.Lock()
+        self._warn = RateLimitedLogger(self.get_logger().warning, self.params['log_period_s'])
+        self._error = RateLimitedLogger(self.get_logger().error, self.params['log_period_s'])
+        self._publish_lock = threading.Lock()   # command status is published from two threads
+        self._camera_pose_sent = None
+
+        sensor = sensor_data_qos()
+        self.joint_pub = self.create_publisher(JointState, '/joint_states', 10)
+        self.ee_pubs = [self.create_publisher(PoseStamped, f'/{arm}_arm/ee_pose', 10) for arm in ('left', 'right')]
+        self.ee_array_pub = self.create_publisher(PoseArray, '/ee_poses', 10)
+        self.colour_pub = self.create_publisher(Image, '/camera/color/image_raw', sensor)
+        self.depth_pub = self.create_publisher(Image, '/camera/aligned_depth_to_color/image_raw', sensor)
+        self.info_pub = self.create_publisher(CameraInfo, '/camera/color/camera_info', sensor)
+        self.camera_pose_pub = self.create_publisher(PoseStamped, '/camera/pose', latched_qos())
+        self.opening_pub = self.create_publisher(PointCloud2, '/sim/opening_points', sensor)
+        self.body_pub = self.create_publisher(PointCloud2, '/sim/body_points', latched_qos())
+        self.status_pub = self.create_publisher(String, '/sim/task_status', 10)
+        self.command_status_pub = self.create_publisher(String, '/robot/command_status', 10)
+
+        robot = build_robot(self.params)
+        self.scene_frame = robot.frame
+        self.runner = RobotRunner(robot, listener=self, camera_period_s=1.0 / self.params['camera_rate_hz'],
+                                  status_period_s=1.0 / self.params['status_rate_hz'])
+        outcome = robot.reset(self.params['seed'])  # before the thread starts: no race
+        self._report_reset(outcome)
+        self.runner.set_running(self.params['start_running'])
+
+        group = ReentrantCallbackGroup()  # a reset waits for the simulation thread; targets keep flowing
+        self.create_subscription(PoseArray, '/bimanual_target', self._on_bimanual_target, command_qos(),
+                                 callback_group=group)
+        for index, arm in enumerate(('left', 'right')):
+            self.create_subscription(PoseStamped, f'/{arm}_arm/target_pose',
+                                     lambda msg, index=index: self._on_arm_target(index, msg), command_qos(),
+                                     callback_group=group)
+        self.create_service(Trigger, '/sim/reset', self._on_reset, callback_group=group)
+        self.create_service(SetBool, '/sim/set_running', self._on_set_running, callback_group=group)
+        self.runner.start()
+        self.get_logger().info(f"fake robot ready: scene '{self.params['scene']}' at scale "
+                               f"{self.scene_frame.scale:.3f} m, origin {self.scene_frame.origin_in_base.tolist()} "
+                               f'in {self._base}, seed {self.params["seed"]}')
+
+    # ---- commands in ----------------------------------------------------------------------------------
+    def _check_frame(self, header, what):
+        if header.frame_id != self._base:
+            return f"{what} is in frame '{header.frame_id}', expected '{self._base}' (no tf2: targets must be " \
+                   f'given in the robot base frame)'
+        return None
+
+    def _on_bimanual_target(self, msg):
+        problem = self._check_frame(msg.header, '/bimanual_target')
+        if problem is None and len(msg.poses) != 2:
+            problem = f'/bimanual_target holds {len(msg.poses)} poses, expected 2 [left, right]'
+        if problem is not None:
+            self.on_command(Outcome(False, problem), 'bimanual_target')
+            return
+        positions = [_position_of(pose) for pose in msg.poses]
+        orientations = [_orientation_of(pose) for pose in msg.poses]
+        self.runner.submit_target(positions, orientations, 'bimanual_target')
+
+    def _on_arm_target(self, index, msg):
+        arm = ('left', 'right')[index]
+        problem = self._check_frame(msg.header, f'/{arm}_arm/target_pose')
+        if problem is not None:
+            self.on_command(Outcome(False, problem), f'{arm}_arm/target_pose')
+            return
+        positions, orientations = [None, None], [None, None]
+        positions[index], orientations[index] = _position_of(msg.pose), _orientation_of(msg.pose)
+        self.runner.submit_target(positions, orientations, f'{arm}_arm/target_pose')
+
+    def _on_reset(self, request, response):
+        seed = int(self.get_parameter('seed').value)
+        outcome = self.runner.request_reset(seed)
+        self._report_reset(outcome)
+        self._camera_pose_sent = None
+        response.success = outcome.accepted
+        response.message = f'reset to seed {seed}' if outcome.accepted else outcome.reason
+        return response
+
+    def _on_set_running(self, request, response):
+        self.runner.set_running(request.data)
+        response.success = True
+        response.message = 'running' if request.data else 'paused'
+        return response
+
+    def _report_reset(self, outcome):
+        if outcome.accepted:
+            self.get_logger().info(f'reset: {outcome.details}')
+        else:
+            self.get_logger().error(f'reset failed, the robot refuses every target until a reset succeeds: '
+                                    f'{outcome.reason}')
+
+    # ---- listener of the simulation thread ------------------------------------------------------------
+    def on_state(self, state):
+        stamp = self.get_clock().now().to_msg()
+        joints = JointState(header=make_header('', stamp), name=list(state.joint_names),
+                            position=[float(v) for v in state.joint_positions],
+                            velocity=[float(v) for v in state.joint_velocities])
+        self.joint_pub.publish(joints)
+        poses = [_pose(position, quaternion) for position, quaternion in state.tool_poses]
+        for publisher, pose in zip(self.ee_pubs, poses):
+            publisher.publish(PoseStamped(header=make_header(self._base, stamp), pose=pose))
+        self.ee_array_pub.publish(PoseArray(header=make_header(self._base, stamp), poses=poses))
+
+    def on_camera(self, frame, opening_base, body_base):
+        stamp = self.get_clock().now().to_msg()
+        camera = self.params['camera_frame']
+        intrinsics = Intrinsics.from_object(frame.intrinsics)
+        self.colour_pub.publish(numpy_to_image(np.ascontiguousarray(frame.rgb, dtype=np.uint8), 'rgb8', camera, stamp))
+        self.depth_pub.publish(metres_to_depth_image(frame.depth, self.params['depth_encoding'], camera, stamp))
+        self.info_pub.publish(intrinsics_to_camera_info(intrinsics, camera, stamp))
+        self._publish_camera_pose(frame, stamp)
+        self.opening_pub.publish(xyz_to_pointcloud2(np.asarray(opening_base, np.float32), self._base, stamp))
+        self.body_pub.publish(xyz_to_pointcloud2(np.asarray(body_base, np.float32), self._base, stamp))
+
+    def _publish_camera_pose(self, frame, stamp):
+        base_T_camera = self.scene_frame.transform_to_base(frame.world_T_camera, translation_in_metres=True)
+        key = np.round(base_T_camera, 9).tobytes()
+        if key == self._camera_pose_sent:
+            return
+        pose = _pose(base_T_camera[:3, 3], matrix_to_quaternion(base_T_camera[:3, :3]))
+        self.camera_pose_pub.publish(PoseStamped(header=make_header(self._base, stamp), pose=pose))
+        self._camera_pose_sent = key
+
+    def on_status(self, status):
+        self.status_pub.publish(String(data=json.dumps(status, default=_json_default)))
+
+    def on_command(self, outcome, source):
+        report = {'accepted': outcome.accepted, 'reason': outcome.reason, 'source': source}
+        if 'ik_seconds' in outcome.details:
+            report['ik_ms'] = round(outcome.details['ik_seconds'] * 1000, 2)
+        if 'duration_s' in outcome.details:
+            report['duration_s'] = round(outcome.details['duration_s'], 3)
+        with self._publish_lock:
+            self.command_status_pub.publish(String(data=json.dumps(report)))
+        if not outcome.accepted:
+            with self._log_lock:
+                self._warn(f'refused:{source}:{outcome.reason.split(":")[0]}', f'target refused ({source}): {outcome.reason}')
+
+    def on_error(self, text):
+        with self._log_lock:
+            self._error(text.split('\n')[0], text)
+
+    def destroy_node(self):
+        self.runner.stop()
+        self.runner.robot.close()
+        super().destroy_node()
+
+
+def _json_default(value):
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    return str(value)
+
+
+def main(args=None):
+    rclpy.init(args=with_default_params(args, NODE_NAME))
+    try:
+        node = FakeRobotNode()
+    except (ParameterError, FileNotFoundError, ValueError) as exc:
+        print(f'{NODE_NAME}: {exc}', file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    executor = MultiThreadedExecutor(num_threads=2)
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,236 @@
+"""The fake robot's core (no ROS): Baxter-like arms whose tool points drag the cloth simulator's grippers.
+
+Two worlds, kept apart on purpose: the cloth scene (sim.env.InsertionEnv, normalised units) and the arms
+(robot.kinematics, their own PyBullet DIRECT client, metres in the base frame). The arms never collide with
+the garment or the body; after every control period the simulator's grippers are moved to the arms' tool
+points (mapped into the simulator by a SceneFrame). The left arm drives the simulated gripper that starts
+on the robot's left (+y).
+
+Time: ``tick()`` advances the robot by one control period along its trajectory and moves the cloth grippers
+along; when a motion ends, the cloth is settled in bounded chunks over the following ticks, so no call
+does unbounded work. Targets are planned at once (``command``): accepted ones replace the current motion,
+refused ones leave the robot where it is and say why.
+"""
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from garment_insertion_ros.robot.kinematics import BimanualKinematics
+from garment_insertion_ros.robot.sim_adapter import ClothDriver
+from garment_insertion_ros.robot.motion import BimanualMotionPlanner, ToolTarget
+from garment_insertion_ros.robot.trajectory import JointTrajectory
+from garment_insertion_ros.robot.urdf_builder import ARMS
+
+
+@dataclass
+class FakeRobotConfig:
+    control_period_s: float = 0.02
+    speed_scale: float = 0.3             # fraction of the joint velocity limits
+    max_tool_speed_mps: float = 0.1
+    cartesian_step_m: float = 0.01
+    max_joint_step_rad: float = 0.35
+    max_travel_m: float = 0.5
+    ik_position_tolerance_m: float = 0.002
+    ik_orientation_tolerance_rad: float = 0.05
+    track_orientation: bool = False      # False: the targets' orientations are ignored (position-only IK)
+    settle_chunk_steps: int = 100        # cloth settling work per tick once a motion has ended
+
+
+@dataclass
+class Outcome:
+    accepted: bool
+    reason: str = ''
+    details: dict = field(default_factory=dict)
+
+
+@dataclass
+class TickReport:
+    moving: bool
+    sim_steps: int = 0
+    blowup: bool = False
+    seconds: float = 0.0
+
+
+class FakeRobot:
+    def __init__(self, env, scene_frame, config=None, kinematics=None, task_monitor_factory=None, cloth=None):
+        self.env = env
+        self.cloth = cloth or ClothDriver(env)
+        self.frame = scene_frame
+        self.config = config or FakeRobotConfig()
+        self.kinematics = kinematics or BimanualKinematics(
+            position_tolerance_m=self.config.ik_position_tolerance_m,
+            orientation_tolerance_rad=self.config.ik_orientation_tolerance_rad)
+        self.planner = BimanualMotionPlanner(
+            self.kinematics, cartesian_step_m=self.config.cartesian_step_m,
+            max_joint_step_rad=self.config.max_joint_step_rad, speed_scale=self.config.speed_scale,
+            max_travel_m=self.config.max_travel_m, max_tool_speed_mps=self.config.max_tool_speed_mps)
+        self._task_monitor_factory = task_monitor_factory
+        self.task_monitor = None
+        self.ready = False               # False until a reset put the arms on the simulated grippers
+        self.not_ready_reason = 'not reset yet'
+        self.gripper_of_arm = {'left': 0, 'right': 1}
+        self.trajectory = JointTrajectory.hold(self.kinematics.joints, self.kinematics.limits.velocity)
+        self.trajectory_time = 0.0
+        self.robot_time = 0.0
+        self.commands_accepted = 0
+        self.commands_refused = 0
+        self.sim_steps = 0
+        self.blowup = False
+        self.settling = False
+        self.seed = None
+
+    # ---- episode -----------------------------------------------------------------------------------
+    def reset(self, seed):
+        """Rebuild the scene at ``seed`` and put the arms' tool points on the simulated grippers.
+
+        Fails (robot not ready, every command refused) when a start grip is out of the arms' reach:
+        the scene origin parameter must then put the scene in front of the robot.
+        """
+        self.seed = int(seed)
+        self.env.reset(seed=self.seed)
+        self.blowup, self.settling, self.sim_steps = False, False, 0
+        self.commands_accepted = self.commands_refused = 0
+        grippers = self.frame.points_to_base(self.env.gripper_positions())
+        left_index = int(np.argmax(grippers[:, 1]))  # REP 103: +y is the robot's left
+        self.gripper_of_arm = {'left': left_index, 'right': 1 - left_index}
+        joints = self.kinematics.nominal_joints()
+        for arm in ARMS:
+            result = self.kinematics.solve(arm, grippers[self.gripper_of_arm[arm]], seed=self.kinematics.nominal_joints())
+            if not result.reachable:
+                self.ready = False
+                self.not_ready_reason = (f'start grip out of reach, check scene_origin: {result.reason}')
+                self._hold(joints)
+                return Outcome(False, self.not_ready_reason)
+            joints[self.kinematics.arm_slice(arm)] = result.joints
+        self._hold(joints)
+        self.ready = True
+        self.not_ready_reason = ''
+        self.task_monitor = self._task_monitor_factory(self.env) if self._task_monitor_factory else None
+        return Outcome(True, details={'seed': self.seed, 'gripper_of_arm': dict(self.gripper_of_arm)})
+
+    def _hold(self, joints):
+        self.kinematics.set_joints(joints)
+        self.trajectory = JointTrajectory.hold(joints, self.kinematics.limits.velocity)
+        self.trajectory_time = 0.0
+
+    # ---- commands ----------------------------------------------------------------------------------
+    def command(self, positions, orientations=None):
+        """Move the tool points to ``positions`` [left, right] (metres, base frame).
+
+        An entry None keeps that arm's current goal (the end of its current motion): a per-arm command.
+        ``orientations`` [left, right] (x, y, z, w) are used only with ``track_orientation``. Returns an
+        Outcome; a refused command leaves the current motion untouched.
+        """
+        outcome = self._plan(positions, orientations)
+        if outcome.accepted:
+            self.commands_accepted += 1
+        else:
+            self.commands_refused += 1
+        return outcome
+
+    def _complete_with_current_goals(self, positions, orientations):
+        goals = self.kinematics.tool_poses(self.trajectory.final)
+        positions = [goals[i][0] if p is None else p for i, p in enumerate(positions)]
+        if orientations is not None:
+            orientations = [goals[i][1] if q is None else q for i, q in enumerate(orientations)]
+        return positions, orientations
+
+    def _plan(self, positions, orientations):
+        if not self.ready:
+            return Outcome(False, f'robot not ready: {self.not_ready_reason}')
+        if len(positions) != 2 or (orientations is not None and len(orientations) != 2):
+            return Outcome(False, f'expected 2 poses [left, right], got {len(positions)}')
+        positions, orientations = self._complete_with_current_goals(positions, orientations)
+        positions = np.asarray(positions, float)
+        if positions.shape != (2, 3):
+            return Outcome(False, f'expected 2 positions [left, right], got shape {positions.shape}')
+        if not np.all(np.isfinite(positions)):
+            return Outcome(False, 'target position contains NaN or inf')
+        use_orientation = self.config.track_orientation and orientations is not None
+        if use_orientation:
+            orientations = np.asarray(orientations, float)
+            norms = np.linalg.norm(orientations, axis=1) if orientations.shape == (2, 4) else None
+            if norms is None or not np.all(np.isfinite(norms)) or np.any(norms < 1e-6):
+                return Outcome(False, 'target orientation is not a valid unit quaternion (x, y, z, w)')
+        targets = {arm: ToolTarget(positions[index], orientations[index] if use_orientation else None)
+                   for index, arm in enumerate(ARMS)}
+        plan = self.planner.plan(self.joints, targets)
+        if not plan.accepted:
+            return Outcome(False, plan.reason, {'ik_seconds': plan.ik_seconds})
+        self.trajectory = plan.trajectory
+        self.trajectory_time = 0.0
+        self.settling = False
+        return Outcome(True, details={'ik_seconds': plan.ik_seconds, 'duration_s': plan.trajectory.duration,
+                                      'waypoints': plan.waypoint_count})
+
+    # ---- time --------------------------------------------------------------------------------------
+    def tick(self):
+        """Advance one control period: arms along the trajectory, cloth grippers after them, or settle."""
+        started = time.perf_counter()
+        period = self.config.control_period_s
+        self.robot_time += period
+        moving = self.ready and not self.trajectory.finished(self.trajectory_time)
+        steps = 0
+        if moving:
+            self.trajectory_time = min(self.trajectory_time + period, self.trajectory.duration)
+            self.kinematics.set_joints(self.trajectory.position(self.trajectory_time))
+            steps, blowup = self.cloth.follow(self._gripper_targets_sim())
+            self.blowup = self.blowup or blowup
+            self.settling = self.trajectory.finished(self.trajectory_time)
+        elif self.settling:
+            steps, settled = self.cloth.settle(self.config.settle_chunk_steps)
+            self.settling = not settled and steps > 0
+        self.sim_steps += steps
+        return TickReport(moving=moving, sim_steps=steps, blowup=self.blowup,
+                          seconds=time.perf_counter() - started)
+
+    def _gripper_targets_sim(self):
+        tools = self.tool_positions()
+        targets = np.empty((2, 3))
+        for index, arm in enumerate(ARMS):
+            targets[self.gripper_of_arm[arm]] = tools[index]
+        return self.frame.points_to_sim(targets)
+
+    # ---- state -------------------------------------------------------------------------------------
+    @property
+    def joints(self):
+        return self.kinematics.joints
+
+    @property
+    def joint_names(self):
+        return list(self.kinematics.joint_names)
+
+    def joint_velocities(self):
+        return self.trajectory.velocity(self.trajectory_time)
+
+    @property
+    def moving(self):
+        return not self.trajectory.finished(self.trajectory_time)
+
+    def tool_poses(self):
+        """[(position (3,), quaternion (4,)) left, right] in metres in the base frame."""
+        return self.kinematics.tool_poses()
+
+    def tool_positions(self):
+        return np.array([pose[0] for pose in self.tool_poses()])
+
+    def opening_points_base(self):
+        return self.frame.points_to_base(self.env.opening_points())
+
+    def body_points_base(self):
+        return self.frame.points_to_base(self.env.body_points())
+
+    def task_status(self):
+        status = {'seed': self.seed, 'ready': self.ready, 'moving': self.moving, 'settling': self.settling,
+                  'commands_accepted': self.commands_accepted, 'commands_refused': self.commands_refused,
+                  'sim_steps': self.sim_steps, 'robot_time_s': round(self.robot_time, 3), 'blowup': self.blowup}
+        if not self.ready:
+            status['error'] = self.not_ready_reason
+        if self.task_monitor is not None:
+            status.update(self.task_monitor.assess(self.env.opening_points()))
+        return status
+
+    def close(self):
+        self.kinematics.close()
+        self.env.close()

@@ -1,0 +1,179 @@
+"""Runs a FakeRobot in its own thread, paced to wall-clock time, so ROS callbacks never wait on physics.
+
+The ROS side talks to the thread through a mailbox: the latest target (newer ones replace older ones not
+yet planned), a reset request (the caller waits for it), and a running flag. The thread reports through
+the listener's methods, called from the thread itself:
+
+- ``on_state(state)`` after every control period (joints, tool poses),
+- ``on_camera(frame, opening_base, body_base)`` at the camera rate,
+- ``on_status(status_dict)`` at the status rate,
+- ``on_command(outcome, source)`` for every target planned (accepted or refused),
+- ``on_error(text)`` when a step raised: the loop carries on.
+
+Time never runs faster than the wall clock; when a period's work takes longer, the robot falls behind
+(slow motion) instead of skipping ahead, and ``real_time_factor`` in the status says by how much.
+"""
+import threading
+import time
+import traceback
+from dataclasses import dataclass
+
+import numpy as np
+
+from garment_insertion_ros.robot.fake_robot import Outcome
+
+
+@dataclass(frozen=True)
+class RobotState:
+    joint_names: list
+    joint_positions: np.ndarray
+    joint_velocities: np.ndarray
+    tool_poses: list          # [(position (3,), quaternion xyzw (4,)) left, right], metres, base frame
+    moving: bool
+
+
+class _PendingTarget:
+    def __init__(self, positions, orientations, source):
+        self.positions, self.orientations, self.source = positions, orientations, source
+
+
+class RobotRunner:
+    def __init__(self, robot, listener, camera_period_s=0.1, status_period_s=0.5, render=None):
+        self.robot = robot
+        self.listener = listener
+        self.control_period_s = robot.config.control_period_s
+        self.camera_period_s = float(camera_period_s)
+        self.status_period_s = float(status_period_s)
+        self._render = render or robot.env.render
+        self._lock = threading.Lock()
+        self._wake = threading.Event()
+        self._stop = threading.Event()
+        self._pending_target = None
+        self._pending_reset = None           # (seed, done Event, result holder)
+        self._running = True
+        self._thread = threading.Thread(target=self._loop, name='fake_robot_sim', daemon=True)
+        self._tick_seconds = []              # recent tick durations, for the status
+        self._sim_steps_window = []          # (wall time, cumulative sim steps)
+        self._robot_time_started = None
+
+    # ---- mailbox (any thread) ----------------------------------------------------------------------
+    def start(self):
+        self._thread.start()
+
+    def stop(self, timeout=5.0):
+        self._stop.set()
+        self._wake.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout)
+
+    def submit_target(self, positions, orientations=None, source='bimanual_target'):
+        with self._lock:
+            self._pending_target = _PendingTarget(positions, orientations, source)
+        self._wake.set()
+
+    def request_reset(self, seed, timeout=60.0):
+        """Reset in the simulation thread and wait for it; returns the reset Outcome."""
+        done, result = threading.Event(), {}
+        with self._lock:
+            self._pending_reset = (int(seed), done, result)
+            self._pending_target = None          # a target for the old episode must not run in the new one
+        self._wake.set()
+        if not done.wait(timeout):
+            return Outcome(False, f'reset did not finish within {timeout:.0f} s')
+        return result['outcome']
+
+    def set_running(self, running):
+        with self._lock:
+            self._running = bool(running)
+        self._wake.set()
+
+    @property
+    def running(self):
+        with self._lock:
+            return self._running
+
+    # ---- the simulation thread ---------------------------------------------------------------------
+    def _loop(self):
+        next_tick = next_camera = next_status = time.monotonic()
+        while not self._stop.is_set():
+            with self._lock:
+                reset, self._pending_reset = self._pending_reset, None
+                target, self._pending_target = self._pending_target, None
+                running = self._running
+            if reset is not None:
+                self._do_reset(*reset)
+                next_camera = next_status = time.monotonic()
+            if target is not None:
+                self._guarded(self._do_command, target)
+            if running:
+                self._guarded(self._do_tick)
+            self._guarded(self._publish_state)
+            now = time.monotonic()
+            if now >= next_camera:
+                self._guarded(self._publish_camera)
+                next_camera = max(next_camera + self.camera_period_s, now)
+            if now >= next_status:
+                self._guarded(self._publish_status)
+                next_status = max(next_status + self.status_period_s, now)
+            next_tick = max(next_tick + self.control_period_s, time.monotonic())
+            self._wake.wait(max(0.0, next_tick - time.monotonic()))
+            self._wake.clear()
+
+    def _guarded(self, action, *args):
+        try:
+            action(*args)
+        except Exception as exc:  # noqa: BLE001 - the robot must keep running and say what went wrong
+            self.listener.on_error(f'{action.__name__} failed: {exc!r}\n{traceback.format_exc(limit=4)}')
+
+    def _do_reset(self, seed, done, result):
+        try:
+            result['outcome'] = self.robot.reset(seed)
+        except Exception as exc:  # noqa: BLE001
+            self.robot.ready = False
+            self.robot.not_ready_reason = f'reset failed: {exc!r}'
+            result['outcome'] = Outcome(False, self.robot.not_ready_reason)
+        self._tick_seconds.clear()
+        self._sim_steps_window.clear()
+        self._robot_time_started = (time.monotonic(), self.robot.robot_time)
+        done.set()
+
+    def _do_command(self, target):
+        outcome = self.robot.command(target.positions, target.orientations)
+        self.listener.on_command(outcome, target.source)
+
+    def _do_tick(self):
+        report = self.robot.tick()
+        self._tick_seconds = (self._tick_seconds + [report.seconds])[-200:]
+        self._sim_steps_window = (self._sim_steps_window + [(time.monotonic(), self.robot.sim_steps)])[-200:]
+
+    def _publish_state(self):
+        robot = self.robot
+        self.listener.on_state(RobotState(robot.joint_names, robot.joints, robot.joint_velocities(),
+                                          robot.tool_poses(), robot.moving))
+
+    def _publish_camera(self):
+        if not self.robot.ready:
+            return
+        frame = self._render()
+        self.listener.on_camera(frame, self.robot.opening_points_base(), self.robot.body_points_base())
+
+    def _publish_status(self):
+        status = self.robot.task_status()
+        status.update(self.statistics())
+        status['running'] = self.running
+        self.listener.on_status(status)
+
+    def statistics(self):
+        """Measured rates: sim steps per wall second while moving, tick time, robot time vs wall time."""
+        stats = {}
+        window = self._sim_steps_window
+        if len(window) >= 2 and window[-1][0] > window[0][0]:
+            stats['sim_steps_per_s'] = round((window[-1][1] - window[0][1]) / (window[-1][0] - window[0][0]), 1)
+        if self._tick_seconds:
+            stats['tick_ms_median'] = round(1000 * float(np.median(self._tick_seconds)), 2)
+            stats['tick_ms_max'] = round(1000 * float(np.max(self._tick_seconds)), 2)
+        if self._robot_time_started is not None:
+            wall = time.monotonic() - self._robot_time_started[0]
+            if wall > 0.5:
+                stats['real_time_factor'] = round((self.robot.robot_time - self._robot_time_started[1]) / wall, 3)
+        return stats
