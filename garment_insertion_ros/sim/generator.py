@@ -38,8 +38,9 @@ class GeneratorConfig:
     gripper_separation: tuple = (1.2, 1.95)  # allowed distance between the grippers (diameter 2)
     gripper_body_margin: float = 0.15        # grippers never come closer to the body than this
     forces_per_rollout: tuple = (0, 4)       # number of injected forces, inclusive range
-    force_max: float = 0.3                   # magnitude bound of each injected force
-    initial_settle_steps: int = 300
+    force_max: float = 0.4                   # magnitude bound of each injected force (0.3 moves a node ~0.03)
+    initial_settle_steps: int = 400
+    initial_settle_min_steps: int = 150      # let the injected forces deform the ring before the first tuple
     tuples_per_shard: int = 250
 
     def to_dict(self):
@@ -134,7 +135,7 @@ class RolloutGenerator:
         tuples = []
         world = ClothWorld(cfg.ring, cfg.sim, body, position, orientation, column, nodes, forces)
         try:
-            world.settle(cfg.initial_settle_steps)
+            world.settle(cfg.initial_settle_steps, cfg.initial_settle_min_steps)
             if world.max_strain() > cfg.sim.strain_limit:
                 self.rejected += 1
                 info['end'] = 'blowup'

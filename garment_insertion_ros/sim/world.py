@@ -157,8 +157,15 @@ class ClothWorld:
     # ------------------------------------------------------------ actions
     def _step(self):
         for helper, force in self._helpers:
-            p.applyExternalForce(helper, -1, force, [0, 0, 0], p.LINK_FRAME, physicsClientId=self.client)
+            # World frame at the helper's centre: the direction must not turn if the helper spins.
+            where, _ = p.getBasePositionAndOrientation(helper, physicsClientId=self.client)
+            p.applyExternalForce(helper, -1, force, where, p.WORLD_FRAME, physicsClientId=self.client)
         p.stepSimulation(physicsClientId=self.client)
+
+    def advance(self, steps):
+        """Step a fixed number of times (grippers held where they are)."""
+        for _ in range(int(steps)):
+            self._step()
 
     def _set_grippers(self, positions):
         for gripper, position in zip(self.grippers, positions):
@@ -180,13 +187,16 @@ class ClothWorld:
                           settle_steps=settle_steps, settled=settled, max_strain=strain,
                           contacts=self.contact_count())
 
-    def settle(self, max_steps=None):
-        """Step until the fastest node is slower than ``settle_speed`` (or the cap); returns (steps, settled)."""
+    def settle(self, max_steps=None, min_steps=0):
+        """Step until the fastest node is slower than ``settle_speed`` (or the cap); returns (steps, settled).
+
+        ``min_steps`` first lets slow influences act (a force switched on at rest starts at zero speed)."""
         max_steps = self.sim.settle_max_steps if max_steps is None else max_steps
         every = self.sim.settle_check_every
         threshold = self.sim.settle_speed * every * self.sim.time_step
+        steps = min(int(min_steps), int(max_steps))
+        self.advance(steps)
         previous = self.node_positions()
-        steps = 0
         while steps < max_steps:
             for _ in range(every):
                 self._step()
