@@ -2,6 +2,7 @@
 dynamics_node:
   ros__parameters:
     checkpoint: ''                    # empty: the shipped garment_insertion_ros/data/checkpoints/argcn.pt
+    torch_threads: 1                  # more threads oversubscribe the 2 shared cores: 10-20x slower
     max_batch: 4096                   # the MPC asks for n_candidates (256) per request
     opening_topic: /perception/opening_points
     body_topic: /perception/body_points

@@ -1,10 +1,15 @@
 """Helpers for the node-level tests (test_nodes_*, test_faults_*, test_demo): starting package nodes as
 real processes on the test's ROS domain, collecting messages, making an untrained checkpoint."""
-import sys
 import threading
 import time
 
+import numpy as np
+from geometry_msgs.msg import Pose, PoseArray
+from sensor_msgs.msg import PointCloud2
+
 from garment_insertion_ros.nodes.processes import ros_args
+from garment_insertion_ros.ros.pointcloud import xyz_to_pointcloud2
+from garment_insertion_ros.ros.qos import command_qos, latched_qos, sensor_data_qos
 
 
 def start_node(processes, module, parameters=None, remaps=None):
@@ -68,4 +73,88 @@ def call_service(node, srv_type, name, request, timeout_s=20.0):
     return future.result()
 
 
-PYTHON = sys.executable
+
+# --- a stand-in robot and perception in the test process -----------------------------------------------
+
+def cylinder_body(centre=(0.6, 0.0, 0.2), radius=0.04, height=0.4, count=400, seed=0):
+    """Uniform points on a vertical cylinder's side and top (an arm- or neck-like body), (count, 3)."""
+    rng = np.random.default_rng(seed)
+    angles = rng.uniform(0, 2 * np.pi, count)
+    z = rng.uniform(-height / 2, height / 2, count)
+    points = np.stack([radius * np.cos(angles), radius * np.sin(angles), z], axis=1)
+    top = rng.random(count) < 0.1
+    r = radius * np.sqrt(rng.random(top.sum()))
+    points[top] = np.stack([r * np.cos(angles[top]), r * np.sin(angles[top]), np.full(top.sum(), height / 2)], 1)
+    return points + np.asarray(centre)
+
+
+class RigWorld:
+    """Grippers that move towards each /bimanual_target at ``speed`` m/s, an opening ring that follows
+    their mean displacement, and a cylinder body: published like perception and the robot would, at
+    ``rate_hz``. ``publish_opening`` / ``follow`` switch the camera stream and the arm motion off."""
+
+    SCALE = 0.1
+    CENTRE = np.array([0.6, 0.0, 0.2])
+
+    def __init__(self, node, rate_hz=20.0, speed=0.05, ring_height=0.6, points=40):
+        angles = np.linspace(0, 2 * np.pi, points, endpoint=False)
+        self.opening = np.stack([self.SCALE * np.cos(angles), self.SCALE * np.sin(angles),
+                                 np.full(points, ring_height - self.CENTRE[2])], axis=1) + self.CENTRE
+        self.grippers = self.opening[[0, points // 2]].copy()
+        self.goal = self.grippers.copy()
+        self.body = cylinder_body(tuple(self.CENTRE))
+        self.speed, self.period = speed, 1.0 / rate_hz
+        self.publish_opening = True
+        self.follow = True
+        self.targets = Collector(node, PoseArray, '/bimanual_target', command_qos(depth=100))
+        node.create_subscription(PoseArray, '/bimanual_target', self._on_target, command_qos(depth=100))
+        self.node = node
+        self.opening_pub = node.create_publisher(PointCloud2, '/perception/opening_points', sensor_data_qos())
+        self.body_pub = node.create_publisher(PointCloud2, '/perception/body_points', latched_qos())
+        self.ee_pub = node.create_publisher(PoseArray, '/ee_poses', sensor_data_qos())
+        self.body_pub.publish(xyz_to_pointcloud2(self.body.astype(np.float32), 'base'))
+        self.lock = threading.Lock()
+        node.create_timer(self.period, self._tick)
+
+    def task_parameters(self):
+        top = self.CENTRE + [0.0, 0.0, 0.2]
+        return {'axis_origin': '[%f, %f, %f]' % tuple(top), 'axis_direction': '[0.0, 0.0, -1.0]',
+                'target_depth': 0.35, 'scale': self.SCALE, 'step_budget': 200}
+
+    def _on_target(self, msg):
+        with self.lock:
+            self.goal = np.array([[p.position.x, p.position.y, p.position.z] for p in msg.poses])
+
+    def _tick(self):
+        with self.lock:
+            if self.follow:
+                step = self.goal - self.grippers
+                distance = np.linalg.norm(step, axis=1, keepdims=True)
+                move = np.where(distance > self.speed * self.period, step / np.maximum(distance, 1e-12)
+                                * self.speed * self.period, step)
+                self.grippers = self.grippers + move
+                self.opening = self.opening + move.mean(axis=0)
+            grippers, opening = self.grippers.copy(), self.opening.copy()
+        stamp = self.node.get_clock().now().to_msg()
+        self.ee_pub.publish(pose_array(grippers))
+        if self.publish_opening:
+            self.opening_pub.publish(xyz_to_pointcloud2(opening.astype(np.float32), 'base', stamp))
+
+
+def pose_array(positions, frame_id='base'):
+    msg = PoseArray()
+    msg.header.frame_id = frame_id
+    for x, y, z in positions:
+        pose = Pose()
+        pose.position.x, pose.position.y, pose.position.z = float(x), float(y), float(z)
+        pose.orientation.w = 1.0
+        msg.poses.append(pose)
+    return msg
+
+
+def guard_limits_for(scale):
+    """The planner's guard limits as a function of the body cloud (config/control.yaml's guard section)."""
+    from garment_insertion_ros.control.config import load_control_config
+    from garment_insertion_ros.control.context import safety_limits
+    guard = load_control_config()['guard']
+    return lambda body: safety_limits(guard, scale, body)

@@ -70,3 +70,13 @@ def test_rate_limited_logger_counts_suppressed_repeats():
     assert lines == ['bad depth', 'bad encoding', 'bad depth (3 more like this in the last 1.2 s)']
     assert log.suppressed('depth') == 0
 
+
+
+def test_rclpy_loggers_of_different_severities_can_share_the_helper():
+    from rclpy.logging import get_logger
+    logger = get_logger('watchdog_test')
+    errors = watchdog.RateLimitedLogger(logger.error, period_s=0.0)
+    warnings = watchdog.RateLimitedLogger(logger.warning, period_s=0.0)
+    for _ in range(2):  # rclpy raised 'Logger severity cannot be changed between calls' here before
+        assert errors('a', 'an error')
+        assert warnings('b', 'a warning')

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import rclpy
+import torch
 from geometry_msgs.msg import PoseArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
@@ -40,6 +41,8 @@ NODE_NAME = 'dynamics_node'
 SHIPPED_CHECKPOINT = Path(garment_insertion_ros.__file__).parent / 'data' / 'checkpoints' / 'argcn.pt'
 PARAMETERS = (
     ParamSpec('checkpoint', '', f'dynamics checkpoint (.pt); empty = the shipped {SHIPPED_CHECKPOINT.name}'),
+    ParamSpec('torch_threads', 1, 'torch intra-op threads; 1 is fastest on a shared 2-core machine (256 '
+              'candidates: ~100 ms with 1 thread, 1-2 s with the default under load)', min=1, max=256),
     ParamSpec('max_batch', 4096, 'largest number of candidates served in one request', min=1, max=65536),
     ParamSpec('opening_topic', '/perception/opening_points', 'observed opening, for the prediction error'),
     ParamSpec('body_topic', '/perception/body_points', 'body cloud (latched), for the executed prediction'),
@@ -68,6 +71,7 @@ class DynamicsNode(Node):
     def __init__(self):
         super().__init__(NODE_NAME)
         self.params = declare_parameters(self, PARAMETERS)
+        torch.set_num_threads(self.params['torch_threads'])
         self.report_error = RateLimitedLogger(self.get_logger().error, self.params['error_log_period_s'])
         self.model_error = None
         self._predictors = {}   # scale -> Predictor (the model works in units of the opening radius)

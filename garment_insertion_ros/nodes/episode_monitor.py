@@ -86,6 +86,8 @@ class EpisodeMonitor:
 
     def _on_ee_poses(self, msg):
         positions = _positions(msg)
+        if positions.shape != (2, 3) or not np.isfinite(positions).all():
+            return  # malformed poses (fault-injection tests send them) are not the robot's state
         with self.lock:
             self.grippers = positions
             if not self.gripper_track or time.monotonic() - self.gripper_track[-1][0] > 0.1:

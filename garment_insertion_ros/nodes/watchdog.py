@@ -112,6 +112,32 @@ class ReplyDeadline:
         return self._failure
 
 
+# rclpy remembers the severity of each call site (file and line) and raises ValueError when one site logs
+# at two severities; RateLimitedLoggers of different severities therefore emit from different lines.
+def _emit_debug(log_fn, message):
+    log_fn(message)
+
+
+def _emit_info(log_fn, message):
+    log_fn(message)
+
+
+def _emit_warning(log_fn, message):
+    log_fn(message)
+
+
+def _emit_error(log_fn, message):
+    log_fn(message)
+
+
+def _emit_fatal(log_fn, message):
+    log_fn(message)
+
+
+_EMITTERS = {'debug': _emit_debug, 'info': _emit_info, 'warning': _emit_warning, 'warn': _emit_warning,
+             'error': _emit_error, 'fatal': _emit_fatal}
+
+
 class RateLimitedLogger:
     """Logs each kind of message at most once per ``period_s``; repeats in between are counted and the
     count is appended to the next line that gets through, so a flood of bad input costs one log line a
@@ -123,6 +149,7 @@ class RateLimitedLogger:
 
     def __init__(self, log_fn, period_s=2.0, clock=time.monotonic):
         self._log = log_fn
+        self._emit = _EMITTERS.get(getattr(log_fn, '__name__', ''), _emit_info)
         self.period_s = period_s
         self._clock = clock
         self._last = {}
@@ -139,7 +166,7 @@ class RateLimitedLogger:
         if suppressed:
             message = f'{message} ({suppressed} more like this in the last {now - last:.1f} s)'
         self._last[key] = now
-        self._log(message)
+        self._emit(self._log, message)
         return True
 
     def suppressed(self, key):

@@ -1,0 +1,441 @@
+"""mpc_node: the insertion planner (paper Sec. VI) between perception, dynamics and the robot.
+
+Each cycle (``control_rate_hz``, and right away when a new opening arrives): check the watchdogs -> wait
+until the grippers reached the last command and a newer frame came in -> build the Observation -> ask
+the controller (``mpc``, ``mpc_centroid`` or ``visual_feedback``) -> pass the target through the
+CommandGuard -> publish it on /bimanual_target only if the guard accepts. Any watchdog reason, a guard
+refusal, a missing dynamics reply or an e-stop makes it hold: it publishes no new motion and says why in
+/mpc/status; it resumes by itself once the inputs are healthy again (after an e-stop only /mpc/restart
+resumes).
+
+Subscribes: /perception/opening_points, /perception/body_points (latched) (or /sim/opening_points,
+/sim/body_points with observation_source=ground_truth), /ee_poses (geometry_msgs/PoseArray [left, right]),
+/emergency_stop (std_msgs/Bool, True stops), /dynamics/reply.
+Publishes: /bimanual_target (geometry_msgs/PoseArray [left, right], frame base), /dynamics/request,
+/mpc/markers (visualization_msgs/MarkerArray), /mpc/status (std_msgs/String JSON).
+Services: /mpc/emergency_stop, /mpc/restart (std_srvs/Trigger).
+"""
+import json
+import sys
+import threading
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import Pose, PoseArray
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.executors import MultiThreadedExecutor
+from rclpy.node import Node
+from sensor_msgs.msg import PointCloud2
+from std_msgs.msg import Bool, String
+from std_srvs.srv import Trigger
+from visualization_msgs.msg import MarkerArray
+
+from garment_insertion_ros.control.config import load_control_config
+from garment_insertion_ros.control.context import safety_limits
+from garment_insertion_ros.control.guard import CommandGuard
+from garment_insertion_ros.control.interface import CONTROLLER_NAMES, Observation, make_controller
+from garment_insertion_ros.control.success import SuccessRule
+from garment_insertion_ros.dynamics.checkpoint import CheckpointError
+from garment_insertion_ros.nodes import mpc_markers
+from garment_insertion_ros.nodes.remote_predictor import DynamicsUnavailable, RecordingPredictor, RemotePredictor
+from garment_insertion_ros.nodes.scenario_task import TASK_PARAMETER_DOCS, task_from_parameters
+from garment_insertion_ros.nodes.watchdog import (RateLimitedLogger, StepGate, finite_reason, staleness_reason,
+                                                  tracking_reason)
+from garment_insertion_ros.ros.header import time_msg_to_ns
+from garment_insertion_ros.ros.params import ParamSpec, ParameterError, declare_parameters, with_default_params
+from garment_insertion_ros.ros.pointcloud import pointcloud2_to_xyz
+from garment_insertion_ros.ros.qos import command_qos, latched_qos, sensor_data_qos
+
+NODE_NAME = 'mpc_node'
+PARAMETERS = (
+    ParamSpec('scenario', 'scarf_head', 'scene whose task (body axis, target depth, scale, step budget) is '
+              'planned for; config/scenes/<name>.yaml'),
+    ParamSpec('axis_origin', [], TASK_PARAMETER_DOCS['axis_origin'], list_type='double'),
+    ParamSpec('axis_direction', [0.0, 0.0, -1.0], TASK_PARAMETER_DOCS['axis_direction'], list_type='double'),
+    ParamSpec('target_depth', 0.1, TASK_PARAMETER_DOCS['target_depth'], min=0.0, max=5.0),
+    ParamSpec('scale', 0.1, TASK_PARAMETER_DOCS['scale'], min=0.001, max=5.0),
+    ParamSpec('step_budget', 0, TASK_PARAMETER_DOCS['step_budget'], min=0, max=100000),
+    ParamSpec('controller', 'mpc', 'mpc (the paper), mpc_centroid or visual_feedback (Sec. VII-B baselines)',
+              choices=CONTROLLER_NAMES),
+    ParamSpec('dynamics', 'remote', 'remote: ask the dynamics_node; in_process: load the model here',
+              choices=('remote', 'in_process')),
+    ParamSpec('checkpoint', '', 'checkpoint for dynamics=in_process; empty = the shipped one'),
+    ParamSpec('observation_source', 'perception', 'perception (/perception/*) or ground_truth (/sim/*)',
+              choices=('perception', 'ground_truth')),
+    ParamSpec('base_frame', 'base', 'frame of the clouds, poses and published targets'),
+    ParamSpec('control_rate_hz', 10.0, 'watchdog and planning cycle rate', min=0.5, max=100.0),
+    ParamSpec('perception_max_age_s', 1.0, 'hold when the newest opening or gripper pose is older than this',
+              min=0.05, max=60.0),
+    ParamSpec('dynamics_timeout_s', 1.0, 'hold when the dynamics_node has not replied within this',
+              min=0.05, max=60.0),
+    ParamSpec('motion_timeout_s', 5.0, 'time the robot gets to reach a command before tracking counts',
+              min=0.1, max=120.0),
+    ParamSpec('tracking_tolerance', 0.02, 'hold when a gripper is further than this (m) from the last command '
+              'after motion_timeout_s', min=0.001, max=0.5),
+    ParamSpec('arrival_tolerance', 0.005, 'grippers within this (m) of the command have arrived; the next '
+              'step is planned from the first frame after that', min=1e-4, max=0.1),
+    ParamSpec('body_max_offset', 0.15, 'hold when the body cloud centroid is further than this (m) from the '
+              "task's body axis (a body far from the expected place)", min=0.0, max=10.0),
+    ParamSpec('seed', 0, 'seed of the controller sampling', min=0, max=2 ** 31 - 1),
+    ParamSpec('error_log_period_s', 2.0, 'the same kind of error is logged at most once per this period',
+              min=0.1, max=600.0),
+)
+# Parameters that the running planner picks up when set; the others shape the planner at start-up.
+LIVE_PARAMETERS = ('control_rate_hz', 'perception_max_age_s', 'dynamics_timeout_s', 'motion_timeout_s',
+                   'tracking_tolerance', 'arrival_tolerance', 'body_max_offset', 'error_log_period_s')
+
+
+def pose_array_positions(msg):
+    if len(msg.poses) != 2:
+        raise ValueError(f'expected a PoseArray of 2 poses [left, right], got {len(msg.poses)}')
+    points = np.array([[p.position.x, p.position.y, p.position.z] for p in msg.poses])
+    if not np.isfinite(points).all():
+        raise ValueError('PoseArray holds NaN/inf positions')
+    return points
+
+
+def axis_offset(points, task):
+    """Distance of the cloud's centroid from the task's body axis line."""
+    relative = points.mean(axis=0) - task.axis_origin
+    along = relative @ task.axis_direction
+    return float(np.linalg.norm(relative - along * task.axis_direction))
+
+
+class Inputs:
+    """The newest of every input, with the node-clock time it arrived (guarded by one lock)."""
+
+    def __init__(self):
+        self.lock = threading.Lock()
+        self.opening = self.opening_stamp_s = self.opening_received_s = None
+        self.body = None
+        self.grippers = self.gripper_orientations = self.grippers_received_s = None
+
+
+class MpcNode(Node):
+    def __init__(self):
+        super().__init__(NODE_NAME)
+        self.params = declare_parameters(self, PARAMETERS)
+        self.add_post_set_parameters_callback(self._parameters_set)
+        self.report_error = RateLimitedLogger(self.get_logger().error, self.params['error_log_period_s'])
+        self.report_hold = RateLimitedLogger(self.get_logger().warning, self.params['error_log_period_s'])
+
+        self.config = load_control_config()
+        self.task = task_from_parameters(self.params)
+        replies = MutuallyExclusiveCallbackGroup()  # replies must be served while the planner waits
+        if self.params['dynamics'] == 'remote':
+            predictor = RemotePredictor(self, self.task.scale, self.params['dynamics_timeout_s'], replies)
+        else:
+            predictor = self._in_process_predictor()
+        self.predictor = RecordingPredictor(predictor)
+        self.controller = make_controller(self.params['controller'], self.task, self.config, self.predictor)
+        self.controller.reset(self.params['seed'])
+
+        self.inputs = Inputs()
+        self.gate = StepGate(self.params['arrival_tolerance'])
+        self._publish_lock = threading.Lock()   # e-stop and publication exclude each other
+        self.estopped = False
+        self.estop_asserted = False
+        self.estop_reason = None
+        self.episode = {'step': 0, 'done': False, 'result': None}
+        self.status = {}
+        self.counts = {'published': 0, 'guard_rejections': 0, 'holds': 0}
+        self._guard_cache = (None, None)  # (body bytes, CommandGuard)
+        self._success_cache = (None, None)
+
+        source = self.params['observation_source']
+        prefix = '/perception' if source == 'perception' else '/sim'
+        self.create_subscription(PointCloud2, f'{prefix}/opening_points', self._on_opening, sensor_data_qos())
+        self.create_subscription(PointCloud2, f'{prefix}/body_points', self._on_body,
+                                 latched_qos() if source == 'perception' else sensor_data_qos())
+        self.create_subscription(PoseArray, '/ee_poses', self._on_ee_poses, sensor_data_qos())
+        self.create_subscription(Bool, '/emergency_stop', self._on_estop_topic, command_qos())
+        self.create_service(Trigger, '/mpc/emergency_stop', self._on_estop_service)
+        self.create_service(Trigger, '/mpc/restart', self._on_restart)
+        self.target_pub = self.create_publisher(PoseArray, '/bimanual_target', command_qos())
+        self.marker_pub = self.create_publisher(MarkerArray, '/mpc/markers', 10)
+        self.status_pub = self.create_publisher(String, '/mpc/status', 10)
+
+        self._wake = threading.Event()
+        self._running = True
+        self._planner = threading.Thread(target=self._planner_loop, name='mpc-planner', daemon=True)
+        self._planner.start()
+
+    def _in_process_predictor(self):
+        import torch
+
+        from garment_insertion_ros.dynamics.predictor import Predictor
+        from garment_insertion_ros.nodes.dynamics_node import checkpoint_path
+        torch.set_num_threads(1)  # see dynamics_node's torch_threads: more threads are slower here
+        return Predictor.from_checkpoint(str(checkpoint_path(self.params['checkpoint'])), scale=self.task.scale)
+
+    def _parameters_set(self, parameters):
+        for parameter in parameters:
+            self.params[parameter.name] = parameter.value
+            if parameter.name not in LIVE_PARAMETERS:
+                self.get_logger().warning(f"'{parameter.name}' takes effect after a node restart")
+        self.report_error.period_s = self.report_hold.period_s = self.params['error_log_period_s']
+        self.gate.arrival_tolerance_m = self.params['arrival_tolerance']
+        remote = getattr(self.predictor.predictor, 'timeout_s', None)
+        if remote is not None:
+            self.predictor.predictor.timeout_s = self.params['dynamics_timeout_s']
+
+    # --- inputs (executor thread) -----------------------------------------------------------------------
+
+    def _now_s(self):
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _cloud(self, msg, what):
+        if msg.header.frame_id != self.params['base_frame']:
+            raise ValueError(f"{what} cloud is in frame '{msg.header.frame_id}', expected "
+                             f"'{self.params['base_frame']}' (set perception_node output_frame:=base)")
+        points = pointcloud2_to_xyz(msg)
+        reason = finite_reason(f'{what} cloud', points)
+        if reason:
+            raise ValueError(reason)
+        return points.astype(np.float64)
+
+    def _on_opening(self, msg):
+        try:
+            opening = self._cloud(msg, 'opening')
+        except ValueError as exc:
+            self.report_error('opening', f'opening rejected: {exc}')
+            return
+        with self.inputs.lock:
+            self.inputs.opening = opening
+            self.inputs.opening_stamp_s = time_msg_to_ns(msg.header.stamp) * 1e-9
+            self.inputs.opening_received_s = self._now_s()
+        self._wake.set()
+
+    def _on_body(self, msg):
+        try:
+            body = self._cloud(msg, 'body')
+        except ValueError as exc:
+            self.report_error('body', f'body rejected: {exc}')
+            return
+        with self.inputs.lock:
+            self.inputs.body = body
+
+    def _on_ee_poses(self, msg):
+        try:
+            positions = pose_array_positions(msg)
+        except ValueError as exc:
+            self.report_error('ee_poses', f'/ee_poses rejected: {exc}')
+            return
+        with self.inputs.lock:
+            self.inputs.grippers = positions
+            self.inputs.gripper_orientations = [p.orientation for p in msg.poses]
+            self.inputs.grippers_received_s = self._now_s()
+
+    # --- e-stop and restart -----------------------------------------------------------------------------
+
+    def _emergency_stop(self, why):
+        with self._publish_lock:  # no target can be published after this returns
+            first = not self.estopped
+            self.estopped, self.estop_reason = True, why
+            self.gate.clear()
+            if first:
+                self._publish_stop_in_place()
+        if first:
+            self.get_logger().error(f'EMERGENCY STOP: {why}; motion stopped, /mpc/restart resumes')
+        self._publish_status('estopped', why)
+
+    def _publish_stop_in_place(self):
+        """Command the grippers where they are now, so a robot still moving to the last target stops."""
+        with self.inputs.lock:
+            grippers, orientations, body = self.inputs.grippers, self.inputs.gripper_orientations, self.inputs.body
+        if grippers is None:
+            return
+        verdict = self._guard(body).check(grippers, grippers, body) if body is not None else None
+        if verdict is not None and verdict.ok:
+            self.target_pub.publish(self._pose_array(grippers, orientations))
+            self.counts['published'] += 1
+
+    def _on_estop_topic(self, msg):
+        self.estop_asserted = bool(msg.data)
+        if msg.data:
+            self._emergency_stop('e-stop asserted on /emergency_stop')
+
+    def _on_estop_service(self, request, response):
+        self._emergency_stop('e-stop requested on /mpc/emergency_stop')
+        response.success, response.message = True, 'stopped; call /mpc/restart to resume'
+        return response
+
+    def _on_restart(self, request, response):
+        if self.estop_asserted:
+            response.success = False
+            response.message = 'refused: /emergency_stop is still True; publish False first'
+            return response
+        with self._publish_lock:
+            self.estopped, self.estop_reason = False, None
+            self.gate.clear()
+            self.controller.reset(self.params['seed'])
+            self.episode = {'step': 0, 'done': False, 'result': None}
+        self.get_logger().info('restarted: new episode from the current state')
+        response.success, response.message = True, 'restarted'
+        self._wake.set()
+        return response
+
+    # --- the planning cycle (planner thread) -------------------------------------------------------------
+
+    def _planner_loop(self):
+        while self._running and rclpy.ok(context=self.context):
+            self._wake.wait(1.0 / self.params['control_rate_hz'])
+            self._wake.clear()
+            try:
+                self._cycle()
+            except Exception as exc:  # a bug must not leave the robot with a silent planner
+                self.report_error(f'cycle:{type(exc).__name__}', f'planning cycle failed: {type(exc).__name__}: {exc}')
+                self._publish_status('holding', f'internal error: {exc}')
+
+    def stop(self):
+        self._running = False
+        self._wake.set()
+        self._planner.join(timeout=5.0)
+
+    def _snapshot(self):
+        with self.inputs.lock:
+            i = self.inputs
+            return (i.opening, i.opening_stamp_s, i.opening_received_s, i.body, i.grippers,
+                    i.gripper_orientations, i.grippers_received_s)
+
+    def _hold_reasons(self, now, opening, opening_received, body, grippers, grippers_received):
+        p = self.params
+        reasons = [staleness_reason('opening', opening_received, now, p['perception_max_age_s']),
+                   staleness_reason('gripper pose', grippers_received, now, p['perception_max_age_s']),
+                   None if body is not None else 'no body cloud received yet']
+        if body is not None:
+            offset = axis_offset(body, self.task)
+            if offset > p['body_max_offset']:
+                reasons.append(f'body cloud centroid is {offset:.3f} m from the expected body axis '
+                               f'(body_max_offset {p["body_max_offset"]:.3f} m)')
+        reasons.append(tracking_reason(grippers, self.gate.command, p['tracking_tolerance'],
+                                       self.gate.seconds_since_command(now), p['motion_timeout_s']))
+        return [r for r in reasons if r]
+
+    def _cycle(self):
+        if self.estopped:
+            return self._publish_status('estopped', self.estop_reason)
+        if self.episode['done']:
+            return self._publish_status('done', None)
+        now = self._now_s()
+        opening, stamp, received, body, grippers, orientations, grippers_received = self._snapshot()
+        reasons = self._hold_reasons(now, opening, received, body, grippers, grippers_received)
+        if reasons:
+            return self._hold('; '.join(reasons))
+        if not self.gate.ready(grippers, stamp, now):
+            return self._publish_status('moving', None)
+        assessment = self._success_rule(body).assess(opening)
+        self.status.update(coverage=round(assessment.coverage, 4), depth=round(assessment.depth_quantile, 4))
+        if assessment.success or self._out_of_steps():
+            return self._finish(assessment)
+        try:
+            observation = Observation(opening, body, grippers)
+            decision = self.controller.act(observation)
+        except DynamicsUnavailable as exc:
+            return self._hold(str(exc))
+        if decision.hold:
+            return self._hold(f"controller holds: {decision.info.get('reason', 'no reason given')}")
+        verdict = self._guard(body).check(grippers, decision.targets, body)
+        if not verdict.ok:
+            self.counts['guard_rejections'] += 1
+            return self._hold('guard refused the target: ' + '; '.join(verdict.reasons))
+        if not self._publish_target(decision.targets, orientations, now):
+            return self._publish_status('estopped', self.estop_reason)
+        self.status.update(cost=decision.info.get('cost'), frame_to_target_ms=round((self._now_s() - stamp) * 1e3, 2))
+        self._publish_markers(decision)
+        self._publish_status('moving', None)
+
+    def _out_of_steps(self):
+        return self.task.step_budget > 0 and self.episode['step'] >= self.task.step_budget
+
+    def _finish(self, assessment):
+        result = 'success' if assessment.success else self._success_rule(None).failure_reason(assessment)
+        self.episode.update(done=True, result=result)
+        self.get_logger().info(f"episode ended after {self.episode['step']} steps: {result} (observed coverage "
+                               f'{assessment.coverage:.2f})')
+        self._publish_status('done', None)
+
+    def _publish_target(self, targets, orientations, now):
+        with self._publish_lock:
+            if self.estopped:
+                return False
+            self.target_pub.publish(self._pose_array(targets, orientations))
+            self.gate.commanded(targets, now)
+            self.episode['step'] += 1
+            self.counts['published'] += 1
+        return True
+
+    def _pose_array(self, positions, orientations):
+        msg = PoseArray()
+        msg.header.frame_id = self.params['base_frame']
+        msg.header.stamp = self.get_clock().now().to_msg()
+        for position, orientation in zip(positions, orientations or [None, None]):
+            pose = Pose()
+            pose.position.x, pose.position.y, pose.position.z = (float(v) for v in position)
+            if orientation is not None:
+                pose.orientation = orientation  # keep the gripper's orientation: the task is positional
+            msg.poses.append(pose)
+        return msg
+
+    def _hold(self, reason):
+        self.counts['holds'] += 1
+        self.report_hold(reason.split(':')[0], f'holding: {reason}')
+        self._publish_status('holding', reason)
+
+    # --- cached per body ---------------------------------------------------------------------------------
+
+    def _guard(self, body):
+        key = body.tobytes() if body is not None else None
+        if self._guard_cache[0] != key:
+            limits = safety_limits(self.config['guard'], self.task.scale, body)
+            self._guard_cache = (key, CommandGuard(limits))
+        return self._guard_cache[1]
+
+    def _success_rule(self, body):
+        if body is None:
+            return self._success_cache[1]
+        key = body.tobytes()
+        if self._success_cache[0] != key:
+            self._success_cache = (key, SuccessRule(self.task, body, self.config['success']))
+        return self._success_cache[1]
+
+    # --- outputs ------------------------------------------------------------------------------------------
+
+    def _publish_markers(self, decision):
+        self.marker_pub.publish(mpc_markers.planner_markers(
+            self.params['base_frame'], self.get_clock().now().to_msg(), self.task,
+            candidates=self.predictor.last_targets, chosen_target=decision.targets,
+            chosen_prediction=decision.info.get('predicted_opening')))
+
+    def _publish_status(self, state, reason):
+        self.status.update(state=state, hold_reason=reason, step=self.episode['step'],
+                           result=self.episode['result'], controller=self.params['controller'],
+                           dynamics=self.params['dynamics'], scenario=self.params['scenario'],
+                           estop=self.estopped, **self.counts)
+        self.status_pub.publish(String(data=json.dumps(self.status, default=float)))
+
+
+def main(args=None):
+    rclpy.init(args=with_default_params(args, NODE_NAME))
+    try:
+        node = MpcNode()
+    except (ParameterError, CheckpointError, ValueError, FileNotFoundError) as exc:
+        print(f'mpc_node: {exc}', file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    executor = MultiThreadedExecutor(num_threads=2)
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        node.stop()
+        executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,49 @@
+"""The planner's Task in the robot ``base`` frame, metres: given explicitly by parameters (a real robot,
+where someone measured the body axis), or derived from a simulated scenario (its task in normalised
+units placed in the base frame by the scene's SceneFrame, like the fake robot places it)."""
+import numpy as np
+
+from garment_insertion_ros.control.interface import Task
+
+# ParamSpecs for an explicit task; an empty axis_origin means "take the task from the scenario".
+TASK_PARAMETER_DOCS = {
+    'axis_origin': 'body axis origin [x, y, z] (m, base frame) where depth is 0; empty: from the scenario',
+    'axis_direction': 'unit direction of insertion [x, y, z] (base frame), e.g. [0, 0, -1] from above',
+    'target_depth': 'depth (m) along the axis where the opening should end up (ears, wrist)',
+    'scale': 'real opening radius (m): the unit of the model and of the control config lengths',
+    'step_budget': 'commands allowed per episode (0: unlimited)',
+}
+
+
+def explicit_task(name, axis_origin, axis_direction, target_depth, scale, step_budget):
+    if len(axis_origin) != 3 or len(axis_direction) != 3:
+        raise ValueError(f'axis_origin and axis_direction need 3 values each, got {list(axis_origin)} and '
+                         f'{list(axis_direction)}')
+    if not target_depth > 0 or not scale > 0:
+        raise ValueError(f'target_depth and scale must be > 0 m, got {target_depth} and {scale}')
+    return Task(axis_origin=np.asarray(axis_origin, float), axis_direction=np.asarray(axis_direction, float),
+                target_depth=float(target_depth), name=name, scale=float(scale), step_budget=int(step_budget))
+
+
+def scenario_task(name):
+    """The base-frame Task of a simulated scenario (config/scenes/<name>.yaml)."""
+    from garment_insertion_ros.sim.scene import load_scene  # the simulator only when a scenario is used
+    scene = load_scene(name)
+    frame = scene_frame(scene)
+    task = scene.task
+    return Task(axis_origin=frame.points_to_base(np.asarray(task.axis_origin, float)),
+                axis_direction=np.asarray(task.axis_direction, float),
+                target_depth=float(task.target_depth) * frame.scale, name=name, scale=frame.scale,
+                step_budget=int(getattr(task, 'step_budget', 0) or 0))
+
+
+def scene_frame(scene):
+    raise NotImplementedError  # filled in once the fake robot's scene placement exists
+
+
+def task_from_parameters(params):
+    """Explicit task parameters win; otherwise the scenario's."""
+    if params['axis_origin']:
+        return explicit_task(params['scenario'], params['axis_origin'], params['axis_direction'],
+                             params['target_depth'], params['scale'], params['step_budget'])
+    return scenario_task(params['scenario'])

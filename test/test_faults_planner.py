@@ -1,0 +1,215 @@
+"""Fault injection against the planner as a real process (mpc_node, dynamics_node over DDS), driven by a
+stand-in robot and perception in the test process (node_fixtures.RigWorld). Every test records every
+published target and re-checks it against the guard's rules: the count of unsafe targets must be 0."""
+import json
+import time
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import PoseArray
+from rcl_interfaces.srv import SetParameters
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import PointCloud2, PointField
+from std_msgs.msg import Bool
+from std_srvs.srv import Trigger
+
+from garment_insertion_ros.nodes.episode_monitor import EpisodeMonitor, unsafe_targets
+from garment_insertion_ros.ros.pointcloud import xyz_to_pointcloud2
+from garment_insertion_ros.ros.qos import command_qos, latched_qos, sensor_data_qos
+from helpers.polling import wait_until
+from node_fixtures import RigWorld, call_service, guard_limits_for, pose_array, start_node, untrained_checkpoint
+
+CYCLE_S = 0.1  # control_rate_hz 10
+ARRIVAL = 0.005
+
+
+@pytest.fixture
+def rig(ros_node):
+    node = ros_node('fault_rig')
+    world = RigWorld(node)
+    world.monitor = EpisodeMonitor(node, record_openings=False)
+    return world
+
+
+def start_planner(processes, rig, **parameters):
+    params = dict(rig.task_parameters(), controller='visual_feedback', control_rate_hz=1.0 / CYCLE_S,
+                  arrival_tolerance=ARRIVAL)
+    params.update(parameters)
+    return start_node(processes, 'mpc_node', params)
+
+
+def assert_all_targets_safe(rig):
+    records = rig.monitor.targets_since(0.0)
+    unsafe = unsafe_targets(records, guard_limits_for(rig.SCALE), slack=ARRIVAL + 1e-4)
+    assert unsafe == [], f'{len(unsafe)} of {len(records)} published targets break a guard rule: {unsafe[:5]}'
+    return len(records)
+
+
+def wait_state(rig, state, timeout_s, reason_part=None):
+    def matches(monitor):
+        status = monitor.state()
+        return status.get('state') == state and (reason_part is None or reason_part in (status.get('hold_reason') or ''))
+    status = rig.monitor.wait_for(matches, timeout_s)
+    assert status, f'planner never reached {state!r} ({reason_part!r}); last status {rig.monitor.state()}'
+    return rig.monitor.state()
+
+
+def wait_targets(rig, count, timeout_s):
+    start = rig.monitor.target_count()
+    wait_until(lambda: rig.monitor.target_count() >= start + count, timeout_s,
+               message=f'{count} more targets (status {rig.monitor.state()})')
+
+
+def test_camera_stream_stopped_then_restored_holds_and_resumes(processes, rig):
+    start_planner(processes, rig, perception_max_age_s=0.5)
+    wait_targets(rig, 2, 60)
+    status = rig.monitor.state()
+    assert status['controller'] == 'visual_feedback' and status['step'] >= 2
+
+    rig.publish_opening = False
+    stopped = time.monotonic()
+    status = wait_state(rig, 'holding', 10, reason_part='opening is')
+    assert 'max_age 0.50 s' in status['hold_reason']
+    held = time.monotonic()
+    assert held - stopped < 0.5 + 2 * CYCLE_S + 1.0  # max age + a cycle, plus scheduling slack on 2 cores
+    count = rig.monitor.target_count()
+    time.sleep(1.0)  # observe the hold; nothing may be published during it
+    assert rig.monitor.target_count() == count, 'published motion while perception was stale'
+
+    rig.publish_opening = True
+    wait_targets(rig, 2, 20)
+    assert assert_all_targets_safe(rig) >= 4
+
+
+def test_emergency_stop_topic_and_service_stop_within_a_cycle_and_restart_is_deliberate(processes, rig,
+                                                                                        ros_node):
+    rig.speed = 0.02  # slow arms, so the stop lands mid-motion
+    start_planner(processes, rig)
+    client = ros_node('estop_client')
+    estop_pub = client.create_publisher(Bool, '/emergency_stop', command_qos())
+    wait_targets(rig, 1, 60)
+    wait_until(lambda: np.linalg.norm(rig.goal - rig.grippers) > 0.005, 10, message='arms moving')
+
+    estop_pub.publish(Bool(data=True))
+    sent = time.monotonic()
+    wait_until(lambda: np.linalg.norm(rig.goal - rig.grippers) < 1e-6, 5, interval_s=0.01,
+               message='arms stopped by a stop-in-place target')
+    assert time.monotonic() - sent < CYCLE_S + 1.0
+    status = wait_state(rig, 'estopped', 5)
+    assert 'emergency_stop' in status['hold_reason']
+    count = rig.monitor.target_count()
+    refused = call_service(client, Trigger, '/mpc/restart', Trigger.Request())
+    assert not refused.success and 'still True' in refused.message
+    time.sleep(1.0)
+    assert rig.monitor.target_count() == count, 'motion published during an e-stop'
+
+    estop_pub.publish(Bool(data=False))
+    time.sleep(0.5)
+    assert rig.monitor.target_count() == count, 'releasing the e-stop topic alone must not resume'
+    wait_until(lambda: call_service(client, Trigger, '/mpc/restart', Trigger.Request()).success, 10,
+               interval_s=0.2, message='restart accepted')
+    wait_targets(rig, 1, 20)
+
+    assert call_service(client, Trigger, '/mpc/emergency_stop', Trigger.Request()).success
+    wait_state(rig, 'estopped', 5)
+    count = rig.monitor.target_count()
+    time.sleep(1.0)
+    assert rig.monitor.target_count() == count
+    assert_all_targets_safe(rig)
+
+
+def test_arm_not_following_the_command_holds_and_resumes_when_it_catches_up(processes, rig):
+    start_planner(processes, rig, motion_timeout_s=1.0, tracking_tolerance=0.01)
+    wait_targets(rig, 1, 60)
+    rig.follow = False
+    wait_until(lambda: np.linalg.norm(rig.goal - rig.grippers, axis=1).max() > 0.01 or
+               rig.monitor.state().get('state') == 'holding', 20, message='a command the arm does not follow')
+    status = wait_state(rig, 'holding', 10, reason_part='from the last command')
+    assert 'tracking_tolerance 10.0 mm' in status['hold_reason']
+    count = rig.monitor.target_count()
+    time.sleep(0.5)
+    assert rig.monitor.target_count() == count
+    rig.follow = True
+    wait_targets(rig, 2, 20)
+    assert_all_targets_safe(rig)
+
+
+def _garbage_clouds():
+    nan_points = np.full((40, 3), np.nan, np.float32)
+    wrong_fields = xyz_to_pointcloud2(np.zeros((40, 3), np.float32), 'base')
+    wrong_fields.fields = [PointField(name='a', offset=0, datatype=PointField.FLOAT32, count=1)]
+    truncated = xyz_to_pointcloud2(np.zeros((40, 3), np.float32), 'base')
+    truncated.data = truncated.data[:-7]
+    far = xyz_to_pointcloud2(np.full((40, 3), 1e6, np.float32), 'base')
+    wrong_frame = xyz_to_pointcloud2(np.zeros((40, 3), np.float32), 'camera_color_optical_frame')
+    return [xyz_to_pointcloud2(nan_points, 'base'), xyz_to_pointcloud2(np.zeros((0, 3), np.float32), 'base'),
+            wrong_fields, truncated, far, wrong_frame]
+
+
+def test_garbage_clouds_and_poses_at_full_rate_neither_crash_nor_move_unsafely(processes, rig, ros_node):
+    planner = start_planner(processes, rig, error_log_period_s=1.0)
+    wait_targets(rig, 1, 60)
+    attacker = ros_node('garbage')
+    opening_pub = attacker.create_publisher(PointCloud2, '/perception/opening_points', sensor_data_qos())
+    body_pub = attacker.create_publisher(PointCloud2, '/perception/body_points', latched_qos())
+    ee_pub = attacker.create_publisher(PoseArray, '/ee_poses', sensor_data_qos())
+    garbage = _garbage_clouds()
+    bad_poses = [pose_array([[np.nan, 0, 0], [0, 0, 0]]), pose_array([[0, 0, 0]] * 3)]
+    end = time.monotonic() + 4.0
+    sent = 0
+    while time.monotonic() < end:
+        for cloud in garbage:
+            opening_pub.publish(cloud)
+            body_pub.publish(cloud)
+        for poses in bad_poses:
+            ee_pub.publish(poses)
+        sent += 1
+        time.sleep(0.005)
+    assert planner.popen.poll() is None, f'mpc_node died under garbage input:\n{planner.output}'
+    rejections = [line for line in planner.lines if 'rejected' in line]
+    assert rejections, 'garbage was not reported'
+    # rate-limited: about one line per kind per error_log_period_s, not one per message (sent ~ x1000)
+    assert len(rejections) < 40, f'{len(rejections)} log lines for {sent} rounds of garbage'
+    assert any('NaN/inf' in line for line in rejections) and any("frame 'camera" in line for line in rejections)
+    # The far-away body cloud (finite, so not rejected as malformed) made it hold: a body far from the
+    # expected place is never planned around. Perception re-captures the body; the planner goes on.
+    assert 'from the expected body axis' in (rig.monitor.state().get('hold_reason') or '')
+    rig.body_pub.publish(xyz_to_pointcloud2(rig.body.astype(np.float32), 'base'))
+    wait_targets(rig, 1, 30)
+    assert_all_targets_safe(rig)
+
+
+def test_dynamics_node_killed_mid_episode_holds_within_a_cycle_and_resumes_with_a_new_one(processes, rig,
+                                                                                            tmp_path):
+    checkpoint = untrained_checkpoint(tmp_path / 'argcn.pt')
+    dynamics = start_node(processes, 'dynamics_node', {'checkpoint': str(checkpoint)})
+    start_planner(processes, rig, controller='mpc', dynamics='remote', dynamics_timeout_s=1.0)
+    wait_targets(rig, 2, 90)
+    assert rig.monitor.state()['controller'] == 'mpc'
+
+    dynamics.kill()
+    killed = time.monotonic()
+    status = wait_state(rig, 'holding', 15, reason_part='dynamics')
+    # one cycle: the request in flight times out (dynamics_timeout_s) and the planner says so
+    assert time.monotonic() - killed < 1.0 + 2 * CYCLE_S + 3.0, status
+    count = rig.monitor.target_count()
+    time.sleep(1.5)
+    assert rig.monitor.target_count() == count, 'published motion without a dynamics model'
+
+    start_node(processes, 'dynamics_node', {'checkpoint': str(checkpoint)})
+    wait_targets(rig, 2, 60)
+    assert_all_targets_safe(rig)
+
+
+def test_parameters_out_of_range_are_refused_with_the_allowed_range(processes, rig, ros_node):
+    start_planner(processes, rig)
+    client = ros_node('param_client')
+
+    def set_parameter(name, value):
+        request = SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
+        return call_service(client, SetParameters, '/mpc_node/set_parameters', request, timeout_s=60).results[0]
+    refused = set_parameter('perception_max_age_s', 100.0)
+    assert not refused.successful and '60' in refused.reason and '0.05' in refused.reason
+    wrong_choice = set_parameter('observation_source', 'guess')
+    assert not wrong_choice.successful and 'perception, ground_truth' in wrong_choice.reason
+    assert set_parameter('perception_max_age_s', 0.8).successful
