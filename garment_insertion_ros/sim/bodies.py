@@ -10,7 +10,7 @@ import dataclasses
 import numpy as np
 
 from garment_insertion_ros.sim import geometry, meshio
-from garment_insertion_ros.sim.primitives import Primitive, contains, local_mesh
+from garment_insertion_ros.sim.primitives import Primitive, contains, local_mesh, project_to_surface
 
 # Integer codes stored in the shards (names go to the shard metadata).
 # Append only: codes already written to shards must keep their meaning.
@@ -118,11 +118,15 @@ def surface_points(spec, count=512, seed=0, oversample=6):
     u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
     c = corners[picked]
     points = c[:, 0] + u[:, None] * (c[:, 1] - c[:, 0]) + v[:, None] * (c[:, 2] - c[:, 0])
-    if not spec.mesh_path and len(spec.primitives) > 1:
+    if not spec.mesh_path:
+        placed = spec.world_primitives()
+        owner = part[picked]
+        for index, prim in enumerate(placed):
+            mine = owner == index
+            points[mine] = project_to_surface(prim, points[mine])
         keep = np.ones(len(points), bool)
-        for index, prim in enumerate(spec.world_primitives()):
-            other = part[picked] != index
-            keep &= ~(other & contains(prim, points))
+        for index, prim in enumerate(placed if len(placed) > 1 else []):
+            keep &= ~((owner != index) & contains(prim, points))
         points = points[keep]
     return points[farthest_point_subset(points, count, rng)].astype(np.float32)
 

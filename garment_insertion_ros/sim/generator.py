@@ -17,6 +17,10 @@ from garment_insertion_ros.sim.ring import RingParams, opposite_column
 from garment_insertion_ros.sim.world import (ClothWorld, InjectedForce, SimParams, hanging_template,
                                              place_template)
 
+# Bump when a code change alters the tuples a given config produces (part of the config hash, so a
+# resumed run never mixes shards from two versions of the simulator).
+DATA_VERSION = 2
+
 OBJECT_SETS = {
     'train': bodies.TRAIN_KINDS,
     'test': bodies.TRAIN_KINDS,      # same shapes as training, different seed (the paper's seen test set)
@@ -59,7 +63,7 @@ class GeneratorConfig:
         return cls(ring=ring, sim=sim, **values)
 
     def hash(self):
-        text = json.dumps(self.to_dict(), sort_keys=True)
+        text = json.dumps({'config': self.to_dict(), 'data_version': DATA_VERSION}, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -187,7 +191,7 @@ class RolloutGenerator:
         arrays = {key: np.stack([t[key] for t in collected]) for key in collected[0]}
         metadata = {
             'seed': self.seed, 'shard_index': shard_index, 'objects': self.objects,
-            'package_version': __version__, 'config_hash': self.config.hash(), 'config': self.config.to_dict(),
+            'package_version': __version__, 'data_version': DATA_VERSION, 'config_hash': self.config.hash(), 'config': self.config.to_dict(),
             'body_kinds': list(bodies.BODY_KINDS), 'tuples': count, 'rollouts': rollouts,
             'rejected_rollouts': self.rejected - rejected_before, 'units': 'normalised (opening radius 1)',
         }

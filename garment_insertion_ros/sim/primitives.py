@@ -108,6 +108,29 @@ def world_mesh(primitive):
     return geometry.transform_points(vertices, primitive.position, primitive.orientation), tris
 
 
+def project_to_surface(primitive, points):
+    """Move points sampled on the faceted mesh onto the exact curved surface (facets cut chords)."""
+    local = geometry.inverse_transform_points(points, primitive.position, primitive.orientation)
+    s = primitive.size
+    if primitive.kind == 'sphere':
+        local = s[0] * local / np.linalg.norm(local, axis=1, keepdims=True)
+    elif primitive.kind == 'ellipsoid':
+        scaled = local / np.asarray(s)
+        local = np.asarray(s) * scaled / np.linalg.norm(scaled, axis=1, keepdims=True)
+    elif primitive.kind == 'cylinder':
+        side = np.abs(local[:, 2]) < s[1] / 2 - 1e-9          # cap points are already exact
+        radial = np.linalg.norm(local[side, :2], axis=1, keepdims=True)
+        local[side, :2] *= s[0] / radial
+    elif primitive.kind == 'capsule':
+        along = np.clip(local[:, 2], -s[1] / 2, s[1] / 2)
+        axis_point = np.column_stack([np.zeros_like(along), np.zeros_like(along), along])
+        offset = local - axis_point
+        local = axis_point + s[0] * offset / np.linalg.norm(offset, axis=1, keepdims=True)
+    else:
+        return np.asarray(points)
+    return geometry.transform_points(local, primitive.position, primitive.orientation)
+
+
 def contains(primitive, points, tolerance=1e-3):
     """Boolean mask of points strictly inside the primitive (by more than ``tolerance``)."""
     local = geometry.inverse_transform_points(points, primitive.position, primitive.orientation)
