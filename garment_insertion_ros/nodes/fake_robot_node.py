@@ -230,6 +230,8 @@ class FakeRobotNode(Node):
 
     # ---- listener of the simulation thread ------------------------------------------------------------
     def on_state(self, state):
+        if not self.context.ok():  # shutting down: the simulation thread may still be finishing a tick
+            return
         stamp = self.get_clock().now().to_msg()
         joints = JointState(header=make_header('', stamp), name=list(state.joint_names),
                             position=[float(v) for v in state.joint_positions],
@@ -241,9 +243,12 @@ class FakeRobotNode(Node):
         self.ee_array_pub.publish(PoseArray(header=make_header(self._base, stamp), poses=poses))
 
     def on_camera(self, frame, opening_base, body_base):
+        if not self.context.ok():  # shutting down: the simulation thread may still be finishing a tick
+            return
         stamp = self.get_clock().now().to_msg()
         camera = self.params['camera_frame']
-        intrinsics = Intrinsics.from_object(frame.intrinsics)
+        fx, fy, cx, cy, width, height = frame.intrinsics
+        intrinsics = Intrinsics(fx=fx, fy=fy, cx=cx, cy=cy, width=int(width), height=int(height))
         self.colour_pub.publish(numpy_to_image(np.ascontiguousarray(frame.rgb, dtype=np.uint8), 'rgb8', camera, stamp))
         self.depth_pub.publish(metres_to_depth_image(frame.depth, self.params['depth_encoding'], camera, stamp))
         self.info_pub.publish(intrinsics_to_camera_info(intrinsics, camera, stamp))
@@ -261,9 +266,13 @@ class FakeRobotNode(Node):
         self._camera_pose_sent = key
 
     def on_status(self, status):
+        if not self.context.ok():  # shutting down: the simulation thread may still be finishing a tick
+            return
         self.status_pub.publish(String(data=json.dumps(status, default=_json_default)))
 
     def on_command(self, outcome, source):
+        if not self.context.ok():  # shutting down: the simulation thread may still be finishing a tick
+            return
         report = {'accepted': outcome.accepted, 'reason': outcome.reason, 'source': source}
         if 'ik_seconds' in outcome.details:
             report['ik_ms'] = round(outcome.details['ik_seconds'] * 1000, 2)
@@ -276,6 +285,8 @@ class FakeRobotNode(Node):
                 self._warn(f'refused:{source}:{outcome.reason.split(":")[0]}', f'target refused ({source}): {outcome.reason}')
 
     def on_error(self, text):
+        if not self.context.ok():  # shutting down: the simulation thread may still be finishing a tick
+            return
         with self._log_lock:
             self._error(text.split('\n')[0], text)
 

@@ -53,7 +53,7 @@ class RobotRunner:
         self._running = True
         self._thread = threading.Thread(target=self._loop, name='fake_robot_sim', daemon=True)
         self._tick_seconds = []              # recent tick durations, for the status
-        self._sim_steps_window = []          # (wall time, cumulative sim steps)
+        self._stepping_ticks = []            # (seconds, sim steps) of recent ticks that stepped the cloth
         self._robot_time_started = None
 
     # ---- mailbox (any thread) ----------------------------------------------------------------------
@@ -67,8 +67,12 @@ class RobotRunner:
             self._thread.join(timeout)
 
     def submit_target(self, positions, orientations=None, source='bimanual_target'):
+        """Queue a target for the simulation thread; one still waiting there is dropped (and reported)."""
         with self._lock:
-            self._pending_target = _PendingTarget(positions, orientations, source)
+            superseded, self._pending_target = self._pending_target, _PendingTarget(positions, orientations, source)
+        if superseded is not None:
+            self.listener.on_command(Outcome(False, 'superseded by a newer target before it was planned'),
+                                     superseded.source)
         self._wake.set()
 
     def request_reset(self, seed, timeout=60.0):
@@ -133,7 +137,7 @@ class RobotRunner:
             self.robot.not_ready_reason = f'reset failed: {exc!r}'
             result['outcome'] = Outcome(False, self.robot.not_ready_reason)
         self._tick_seconds.clear()
-        self._sim_steps_window.clear()
+        self._stepping_ticks.clear()
         self._robot_time_started = (time.monotonic(), self.robot.robot_time)
         done.set()
 
@@ -144,7 +148,8 @@ class RobotRunner:
     def _do_tick(self):
         report = self.robot.tick()
         self._tick_seconds = (self._tick_seconds + [report.seconds])[-200:]
-        self._sim_steps_window = (self._sim_steps_window + [(time.monotonic(), self.robot.sim_steps)])[-200:]
+        if report.sim_steps:
+            self._stepping_ticks = (self._stepping_ticks + [(report.seconds, report.sim_steps)])[-200:]
 
     def _publish_state(self):
         robot = self.robot
@@ -164,11 +169,12 @@ class RobotRunner:
         self.listener.on_status(status)
 
     def statistics(self):
-        """Measured rates: sim steps per wall second while moving, tick time, robot time vs wall time."""
+        """Measured rates: cloth sim steps per second of tick time (recent ticks that stepped the cloth), tick
+        durations, and robot time over wall time since the last reset (1.0 = keeping up with real time)."""
         stats = {}
-        window = self._sim_steps_window
-        if len(window) >= 2 and window[-1][0] > window[0][0]:
-            stats['sim_steps_per_s'] = round((window[-1][1] - window[0][1]) / (window[-1][0] - window[0][0]), 1)
+        seconds = sum(s for s, _ in self._stepping_ticks)
+        if seconds > 0:
+            stats['sim_steps_per_s'] = round(sum(n for _, n in self._stepping_ticks) / seconds, 1)
         if self._tick_seconds:
             stats['tick_ms_median'] = round(1000 * float(np.median(self._tick_seconds)), 2)
             stats['tick_ms_max'] = round(1000 * float(np.max(self._tick_seconds)), 2)
