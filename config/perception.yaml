@@ -11,12 +11,14 @@ garment:
     - [[18, 120, 40], [35, 255, 255]]
   depth_range_m: [0.05, 5.0]
   closing_px: 3             # closing of the garment mask itself (single-pixel noise)
-  topology_closing_px: 7    # closing of the mask the contours are searched in: bridges band parts seen edge-on
 opening:
   num_points: 32            # N_o, the sim ring's column count
   # midline: mean of the ordered hole contour and outer contour = the middle of the cloth band, which is
   # what the sim calls the opening (mean over the band rows); inner: the hole contour alone (the paper)
   contour: midline
+  # Closings of the mask the contours are searched in, tried in turn until the garment is one blob: they
+  # bridge stretches of the band seen edge-on, which render as nothing and break the ring into arcs.
+  bridge_gaps_px: [7, 15, 25]
   min_contour_area_px: 30
   min_relative_area: 0.2
   min_hole_area_px: 12

@@ -51,12 +51,24 @@ def test_grippers_covering_the_band_do_not_split_the_opening():
     band = Band(centre=(0.0, 0.0, 0.55), semi_axes=(OPENING_RADIUS,) * 2, height=BAND_HEIGHT)
     bigger_grippers = [Sphere(tuple(point), 0.02, GRIPPER_RGB) for point in band.curve(2)]
     frame = render([band, HEAD] + bigger_grippers)
-    cfg = config()
-    result = PerceptionPipeline(cfg).process(frame.rgb, frame.depth, frame.intrinsics)
+    result = PerceptionPipeline(config()).process(frame.rgb, frame.depth, frame.intrinsics)
+    assert result.source == 'inner'
     assert distance_to_curve(result.opening, band.curve(3000)).mean() < 0.004
-    no_occluders = PerceptionConfig.from_yaml(overrides={'garment': {'occluder_hsv_ranges': []}})
-    with pytest.raises(Exception, match='several_contours'):
-        PerceptionPipeline(no_occluders).process(frame.rgb, frame.depth, frame.intrinsics)
+    # Without the grippers' colour the ring is two arcs: only the coarser whole-ring fallback is left.
+    no_occluders = PerceptionConfig.from_yaml(overrides={'garment': {'occluder_hsv_ranges': []},
+                                                         'opening': {'bridge_gaps_px': [3]}})
+    assert PerceptionPipeline(no_occluders).process(frame.rgb, frame.depth, frame.intrinsics).source == 'ring_points'
+
+
+def test_ring_broken_into_arcs_falls_back_to_its_centre_line():
+    band = Band(centre=(0.0, 0.0, 0.55), axis=(0.2, 0.0, 1.0), semi_axes=(OPENING_RADIUS,) * 2, height=BAND_HEIGHT)
+    frame = band_scene(band, grippers=False, depth_noise_std=0.001)
+    frame.rgb[:, 150:170] = 255         # two stretches of the band unseen (white background, no depth)
+    frame.depth[:, 150:170] = 0.0
+    result = PerceptionPipeline(config()).process(frame.rgb, frame.depth, frame.intrinsics)
+    assert result.source == 'ring_points'
+    errors = distance_to_curve(result.opening, band.curve(3000))
+    assert errors.mean() < 0.006 and errors.max() < 0.02   # the gaps are bridged by straight chords
 
 
 def test_filled_disc_falls_back_to_the_outer_contour():

@@ -34,7 +34,6 @@ class GarmentConfig:
     occluder_hsv_ranges: tuple = ()      # ((lower, upper), ...): grippers etc. covering the garment
     depth_range_m: tuple = (0.05, 5.0)
     closing_px: int = 3
-    topology_closing_px: int = 7          # closing of the contour-search mask (bridges edge-on gaps)
 
     @property
     def colour(self):
@@ -49,6 +48,7 @@ class GarmentConfig:
 class OpeningConfig:
     num_points: int = 32                  # N_o
     contour: str = 'midline'              # 'midline' (middle of the band) or 'inner' (hole, the paper)
+    bridge_gaps_px: tuple = (7, 15, 25)   # closings tried in turn until the garment is one blob
     min_contour_area_px: float = 30.0     # smaller blobs are noise
     min_relative_area: float = 0.2        # a second blob this big (vs the largest) makes it ambiguous
     min_hole_area_px: float = 12.0

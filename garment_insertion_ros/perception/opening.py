@@ -2,9 +2,11 @@
 
 Contour choice (OpenCV ``findContours`` with the two-level ``RETR_CCOMP`` hierarchy):
 
-* The garment must be one blob: blobs smaller than ``min_contour_area_px`` are noise; if another blob
-  is at least ``min_relative_area`` of the largest, the frame is ambiguous -> ``OpeningNotFound
-  ('several_contours')``; no blob at all -> ``OpeningNotFound('no_contour')``.
+* The garment should be one blob: blobs smaller than ``min_contour_area_px`` are noise, and so are blobs
+  below ``min_relative_area`` of the largest; no blob at all -> ``OpeningNotFound('no_contour')``.
+  Several blobs (after bridging gaps, see below): if none has a hole they are the arcs of one ring
+  broken where its band is seen edge-on -> the ``ring_points`` fallback below; if one of them is a
+  closed loop the frame is ambiguous -> ``OpeningNotFound('several_contours')``.
 * The opening is the hole of that blob (its inner contour). Two comparable holes (e.g. a ring
   twisted into a figure eight) -> ``OpeningNotFound('several_holes')``.
 * No hole visible, two fallbacks, told apart by how much of its convex hull the blob fills:
@@ -17,8 +19,9 @@ Contour choice (OpenCV ``findContours`` with the two-level ``RETR_CCOMP`` hierar
 With ``contour: midline`` the hole's and the outer contour's ordered points are averaged, which gives the
 middle of the cloth band instead of its inner edge.
 
-Contours are searched in a "topology" mask: the garment plus the grippers touching it, closed with a
-wider kernel so that a part of the band seen edge-on (thinner than a pixel) does not break the ring.
+Contours are searched in a "topology" mask: the garment plus the grippers touching it, closed with
+wider and wider kernels (``bridge_gaps_px``) until it is one blob, so that a part of the band seen
+edge-on (thinner than a pixel, so not rendered or not measured) does not break the ring into arcs.
 Depth is read from garment pixels only: each contour pixel takes the median depth of the garment pixels
 next to it along the contour (robust to a dropped or flying depth pixel at the cloth's edge); contour
 pixels without any (on a gripper, in a bridged gap) are dropped, and so are pixels where something
@@ -37,43 +40,73 @@ from .geometry import back_project
 from .inputs import valid_depth_mask
 from .mls import mls_smooth
 from .ordering import angular_bin_means, ordered_opening
+from .segmentation import close_gaps
 
 
 @dataclass(frozen=True)
 class OpeningContours:
-    outer: np.ndarray    # (K,2) int (u=column, v=row) pixels of the garment blob's outer contour
+    outer: np.ndarray    # (K,2) int (u=column, v=row) pixels of the garment blob's outer contour; None
+                         # for a ring broken into several arcs
     hole: np.ndarray     # (K,2) pixels of the hole's contour, or None when no hole is visible
+    fill_ratio: float    # blob area / area of its convex hull (0 for a broken ring)
 
-    fill_ratio: float    # blob area / area of its convex hull
+    @property
+    def broken_ring(self):
+        return self.outer is None
 
 
 def find_opening_contours(mask, config):
-    """The garment blob's outer contour and its hole in a boolean mask (see the module docstring)."""
+    """The garment blob's outer contour and its hole in a boolean mask (see the module docstring).
+
+    The mask is closed with each of ``config.bridge_gaps_px`` in turn until the garment is one blob: a
+    band seen edge-on over a stretch renders as nothing there and breaks the ring into arcs. If it
+    stays several blobs and none of them has a hole, they are taken for the arcs of one ring; if one
+    has a hole, there may be two garments (or another loop) in view and the frame is ambiguous."""
     if not mask.any():
         raise OpeningNotFound('no_garment_pixels', 'no pixel of the garment colour in its depth range')
-    contours, hierarchy = cv2.findContours(mask.astype(np.uint8), cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
-    links = hierarchy[0]  # per contour: next, previous, first child, parent
-    areas = np.array([cv2.contourArea(contour) for contour in contours])
-    outer = [i for i in range(len(contours)) if links[i][3] < 0 and areas[i] >= config.min_contour_area_px]
-    if not outer:
-        raise OpeningNotFound('no_contour', f'no garment blob of at least {config.min_contour_area_px} px '
-                                            f'(largest {areas.max():.0f} px)')
-    outer.sort(key=lambda i: -areas[i])
-    rivals = [i for i in outer[1:] if areas[i] >= config.min_relative_area * areas[outer[0]]]
-    if rivals:
-        sizes = ', '.join(f'{areas[i]:.0f}' for i in [outer[0]] + rivals)
-        raise OpeningNotFound('several_contours', f'{1 + len(rivals)} garment blobs of comparable area '
-                                                  f'({sizes} px); expected one')
-    blob = outer[0]
-    holes = [i for i in range(len(contours)) if links[i][3] == blob and areas[i] >= config.min_hole_area_px]
-    holes.sort(key=lambda i: -areas[i])
-    if len(holes) > 1 and areas[holes[1]] >= config.min_relative_area * areas[holes[0]]:
-        raise OpeningNotFound('several_holes', f'{len(holes)} holes in the garment blob '
-                                               f'({areas[holes[0]]:.0f}, {areas[holes[1]]:.0f} px...); expected one')
-    hole = contours[holes[0]].reshape(-1, 2) if holes else None
-    # Against the convex hull, a ring broken into a C counts as thin; its own outline would hug it.
-    fill_ratio = areas[blob] / max(cv2.contourArea(cv2.convexHull(contours[blob])), 1.0)
-    return OpeningContours(contours[blob].reshape(-1, 2), hole, fill_ratio)
+    for kernel_px in config.bridge_gaps_px:
+        blobs = _Blobs(close_gaps(mask, kernel_px), config)
+        if len(blobs.significant) == 1:
+            return blobs.opening_contours(blobs.significant[0])
+    if not any(blobs.holes_of(blob) for blob in blobs.significant):
+        return OpeningContours(None, None, 0.0)
+    sizes = ', '.join(f'{blobs.areas[i]:.0f}' for i in blobs.significant)
+    raise OpeningNotFound('several_contours', f'{len(blobs.significant)} garment blobs of comparable area '
+                                              f'({sizes} px), at least one a closed loop; expected one')
+
+
+class _Blobs:
+    """The two-level contour hierarchy of one mask and its blobs that matter."""
+
+    def __init__(self, mask, config):
+        self.config = config
+        self.contours, hierarchy = cv2.findContours(mask.astype(np.uint8), cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
+        self.parents = hierarchy[0][:, 3]
+        self.areas = np.array([cv2.contourArea(contour) for contour in self.contours])
+        outer = [i for i in range(len(self.contours))
+                 if self.parents[i] < 0 and self.areas[i] >= config.min_contour_area_px]
+        if not outer:
+            raise OpeningNotFound('no_contour', f'no garment blob of at least {config.min_contour_area_px} px '
+                                                f'(largest {self.areas.max():.0f} px)')
+        outer.sort(key=lambda i: -self.areas[i])
+        # Blobs much smaller than the largest are specks, not rivals.
+        self.significant = [outer[0]] + [i for i in outer[1:]
+                                         if self.areas[i] >= config.min_relative_area * self.areas[outer[0]]]
+
+    def holes_of(self, blob):
+        holes = [i for i in range(len(self.contours))
+                 if self.parents[i] == blob and self.areas[i] >= self.config.min_hole_area_px]
+        return sorted(holes, key=lambda i: -self.areas[i])
+
+    def opening_contours(self, blob):
+        holes = self.holes_of(blob)
+        if len(holes) > 1 and self.areas[holes[1]] >= self.config.min_relative_area * self.areas[holes[0]]:
+            raise OpeningNotFound('several_holes', f'{len(holes)} holes in the garment blob ({self.areas[holes[0]]:.0f}, '
+                                                   f'{self.areas[holes[1]]:.0f} px...); expected one')
+        hole = self.contours[holes[0]].reshape(-1, 2) if holes else None
+        # Against the convex hull, a ring broken into a C counts as thin; its own outline would hug it.
+        fill_ratio = self.areas[blob] / max(cv2.contourArea(cv2.convexHull(self.contours[blob])), 1.0)
+        return OpeningContours(self.contours[blob].reshape(-1, 2), hole, fill_ratio)
 
 
 def contour_depths(depth, depth_mask, pixels, half_window):
@@ -175,7 +208,7 @@ def extract_opening(depth, garment, intrinsics, config, previous=None, topology=
     contours = find_opening_contours(garment if topology is None else topology, config)
     count = config.num_points
     if contours.hole is None:
-        if contours.fill_ratio < config.ring_fill_ratio:
+        if contours.broken_ring or contours.fill_ratio < config.ring_fill_ratio:
             return ordered_opening(ring_centre_line(depth, garment, intrinsics, config), count, previous), 'ring_points'
         return ordered_opening(contour_cloud(depth, garment, contours.outer, intrinsics, config), count,
                                previous), 'outer'

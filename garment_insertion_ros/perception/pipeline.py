@@ -22,7 +22,7 @@ from .errors import InputError
 from .inputs import validate_depth, validate_frame
 from .geometry import Intrinsics
 from .opening import extract_opening
-from .segmentation import colour_mask, contour_search_mask, garment_mask
+from .segmentation import colour_mask, garment_mask, with_touching_occluders
 
 
 class OpeningTracker:
@@ -82,7 +82,7 @@ class PerceptionPipeline:
         intrinsics = validate_frame(rgb, depth, intrinsics)
         garment = self.config.garment
         mask = garment_mask(rgb, depth, garment.colour, garment.depth_range_m, garment.closing_px)
-        topology = contour_search_mask(mask, colour_mask(rgb, garment.occluders), garment.topology_closing_px)
+        topology = with_touching_occluders(mask, colour_mask(rgb, garment.occluders))
         timings['segmentation'] = _elapsed_ms(start)
         opening, source = extract_opening(depth, mask, intrinsics, self.config.opening,
                                           self.tracker.previous, topology)

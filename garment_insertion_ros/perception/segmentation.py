@@ -34,6 +34,11 @@ def depth_range_mask(depth, depth_range):
         return valid & (depth >= near) & (depth <= far)
 
 
+def close_gaps(mask, kernel_px):
+    """Morphological closing with an elliptic kernel: bridges gaps narrower than ``kernel_px``."""
+    return _morphology(mask, cv2.MORPH_CLOSE, kernel_px)
+
+
 def _morphology(mask, operation, kernel_px):
     if kernel_px <= 1:
         return mask
@@ -84,8 +89,3 @@ def colour_mask(rgb, ranges):
     masks = [colour_range.mask(rgb) for colour_range in ranges]
     return np.logical_or.reduce(masks) if masks else None
 
-
-def contour_search_mask(garment, occluders, closing_px):
-    """The mask the opening's contours are searched in: garment plus touching occluders, closed with a
-    kernel wide enough to bridge parts of the cloth band seen edge-on."""
-    return _morphology(with_touching_occluders(garment, occluders), cv2.MORPH_CLOSE, closing_px)
