@@ -14,7 +14,7 @@ import numpy as np
 
 from garment_insertion_ros.control.context import BodyContextCache
 from garment_insertion_ros.control.guard import safe_mask
-from garment_insertion_ros.control.interface import Controller, Decision
+from garment_insertion_ros.control.interface import Controller, Decision, step_length
 from garment_insertion_ros.control.polygon import points_in_polygons
 
 ALIGN, DESCEND = 'align', 'descend'
@@ -35,7 +35,7 @@ class VisualFeedbackController(Controller):
     def __init__(self, task, config):
         section = config['visual_feedback']
         super().__init__(task, section)
-        self.delta = float(section['delta']) * task.scale
+        self.delta = step_length(task, section, config['guard'], self.name) * task.scale
         self.gain = float(section['gain'])
         self.goal_depth = task.target_depth + float(section['depth_overshoot']) * task.scale
         self.threshold = coverage_threshold_for(section, task.name)

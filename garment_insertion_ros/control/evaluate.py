@@ -5,7 +5,6 @@ every controller, so all controllers start from the same varied initial gripper 
 worker processes (spawned, one torch thread each); each worker keeps one simulator per scene and one
 predictor per checkpoint.
 """
-import glob
 import json
 import multiprocessing
 import os
@@ -40,20 +39,15 @@ def trial_seed(base_seed, scenario, trial):
     return int(np.random.SeedSequence(entropy).generate_state(1)[0])
 
 
-def scene_directory():
-    here = os.path.dirname(os.path.abspath(__file__))
-    return os.path.normpath(os.path.join(here, '..', '..', 'config', 'scenes'))
-
-
 def resolve_scenarios(scenarios, scene_file=None):
-    """[(label, scene name or path)] for ``all`` (every config/scenes/*.yaml), a comma list, or --scene."""
+    """[(label, scene name or path)] for ``all`` (every scene in config/scenes), a comma list, or --scene."""
     if scene_file:
         return [(os.path.splitext(os.path.basename(scene_file))[0], scene_file)]
     if scenarios in (None, '', 'all'):
-        names = sorted(os.path.splitext(os.path.basename(p))[0]
-                       for p in glob.glob(os.path.join(scene_directory(), '*.yaml')))
+        from garment_insertion_ros.sim.scene import available_scenes
+        names = available_scenes()
         if not names:
-            raise FileNotFoundError(f'no scene files in {scene_directory()}')
+            raise FileNotFoundError('no scene files found (config/scenes/*.yaml)')
         return [(name, name) for name in names]
     return [(name.strip(), name.strip()) for name in scenarios.split(',') if name.strip()]
 
@@ -62,7 +56,8 @@ def task_from_scene(scene, label):
     """Task of a Scene (normalised units: the simulator's clouds have scale 1)."""
     task = scene.task
     return Task(axis_origin=task.axis_origin, axis_direction=task.axis_direction,
-                target_depth=task.target_depth, name=label, scale=1.0, step_budget=int(task.step_budget))
+                target_depth=task.target_depth, name=label, scale=1.0, step_budget=int(task.step_budget),
+                delta=float(getattr(task, 'delta', 0.0) or 0.0))
 
 
 # ---------------------------------------------------------------- worker side

@@ -41,6 +41,7 @@ class Task:
     name: str = ''               # scenario name (selects per-task parameters, e.g. the VF threshold)
     scale: float = 1.0           # cloud units per normalised unit (real opening radius; 1 in the simulator)
     step_budget: int = 0         # decisions allowed per episode (0: not set)
+    delta: float = 0.0           # controller step length, normalised (0: the controller config's delta)
 
     def __post_init__(self):
         frame = AxisFrame.from_axis(self.axis_origin, self.axis_direction)
@@ -64,6 +65,15 @@ class Decision:
     @property
     def hold(self):
         return self.targets is None
+
+
+def step_length(task, section, guard_section, name):
+    """The controller's normalised step: the task's (scene's) delta if set, else the config's; never more
+    than the guard's delta_max."""
+    delta = float(task.delta) if task.delta else float(section['delta'])
+    if delta > float(guard_section['delta_max']):
+        raise ValueError(f'{name}: step {delta} exceeds guard.delta_max {guard_section["delta_max"]}')
+    return delta
 
 
 class Controller:

@@ -14,7 +14,7 @@ import numpy as np
 from garment_insertion_ros.control.context import BodyContextCache
 from garment_insertion_ros.control.costs import COST_FUNCTIONS
 from garment_insertion_ros.control.guard import RULES, rule_violations
-from garment_insertion_ros.control.interface import Controller, Decision
+from garment_insertion_ros.control.interface import Controller, Decision, step_length
 from garment_insertion_ros.control.sampling import sample_candidates
 
 # Relative tightening of the guard limits in the filter, so rounding can never let the guard reject a pick.
@@ -32,10 +32,9 @@ class MPCController(Controller):
         self.predictor = predictor
         self.cost_function = COST_FUNCTIONS[cost]
         self.n_candidates = int(section['n_candidates'])
-        self.delta = float(section['delta']) * task.scale
+        delta = step_length(task, section, config['guard'], name)
+        self.delta = delta * task.scale
         self.weight = float(section['cost_weight'])
-        if float(section['delta']) > float(config['guard']['delta_max']):
-            raise ValueError(f'{name}.delta {section["delta"]} exceeds guard.delta_max {config["guard"]["delta_max"]}')
         self.bodies = BodyContextCache(task, config['guard'], section.get('cross_section_samples', 300))
         self.rng = np.random.default_rng()
 
