@@ -4,8 +4,8 @@ PCL's ``pcl_mls_smoothing`` on the same clouds. Returns a list of row dicts (one
 
 Frames come from the synthetic ray caster (``synthetic.py``): the sim's red cloth band (radius 0.15 m,
 band 0.03 m) 0.55 m below the camera, tilted and shifted frame to frame, a head behind it, the two yellow
-grippers on it, 1 mm depth noise and 1 % dropped depth pixels. ``--scene NAME`` adds rows measured on the
-simulator's own camera (``InsertionEnv.render()``) when the sim provides it.
+grippers on it, 1 mm depth noise and 1 % dropped depth pixels. ``--scene NAME`` (repeatable) adds rows
+measured on the simulator's own camera (``InsertionEnv.render()``) over short episodes.
 """
 from dataclasses import replace
 import time
@@ -14,6 +14,7 @@ import numpy as np
 
 from . import pcl_reference
 from .config import PerceptionConfig
+from .errors import PerceptionError
 from .geometry import transform_points
 from .mls import mls_smooth
 from .opening import contour_points, find_opening_contours
@@ -31,7 +32,10 @@ GOAL_MS = 15.0
 def add_arguments(parser):
     parser.add_argument('--frames', type=int, default=60, help='timed frames per resolution (default 60)')
     parser.add_argument('--config', default=None, help='perception YAML (default config/perception.yaml)')
-    parser.add_argument('--scene', default=None, help="also measure on this sim scene's camera, if available")
+    parser.add_argument('--scene', action='append', default=None,
+                        help="also measure on this sim scene's camera (repeatable), if the sim provides it")
+    parser.add_argument('--episodes', type=int, default=3, help='sim episodes per scene (default 3)')
+    parser.add_argument('--steps', type=int, default=4, help='frames per sim episode (default 4)')
 
 
 def synthetic_bands(count):
@@ -159,46 +163,57 @@ def _mean_displacement_mm(ours, reference):
     return float(np.linalg.norm(reference[:, None] - ours[None], axis=2).min(axis=1).mean() * 1e3)
 
 
-def sim_rows(config, scene_name, frame_count):
-    """Opening error and time per frame on the simulator's camera, when sim.env provides it."""
+def sim_rows(config, scene_names, episodes, steps):
+    """Per scene: opening error and time per frame on the simulator's own camera over short episodes
+    (reset, then the grippers step along the task axis), the tracker seeded with the true ordering at
+    each episode's first frame only."""
     try:
         from garment_insertion_ros.sim.env import InsertionEnv
         from garment_insertion_ros.sim.scene import load_scene
     except ImportError as exc:
-        return [{'bench': 'sim_frame', 'scene': scene_name, 'status': f'sim camera unavailable: {exc}'}]
-    scene = load_scene(scene_name)
-    env = InsertionEnv(scene)
-    pipeline = PerceptionPipeline(config)
-    errors, totals, failures = [], [], {}
-    try:
-        for seed in range(frame_count):
-            env.reset(seed)
-            frame = env.render()
-            camera_T_world = np.linalg.inv(frame.world_T_camera)
-            truth = transform_points(env.opening_points() * scene.scale, camera_T_world)
-            pipeline.reset(reference_opening=truth if len(truth) == config.opening.num_points else None)
-            start = time.perf_counter()
-            try:
-                result = pipeline.process(frame.rgb, frame.depth, frame.intrinsics)
-            except Exception as exc:   # counted per reason, the row says how often
-                failures[type(exc).__name__ + ': ' + str(exc)[:60]] = failures.get(str(exc)[:60], 0) + 1
-                continue
-            totals.append((time.perf_counter() - start) * 1e3)
-            dense = _densify_closed(truth, 50)
-            errors.append((np.linalg.norm(result.opening[:, None] - dense[None], axis=2).min(axis=1).mean(),
-                           np.linalg.norm(result.opening - truth, axis=1).mean()
-                           if result.opening.shape == truth.shape else np.nan))
-    finally:
-        env.close()
-    row = {'bench': 'sim_frame', 'scene': scene_name, 'frames': len(totals), 'failures': failures,
-           'scale_m': scene.scale}
-    if totals:
-        errors = np.array(errors) * 1e3
-        row |= {'resolution': f'{frame.intrinsics[4]}x{frame.intrinsics[5]}',
-                'median_ms': float(np.median(totals)), 'mean_curve_error_mm': float(np.nanmean(errors[:, 0])),
-                'mean_point_error_mm': float(np.nanmean(errors[:, 1])),
-                'error_metric': 'curve: to the ground-truth polyline; point: index-wise, ordering seeded from the truth'}
-    return [row]
+        return [{'bench': 'sim_frame', 'scene': name, 'status': f'sim camera unavailable: {exc}'}
+                for name in scene_names]
+    rows = []
+    for name in scene_names:
+        scene = load_scene(name)
+        env = InsertionEnv(scene)
+        pipeline = PerceptionPipeline(config)
+        curve_errors, point_errors, totals, failures, sources = [], [], [], {}, {}
+        axis_step = np.asarray(scene.task.axis_direction, float) * scene.task.delta
+        try:
+            for seed in range(episodes):
+                env.reset(seed)
+                for step in range(steps):
+                    if step:
+                        env.move_grippers(env.gripper_positions() + axis_step)
+                    frame = env.render()
+                    truth = transform_points(env.opening_points() * scene.scale, np.linalg.inv(frame.world_T_camera))
+                    if step == 0:
+                        pipeline.reset(reference_opening=truth)
+                    start = time.perf_counter()
+                    try:
+                        result = pipeline.process(frame.rgb, frame.depth, frame.intrinsics)
+                    except PerceptionError as error:   # counted by reason; the row says how often
+                        reason = getattr(error, 'reason', type(error).__name__)
+                        failures[reason] = failures.get(reason, 0) + 1
+                        continue
+                    totals.append((time.perf_counter() - start) * 1e3)
+                    sources[result.source] = sources.get(result.source, 0) + 1
+                    dense = _densify_closed(truth, 50)
+                    curve_errors.append(np.linalg.norm(result.opening[:, None] - dense[None], axis=2).min(axis=1).mean())
+                    point_errors.append(np.linalg.norm(result.opening - truth, axis=1).mean())
+        finally:
+            env.close()
+        row = {'bench': 'sim_frame', 'scene': name, 'scale_m': scene.scale,
+               'resolution': f'{scene.camera.width}x{scene.camera.height}',
+               'frames': len(totals), 'failures': failures, 'sources': sources}
+        if totals:
+            row |= {'median_ms': float(np.median(totals)), 'mean_curve_error_mm': float(np.mean(curve_errors) * 1e3),
+                    'mean_point_error_mm': float(np.mean(point_errors) * 1e3),
+                    'error_metric': 'curve: N_o points to the true opening polyline; point: index-wise '
+                                    '(ordering seeded from the truth at each episode start)'}
+        rows.append(row)
+    return rows
 
 
 def _densify_closed(points, per_segment):
@@ -211,7 +226,7 @@ def run(args):
     config = PerceptionConfig.from_yaml(args.config)
     rows = frame_rows(config, args.frames) + mls_rows(config)
     if args.scene:
-        rows += sim_rows(config, args.scene, min(args.frames, 10))
+        rows += sim_rows(config, args.scene, args.episodes, args.steps)
     for row in rows:
         print('  '.join(f'{key}={_short(value)}' for key, value in row.items()))
     return rows
