@@ -49,7 +49,7 @@ from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
 
 from garment_insertion_ros.nodes.watchdog import RateLimitedLogger
-from garment_insertion_ros.robot.fake_robot import FakeRobot, FakeRobotConfig, Outcome
+from garment_insertion_ros.robot.fake_robot import FakeRobot, FakeRobotConfig
 from garment_insertion_ros.robot.frames import matrix_to_quaternion, scene_frame_for
 from garment_insertion_ros.robot.runner import RobotRunner
 from garment_insertion_ros.ros.camera_info import Intrinsics, intrinsics_to_camera_info
@@ -190,7 +190,7 @@ class FakeRobotNode(Node):
         if problem is None and len(msg.poses) != 2:
             problem = f'/bimanual_target holds {len(msg.poses)} poses, expected 2 [left, right]'
         if problem is not None:
-            self.on_command(Outcome(False, problem), 'bimanual_target')
+            self.runner.refuse_input(problem, 'bimanual_target')
             return
         positions = [_position_of(pose) for pose in msg.poses]
         orientations = [_orientation_of(pose) for pose in msg.poses]
@@ -200,7 +200,7 @@ class FakeRobotNode(Node):
         arm = ('left', 'right')[index]
         problem = self._check_frame(msg.header, f'/{arm}_arm/target_pose')
         if problem is not None:
-            self.on_command(Outcome(False, problem), f'{arm}_arm/target_pose')
+            self.runner.refuse_input(problem, f'{arm}_arm/target_pose')
             return
         positions, orientations = [None, None], [None, None]
         positions[index], orientations[index] = _position_of(msg.pose), _orientation_of(msg.pose)

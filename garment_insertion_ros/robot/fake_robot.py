@@ -75,6 +75,7 @@ class FakeRobot:
         self.robot_time = 0.0
         self.commands_accepted = 0
         self.commands_refused = 0
+        self.last_refusal = ''
         self.sim_steps = 0
         self.blowup = False
         self.settling = False
@@ -91,6 +92,7 @@ class FakeRobot:
         self.env.reset(seed=self.seed)
         self.blowup, self.settling, self.sim_steps = False, False, 0
         self.commands_accepted = self.commands_refused = 0
+        self.last_refusal = ''
         grippers = self.frame.points_to_base(self.env.gripper_positions())
         left_index = int(np.argmax(grippers[:, 1]))  # REP 103: +y is the robot's left
         self.gripper_of_arm = {'left': left_index, 'right': 1 - left_index}
@@ -127,7 +129,14 @@ class FakeRobot:
             self.commands_accepted += 1
         else:
             self.commands_refused += 1
+            self.last_refusal = outcome.reason
         return outcome
+
+    def refuse(self, reason):
+        """Count a target refused before it got here (e.g. a message in the wrong frame)."""
+        self.commands_refused += 1
+        self.last_refusal = reason
+        return Outcome(False, reason)
 
     def _complete_with_current_goals(self, positions, orientations):
         goals = self.kinematics.tool_poses(self.trajectory.final)
@@ -224,6 +233,7 @@ class FakeRobot:
     def task_status(self):
         status = {'seed': self.seed, 'ready': self.ready, 'moving': self.moving, 'settling': self.settling,
                   'commands_accepted': self.commands_accepted, 'commands_refused': self.commands_refused,
+                  'last_refusal': self.last_refusal,
                   'sim_steps': self.sim_steps, 'robot_time_s': round(self.robot_time, 3), 'blowup': self.blowup}
         if not self.ready:
             status['error'] = self.not_ready_reason

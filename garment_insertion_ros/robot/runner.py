@@ -49,6 +49,7 @@ class RobotRunner:
         self._wake = threading.Event()
         self._stop = threading.Event()
         self._pending_target = None
+        self._input_refusals = []            # (reason, source) of messages refused by the ROS side
         self._pending_reset = None           # (seed, done Event, result holder)
         self._running = True
         self._thread = threading.Thread(target=self._loop, name='fake_robot_sim', daemon=True)
@@ -73,6 +74,13 @@ class RobotRunner:
         if superseded is not None:
             self.listener.on_command(Outcome(False, 'superseded by a newer target before it was planned'),
                                      superseded.source)
+        self._wake.set()
+
+    def refuse_input(self, reason, source):
+        """A target message that could not even be read (wrong frame, wrong length): counted and reported
+        like any refusal, without touching the target waiting to be planned."""
+        with self._lock:
+            self._input_refusals.append((reason, source))
         self._wake.set()
 
     def request_reset(self, seed, timeout=60.0):
@@ -103,10 +111,13 @@ class RobotRunner:
             with self._lock:
                 reset, self._pending_reset = self._pending_reset, None
                 target, self._pending_target = self._pending_target, None
+                refusals, self._input_refusals = self._input_refusals, []
                 running = self._running
             if reset is not None:
                 self._do_reset(*reset)
                 next_camera = next_status = time.monotonic()
+            for reason, source in refusals:
+                self.listener.on_command(self.robot.refuse(reason), source)
             if target is not None:
                 self._guarded(self._do_command, target)
             if running:

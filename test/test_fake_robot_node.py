@@ -1,0 +1,152 @@
+"""fake_robot_node as a real process over DDS: sensors and state published, targets followed or refused,
+reset and start/pause services."""
+import json
+import math
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import Pose, PoseArray, PoseStamped
+from sensor_msgs.msg import CameraInfo, Image, JointState, PointCloud2
+from std_msgs.msg import String
+from std_srvs.srv import SetBool, Trigger
+
+from garment_insertion_ros.ros.image import depth_to_metres, image_to_numpy
+from garment_insertion_ros.ros.pointcloud import pointcloud2_to_xyz
+from garment_insertion_ros.ros.qos import command_qos, latched_qos, sensor_data_qos
+from helpers.polling import wait_until
+from node_fixtures import Collector, start_node
+
+START_TIMEOUT_S = 60.0     # a loaded 2-core machine: imports + scene build take seconds
+MOTION_TIMEOUT_S = 30.0
+
+
+def positions(msg):
+    return np.array([[p.position.x, p.position.y, p.position.z] for p in msg.poses])
+
+
+def pose_array(points, frame_id='base'):
+    msg = PoseArray()
+    msg.header.frame_id = frame_id
+    for point in points:
+        pose = Pose()
+        pose.position.x, pose.position.y, pose.position.z = (float(v) for v in point)
+        pose.orientation.w = 1.0
+        msg.poses.append(pose)
+    return msg
+
+
+def call(node, srv_type, name, request, timeout_s=60.0):
+    client = node.create_client(srv_type, name)
+    assert client.wait_for_service(timeout_sec=timeout_s), f'{name} not available'
+    future = client.call_async(request)
+    wait_until(future.done, timeout_s, message=f'{name} reply')
+    return future.result()
+
+
+@pytest.fixture
+def robot_process(processes):
+    process = start_node(processes, 'fake_robot_node', {
+        'scene': 'scarf_head', 'seed': 0, 'camera_rate_hz': 5.0, 'status_rate_hz': 5.0,
+        'depth_encoding': '32FC1', 'max_travel': 2.0, 'log_period_s': 0.5})
+    yield process
+    process.kill()
+
+
+def test_fake_robot_node_end_to_end(robot_process, ros_node):
+    node = ros_node('fake_robot_test')
+    ee = Collector(node, PoseArray, '/ee_poses', sensor_data_qos())
+    left = Collector(node, PoseStamped, '/left_arm/ee_pose', sensor_data_qos())
+    joints = Collector(node, JointState, '/joint_states', sensor_data_qos())
+    colour = Collector(node, Image, '/camera/color/image_raw', sensor_data_qos())
+    depth = Collector(node, Image, '/camera/aligned_depth_to_color/image_raw', sensor_data_qos())
+    info = Collector(node, CameraInfo, '/camera/color/camera_info', sensor_data_qos())
+    camera_pose = Collector(node, PoseStamped, '/camera/pose', latched_qos())
+    opening = Collector(node, PointCloud2, '/sim/opening_points', sensor_data_qos())
+    body = Collector(node, PointCloud2, '/sim/body_points', latched_qos())
+    status = Collector(node, String, '/sim/task_status', 10)
+    verdicts = Collector(node, String, '/robot/command_status', 10)
+    target_pub = node.create_publisher(PoseArray, '/bimanual_target', command_qos())
+
+    def latest_status():
+        return json.loads(status.last().data) if status.count() else {}
+
+    def verdicts_since(count):
+        return [json.loads(m.data) for m in verdicts.messages[count:]]
+
+    # --- sensors and state --------------------------------------------------------------------------
+    wait_until(lambda: all(c.count() for c in (ee, left, joints, colour, depth, info, camera_pose, opening, body,
+                                               status)), START_TIMEOUT_S, message='every fake robot topic')
+    state = joints.last()
+    assert len(state.name) == 14 and state.name[0] == 'left_s0' and state.name[-1] == 'right_w2'
+    assert len(state.position) == 14 and all(math.isfinite(v) for v in state.position)
+    rgb = image_to_numpy(colour.last())
+    assert colour.last().encoding == 'rgb8' and rgb.shape == (240, 320, 3)
+    assert colour.last().header.frame_id == 'camera_color_optical_frame'
+    metres = depth_to_metres(depth.last())
+    assert depth.last().encoding == '32FC1' and metres.shape == (240, 320)
+    assert 0.3 < np.nanmedian(metres) < 2.0, 'depth in metres at the scene scale'
+    assert info.last().k[0] > 0 and info.last().width == 320
+    assert camera_pose.last().header.frame_id == 'base'
+    cloud = pointcloud2_to_xyz(opening.last())
+    assert opening.last().header.frame_id == 'base' and cloud.shape[1] == 3 and np.all(np.isfinite(cloud))
+    assert ee.last().header.frame_id == 'base'
+    start = positions(ee.last())
+    assert start[0, 1] > start[1, 1], 'left arm on +y'
+    # The ground-truth opening hangs between the grippers, in metres in the base frame.
+    assert np.linalg.norm(cloud.mean(axis=0)[:2] - start.mean(axis=0)[:2]) < 0.1
+
+    # --- an accepted target is followed ---------------------------------------------------------------
+    target = start + [0.0, 0.0, -0.03]
+    seen = verdicts.count()
+    target_pub.publish(pose_array(target))
+    wait_until(lambda: np.abs(positions(ee.last()) - target).max() < 0.003, MOTION_TIMEOUT_S,
+               message='ee poses converging on the target')
+    assert any(v['accepted'] for v in verdicts_since(seen))
+    wait_until(lambda: not any(joints.last().velocity), 10.0, message='joints at rest at the target')
+    wait_until(lambda: latest_status().get('commands_accepted') == 1 and latest_status().get('sim_steps', 0) > 0,
+               10.0, message='status counting the command')
+
+    # --- refusals: unreachable, wrong frame, wrong length, NaN; nothing moves -------------------------
+    here = positions(ee.last())
+    bad = [(pose_array([[1.8, 0.4, 0.2], here[1]]), 'cannot reach'),
+           (pose_array(here + 0.01, frame_id='world'), "frame 'world'"),
+           (pose_array(here[:1]), 'holds 1 poses'),
+           (pose_array([[math.nan, 0.0, 0.0], here[1]]), 'NaN')]
+    for msg, reason in bad:
+        seen = verdicts.count()
+        target_pub.publish(msg)
+        wait_until(lambda: verdicts_since(seen), 10.0, message=f'a verdict on a target expected to fail: {reason}')
+        verdict = verdicts_since(seen)[0]
+        assert not verdict['accepted'] and reason in verdict['reason'], verdict
+    wait_until(lambda: latest_status().get('commands_refused') == len(bad) and
+               'NaN' in latest_status().get('last_refusal', ''), 10.0, message='refusals in the task status')
+    robot_process.wait_for_line(r'target refused .*cannot reach', 10.0)
+    np.testing.assert_allclose(positions(ee.last()), here, atol=1e-4)
+    assert robot_process.popen.poll() is None, 'refusals must not crash the node'
+
+    # --- pause and resume ------------------------------------------------------------------------------
+    assert call(node, SetBool, '/sim/set_running', SetBool.Request(data=False)).success
+    wait_until(lambda: latest_status().get('running') is False, 10.0, message='status saying paused')
+    paused_target = here + [0.02, 0.0, 0.0]
+    target_pub.publish(pose_array(paused_target))
+    count = ee.count()
+    wait_until(lambda: ee.count() > count + 20, 10.0, message='ee poses while paused')
+    np.testing.assert_allclose(positions(ee.last()), here, atol=1e-4)
+    assert call(node, SetBool, '/sim/set_running', SetBool.Request(data=True)).success
+    wait_until(lambda: np.abs(positions(ee.last()) - paused_target).max() < 0.003, MOTION_TIMEOUT_S,
+               message='motion resuming after set_running true')
+
+    # --- reset to the seeded start ---------------------------------------------------------------------
+    reply = call(node, Trigger, '/sim/reset', Trigger.Request())
+    assert reply.success, reply.message
+    wait_until(lambda: np.abs(positions(ee.last()) - start).max() < 1e-4, 10.0, message='ee back at the start')
+    wait_until(lambda: latest_status().get('commands_accepted') == 0, 10.0, message='status of the new episode')
+
+    assert robot_process.stop() == 0
+    assert 'Traceback' not in robot_process.output, robot_process.output
+
+
+def test_fake_robot_node_rejects_a_bad_parameter(processes):
+    process = start_node(processes, 'fake_robot_node', {'depth_encoding': 'mono8'})
+    assert process.wait(START_TIMEOUT_S) == 2
+    assert 'depth_encoding' in process.output and '16UC1' in process.output
