@@ -5,6 +5,7 @@ as received; the player publishes the stored bytes as they are (after checking t
 the recorded type), so a replayed frame is byte-identical to the live one. Both adapt their QoS to the
 publishers' (recorded) QoS the way ``ros2 bag`` does, so a latched topic replays latched.
 """
+import queue
 import threading
 import time
 from pathlib import Path
@@ -51,8 +52,9 @@ def qos_to_rosbags(profile):
 
 def adapted_qos(offered, depth=None):
     """A QoSProfile that matches every offered profile (rosbags Qos list) and keeps their guarantees:
-    reliable only when all offer reliable, transient local only when all offer it."""
-    reliable = bool(offered) and all(q.reliability == QosReliability.RELIABLE for q in offered)
+    reliable unless one offers best effort, transient local only when all offer it. With nothing
+    offered (a bag without QoS metadata) it is reliable + volatile, which every subscriber matches."""
+    reliable = all(q.reliability == QosReliability.RELIABLE for q in offered)
     latched = bool(offered) and all(q.durability == QosDurability.TRANSIENT_LOCAL for q in offered)
     if depth is None:
         depth = max([q.depth for q in offered if q.history == QosHistory.KEEP_LAST] + [1]) if latched else 10
@@ -64,6 +66,60 @@ def adapted_qos(offered, depth=None):
 
 
 # --- recording -------------------------------------------------------------------------------------
+
+class _WriterThread:
+    """Owns the rosbags Writer on one thread: the sqlite3 storage refuses use from any thread but the one
+    that opened it, and subscription callbacks run on the executor's thread. Disk writes also stay off
+    the executor, so a slow disk cannot stall message reception."""
+
+    def __init__(self, path, storage, typestore):
+        self._queue = queue.SimpleQueue()
+        self._typestore = typestore
+        self._opened = threading.Event()
+        self.error = None
+        self._thread = threading.Thread(target=self._run, args=(path, storage), name='bag-writer', daemon=True)
+        self._thread.start()
+        self._opened.wait()
+        if self.error is not None:
+            raise BagError(f'cannot create bag {path}: {self.error}')
+
+    def _run(self, path, storage):
+        try:
+            writer = Writer(path, version=9, storage_plugin=STORAGE_PLUGINS[storage])
+            writer.open()
+        except (WriterError, OSError) as exc:
+            self.error = exc
+            self._opened.set()
+            return
+        self._opened.set()
+        connections = {}
+        try:
+            for command, topic, *payload in iter(self._queue.get, None):
+                if command == 'add':
+                    type_name, offered = payload
+                    connections[topic] = writer.add_connection(topic, type_name, typestore=self._typestore,
+                                                               offered_qos_profiles=offered)
+                else:
+                    stamp, raw = payload
+                    writer.write(connections[topic], stamp, raw)
+        except Exception as exc:  # reported by close(); the bag is still closed properly below
+            self.error = exc
+        finally:
+            writer.close()
+
+    def add_connection(self, topic, type_name, offered):
+        self._queue.put(('add', topic, type_name, offered))
+
+    def write(self, topic, stamp, raw):
+        self._queue.put(('write', topic, stamp, raw))
+
+    def close(self):
+        """Write what is queued, close the bag (metadata.yaml), and wait for it."""
+        self._queue.put(None)
+        self._thread.join()
+        if self.error is not None:
+            raise BagError(f'writing the bag failed: {type(self.error).__name__}: {self.error}')
+
 
 class BagRecorder:
     """Records ``topics`` into a new bag at ``path`` once each appears on the graph.
@@ -84,12 +140,8 @@ class BagRecorder:
         self._on_event = on_event or (lambda text: node.get_logger().info(text))
         self._pending = list(dict.fromkeys(absolute_topic(t) for t in topics))
         self._typestore = get_typestore(Stores.ROS2_JAZZY)
-        self._lock = threading.Lock()  # callbacks may run on another executor thread than close()
-        self._writer = Writer(self.path, version=9, storage_plugin=STORAGE_PLUGINS[storage])
-        try:
-            self._writer.open()
-        except WriterError as exc:
-            raise BagError(f'cannot create bag {self.path}: {exc}') from None
+        self._writer = _WriterThread(self.path, storage, self._typestore)
+        self._closed = False
         self._subscriptions = []
         self._timer = node.create_timer(graph_poll_s, self.poll_graph)
         self.poll_graph()
@@ -99,7 +151,7 @@ class BagRecorder:
         return list(self._pending)
 
     def poll_graph(self):
-        if not self._pending or self._writer is None:
+        if not self._pending or self._closed:
             return
         types_by_topic = dict(self.node.get_topic_names_and_types())
         for topic in list(self._pending):
@@ -120,16 +172,12 @@ class BagRecorder:
             self._on_event(f'warning: not recording {topic}: rosbags has no definition of {type_name}')
             return
         offered = [qos_to_rosbags(info.qos_profile) for info in self.node.get_publishers_info_by_topic(topic)]
-        with self._lock:
-            connection = self._writer.add_connection(topic, type_name, typestore=self._typestore,
-                                                     offered_qos_profiles=offered)
-            self.counts[topic] = 0
+        self._writer.add_connection(topic, type_name, offered)
+        self.counts[topic] = 0
 
-        def write(raw, connection=connection, topic=topic):
-            with self._lock:
-                if self._writer is None:
-                    return
-                self._writer.write(connection, self.node.get_clock().now().nanoseconds, raw)
+        def write(raw, topic=topic):
+            if not self._closed:
+                self._writer.write(topic, self.node.get_clock().now().nanoseconds, raw)
                 self.counts[topic] += 1
         self._subscriptions.append(self.node.create_subscription(
             cls, topic, write, adapted_qos(offered, depth=RECORD_QUEUE_DEPTH), raw=True))
@@ -137,14 +185,14 @@ class BagRecorder:
 
     def close(self):
         """Stop recording and write the bag's metadata. Safe to call twice."""
+        if self._closed:
+            return
+        self._closed = True
         self.node.destroy_timer(self._timer)
         for subscription in self._subscriptions:
             self.node.destroy_subscription(subscription)
         self._subscriptions.clear()
-        with self._lock:
-            writer, self._writer = self._writer, None
-            if writer is not None:
-                writer.close()
+        self._writer.close()
 
 
 # --- playback --------------------------------------------------------------------------------------

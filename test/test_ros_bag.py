@@ -1,0 +1,253 @@
+"""rosbag2 record/play: real bags (mcap, sqlite3) through real processes, timing, and damaged bags."""
+import threading
+import time
+
+import numpy as np
+import pytest
+from rclpy.serialization import deserialize_message, serialize_message
+from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
+from sensor_msgs.msg import Image, PointCloud2
+from std_msgs.msg import String
+
+from garment_insertion_ros.ros.bag import BagError, BagPlayer, BagRecorder
+from garment_insertion_ros.ros.image import metres_to_depth_image
+from garment_insertion_ros.ros.pointcloud import xyz_to_pointcloud2
+from garment_insertion_ros.ros.qos import command_qos, latched_qos
+from helpers.polling import wait_until
+
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+FRAMES = 8
+
+
+def write_bag(path, storage, messages):
+    """A bag written directly with rosbags: messages are (topic, type name, stamp ns, raw bytes)."""
+    plugin = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}[storage]
+    with Writer(path, version=9, storage_plugin=plugin) as writer:
+        connections = {}
+        for topic, type_name, stamp, raw in messages:
+            if topic not in connections:
+                connections[topic] = writer.add_connection(topic, type_name, typestore=TYPESTORE)
+            writer.write(connections[topic], stamp, raw)
+    return path
+
+
+def string_bag(path, storage='mcap', stamps_s=(0.0, 0.4, 0.8), topic='/chatter'):
+    return write_bag(path, storage, [(topic, 'std_msgs/msg/String', int(1e9 * (100 + t)),
+                                      serialize_message(String(data=f'message {i}')))
+                                     for i, t in enumerate(stamps_s)])
+
+
+def storage_file(bag):
+    return next(p for p in bag.iterdir() if p.suffix in ('.mcap', '.db3'))
+
+
+def frames():
+    """FRAMES distinct (cloud, depth image) pairs, stamped by index."""
+    rng = np.random.default_rng(5)
+    for i in range(FRAMES):
+        cloud = xyz_to_pointcloud2(rng.normal(size=(500, 3)).astype(np.float32), 'camera', stamp=i)
+        depth = metres_to_depth_image(rng.uniform(0.3, 2, (24, 32)), '16UC1', 'camera', stamp=i)
+        yield cloud, depth
+
+
+MESSAGE_TYPES = {'/camera/points': PointCloud2, '/camera/depth': Image, '/body': String, '/chatter': String}
+
+
+def read_bag(path):
+    """{topic: [message, ...]} and {topic: [stamp ns, ...]} of a bag, in order."""
+    messages, stamps = {}, {}
+    with Reader(path) as reader:
+        for connection, stamp, data in reader.messages():
+            msg = deserialize_message(bytes(data), MESSAGE_TYPES[connection.topic])
+            messages.setdefault(connection.topic, []).append(msg)
+            stamps.setdefault(connection.topic, []).append(stamp)
+    return messages, stamps
+
+
+# --- record -> play through real processes ---------------------------------------------------------
+
+def _record(processes, ros_node, bag, storage):
+    """Publish frames (and a latched body message sent before recording starts) while the record
+    command runs; returns what was sent."""
+    node = ros_node('bag_test_source')
+    body = node.create_publisher(String, '/body', latched_qos())
+    body.publish(String(data='body cloud'))
+    clouds = node.create_publisher(PointCloud2, '/camera/points', command_qos())
+    depths = node.create_publisher(Image, '/camera/depth', command_qos())
+
+    recorder = processes.script('garment-insertion', 'record', '--out', bag, '--storage', storage,
+                                '--topics', '/camera/points', 'camera/depth', '/body')
+    for topic in ('/camera/points', '/camera/depth', '/body'):
+        recorder.wait_for_line(f'recording {topic} ', timeout_s=60)
+    wait_until(lambda: clouds.get_subscription_count() and depths.get_subscription_count(), 60,
+               message='the recorder to subscribe')
+    sent = {'/camera/points': [], '/camera/depth': [], '/body': [String(data='body cloud')]}
+    for cloud, depth in frames():
+        clouds.publish(cloud)
+        depths.publish(depth)
+        sent['/camera/points'].append(cloud)
+        sent['/camera/depth'].append(depth)
+        time.sleep(0.1)  # the recorded timing that playback must reproduce
+    # Reliable QoS: once acknowledged, the recorder holds every message.
+    for publisher in (clouds, depths, body):
+        assert publisher.wait_for_all_acked(_duration(30))
+    for publisher in (clouds, depths, body):
+        node.destroy_publisher(publisher)  # from now on only the player publishes on these topics
+    assert recorder.stop() == 0, recorder.output
+    assert f'wrote {bag} ({2 * FRAMES + 1} messages' in recorder.output
+    return sent
+
+
+def _duration(seconds):
+    from rclpy.duration import Duration
+    return Duration(seconds=seconds)
+
+
+def _start_player(processes, bag, storage, rate):
+    if storage == 'mcap':  # the CLI for one storage, the node for the other: both paths get exercised
+        return processes.script('garment-insertion', 'play', bag, '--rate', str(rate), '--wait-for-subscribers', '60')
+    return processes.script('bag_player_node', '--ros-args', '-p', f'bag:={bag}', '-p', f'rate:={float(rate)}',
+                            '-p', 'wait_for_subscribers_s:=60.0')
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_record_then_play_round_trip(storage, tmp_path, processes, ros_node):
+    bag = tmp_path / f'bag_{storage}'
+    sent = _record(processes, ros_node, bag, storage)
+
+    recorded, stamps = read_bag(bag)
+    assert recorded == sent  # every message, in order, the latched one included
+    assert storage_file(bag).suffix == {'mcap': '.mcap', 'sqlite3': '.db3'}[storage]
+    with Reader(bag) as reader:
+        body_qos = next(c for c in reader.connections if c.topic == '/body').ext.offered_qos_profiles
+    assert body_qos and body_qos[0].durability.name == 'TRANSIENT_LOCAL'
+
+    listener = ros_node('bag_test_listener')
+    received = {topic: [] for topic in sent}
+    arrival = []
+
+    def keep(topic):
+        def callback(msg):
+            received[topic].append(msg)
+            if topic == '/camera/points':
+                arrival.append(time.monotonic())
+        return callback
+    listener.create_subscription(PointCloud2, '/camera/points', keep('/camera/points'), command_qos())
+    listener.create_subscription(Image, '/camera/depth', keep('/camera/depth'), command_qos())
+    listener.create_subscription(String, '/body', keep('/body'), latched_qos())
+
+    rate = 2.0
+    player = _start_player(processes, bag, storage, rate)
+    assert player.wait(timeout_s=90) == 0, player.output
+    wait_until(lambda: all(len(received[t]) == len(sent[t]) for t in sent), 30,
+               message=f'every replayed message (got { {t: len(v) for t, v in received.items()} })')
+    assert received == sent
+    recorded_span_s = (stamps['/camera/points'][-1] - stamps['/camera/points'][0]) / 1e9
+    assert recorded_span_s > 0.5
+    # Original timing at twice the speed: never faster than the schedule (allowing delivery jitter).
+    assert arrival[-1] - arrival[0] > 0.6 * recorded_span_s / rate
+
+
+def test_record_refuses_an_existing_bag(tmp_path, processes):
+    bag = string_bag(tmp_path / 'existing')
+    recorder = processes.script('garment-insertion', 'record', '--out', bag, '--topics', '/x', '--duration', '1')
+    assert recorder.wait(60) == 2
+    assert 'error: cannot create bag' in recorder.output and 'Traceback' not in recorder.output
+
+
+def test_recorder_skips_topics_whose_type_it_cannot_store(tmp_path, ros_node):
+    node = ros_node('recorder_host')
+    events = []
+    recorder = BagRecorder(node, tmp_path / 'bag', ['/chatter'], 'sqlite3', on_event=events.append)
+    recorder._start_recording('/chatter', ['no_such_pkg/msg/Thing'])
+    recorder.close()
+    assert any("not recording /chatter: message type 'no_such_pkg/msg/Thing'" in e for e in events)
+    assert read_bag(tmp_path / 'bag')[0] == {}
+
+
+# --- playback timing, rate and loop (in-process) ---------------------------------------------------
+
+@pytest.mark.parametrize('rate, expected_s', [(1.0, 0.8), (4.0, 0.2)])
+def test_playback_keeps_recorded_timing_scaled_by_rate(tmp_path, ros_node, rate, expected_s):
+    player = BagPlayer(ros_node('timing_player'), string_bag(tmp_path / 'bag'), rate=rate)
+    start = time.monotonic()
+    assert player.play() == 3
+    elapsed = time.monotonic() - start
+    player.close()
+    assert expected_s - 0.02 <= elapsed < expected_s + 1.5
+
+
+def test_loop_replays_until_stopped(tmp_path, ros_node):
+    node = ros_node('loop_player')
+    heard = []
+    node.create_subscription(String, '/chatter', heard.append, command_qos())
+    player = BagPlayer(node, string_bag(tmp_path / 'bag', stamps_s=(0.0, 0.05)), rate=1.0, loop=True)
+    wait_until(lambda: player.wait_for_subscribers(1.0), 30, message='the listener to match')
+    stop = threading.Event()
+    thread = threading.Thread(target=player.play, args=(stop,))
+    thread.start()
+    try:
+        wait_until(lambda: len(heard) >= 5, 30, message='three passes over a two-message bag')
+    finally:
+        stop.set()
+        thread.join(10)
+    player.close()
+    assert [m.data for m in heard[:5]] == ['message 0', 'message 1'] * 2 + ['message 0']
+
+
+def test_unknown_topics_are_skipped_with_a_warning(tmp_path, ros_node):
+    events = []
+    player = BagPlayer(ros_node('filter_player'), string_bag(tmp_path / 'bag'), rate=100.0,
+                       topics=['/chatter', '/not_there'], on_event=events.append)
+    assert player.topics == ['/chatter'] and player.play() == 3
+    player.close()
+    assert any('topic /not_there is not in' in e and 'skipping' in e for e in events)
+
+
+# --- damaged bags: a clear BagError, never a crash -------------------------------------------------
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_truncated_bag(tmp_path, ros_node, storage):
+    bag = string_bag(tmp_path / 'bag', storage, stamps_s=[i * 0.001 for i in range(100)])
+    data_file = storage_file(bag)
+    data_file.write_bytes(data_file.read_bytes()[:data_file.stat().st_size // 2])
+    with pytest.raises(BagError, match='corrupt, truncated or not a rosbag2 bag'):
+        BagPlayer(ros_node('truncated_player'), bag)
+
+
+def test_garbage_metadata_and_missing_bag(tmp_path, ros_node):
+    node = ros_node('garbage_player')
+    bag = string_bag(tmp_path / 'bag')
+    (bag / 'metadata.yaml').write_text('rosbag2_bagfile_information: [not, a, mapping')
+    with pytest.raises(BagError, match='cannot open bag'):
+        BagPlayer(node, bag)
+    with pytest.raises(BagError, match='does not exist'):
+        BagPlayer(node, tmp_path / 'nowhere')
+
+
+def test_payload_that_does_not_deserialize(tmp_path, ros_node):
+    bag = write_bag(tmp_path / 'bag', 'mcap', [('/chatter', 'std_msgs/msg/String', 1, b'\x00\x01\x00\x00\xff\xff\xff\x7f')])
+    player = BagPlayer(ros_node('bad_payload_player'), bag)
+    with pytest.raises(BagError, match='message 0 on /chatter .* does not deserialize as std_msgs/msg/String'):
+        player.play()
+    player.close()
+
+
+def test_unknown_message_type(tmp_path, ros_node):
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    from rosbags.typesys import get_types_from_msg
+    typestore.register(get_types_from_msg('int32 value', 'no_such_pkg/msg/Thing'))
+    with Writer(tmp_path / 'bag', version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        connection = writer.add_connection('/thing', 'no_such_pkg/msg/Thing', typestore=typestore)
+        writer.write(connection, 1, b'\x00\x01\x00\x00\x05\x00\x00\x00')
+    with pytest.raises(BagError, match="unknown message types .*/thing: message type 'no_such_pkg/msg/Thing'"):
+        BagPlayer(ros_node('unknown_type_player'), tmp_path / 'bag')
+
+
+def test_play_command_reports_a_corrupt_bag_without_a_traceback(tmp_path, processes):
+    bag = string_bag(tmp_path / 'bag', 'sqlite3')
+    storage_file(bag).write_bytes(b'this is not an sqlite database' * 10)
+    player = processes.script('garment-insertion', 'play', bag)
+    assert player.wait(60) == 2
+    assert 'error: cannot open bag' in player.output and 'Traceback' not in player.output
