@@ -162,8 +162,9 @@ def _write_manifest(args, config):
 
 
 # ---------------------------------------------------------------- check
-def check(directory, stream=sys.stdout):
+def check(directory, stream=None):
     """Validate every shard; print statistics; return the number of unusable shards."""
+    stream = stream or sys.stdout
     import numpy as np
     from garment_insertion_ros.sim.bodies import BODY_KINDS
     from garment_insertion_ros.sim.dataset import ShardError, iter_shards
@@ -203,3 +204,14 @@ def run(args):
     if args.check:
         return 1 if check(args.out) else 0
     return _generate(args, _load_config(args))
+
+
+def main(argv=None):
+    """Run without the full CLI (whose parser imports every subcommand): used by tests and job runners."""
+    parser = argparse.ArgumentParser(prog='garment-insertion generate', description=DESCRIPTION)
+    add_arguments(parser)
+    return run(parser.parse_args(argv))
+
+
+if __name__ == '__main__':
+    sys.exit(main())

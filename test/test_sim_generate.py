@@ -1,0 +1,97 @@
+"""The data generator end to end through the CLI: determinism across processes, distinct shards,
+resuming, --shard i/n and --check."""
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import yaml
+
+from garment_insertion_ros.commands import generate as generate_command
+from garment_insertion_ros.sim import dataset
+
+SMALL = {'steps_per_rollout': 3, 'body_points': 64, 'tuples_per_shard': 3, 'initial_settle_steps': 100,
+         'initial_settle_min_steps': 50, 'sim': {'settle_max_steps': 100}}
+
+
+def generate(out, config, *extra):
+    command = [sys.executable, '-m', 'garment_insertion_ros.commands.generate', '--out', str(out),
+               '--tuples', '6', '--seed', '11', '--config', str(config), *extra]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    return done
+
+
+def generate_here(capsys, out, config, *extra):
+    """The same in this process (no interpreter start-up): returns what it printed on stderr."""
+    capsys.readouterr()
+    assert generate_command.main(['--out', str(out), '--tuples', '6', '--seed', '11', '--config', str(config),
+                                  *extra]) == 0
+    return capsys.readouterr().err
+
+
+@pytest.fixture(scope='module')
+def two_runs(tmp_path_factory):
+    root = tmp_path_factory.mktemp('generate')
+    config = root / 'small.yaml'
+    config.write_text(yaml.safe_dump(SMALL))
+    first, second = root / 'a', root / 'b'
+    log = generate(first, config)
+    generate(second, config)
+    return first, second, config, log
+
+
+def test_same_seed_gives_identical_tuples_in_two_processes(two_runs):
+    first, second, _, _ = two_runs
+    names = sorted(os.listdir(first))
+    assert names == ['dataset.json', 'shard-00000.npz', 'shard-00001.npz']
+    for name in names[1:]:
+        a, b = dataset.load_shard(first / name), dataset.load_shard(second / name)
+        for key in dataset.SCHEMA:
+            np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+        assert a['metadata'] == b['metadata']
+
+
+def test_shards_differ_and_carry_metadata(two_runs):
+    first, _, _, log = two_runs
+    a, b = dataset.load_shard(first / 'shard-00000.npz'), dataset.load_shard(first / 'shard-00001.npz')
+    assert len(a['step']) == 3 and a['opening_before'].shape[1:] == (32, 3) and a['body_points'].shape[1:] == (64, 3)
+    assert not np.array_equal(a['opening_before'], b['opening_before'])
+    meta = a['metadata']
+    assert meta['seed'] == 11 and meta['shard_index'] == 0 and meta['objects'] == 'train'
+    assert meta['package_version'] and len(meta['config_hash']) == 16
+    assert meta['config']['ring']['columns'] == 32 and meta['body_kinds'][:3] == ['cylinder', 'sphere', 'box']
+    # An action moves each gripper by delta = 0.3; the grasped points follow their grippers.
+    moves = np.linalg.norm(a['grippers_after'] - a['grippers_before'], axis=2)
+    np.testing.assert_allclose(moves, 0.3, atol=1e-4)
+    held = a['opening_after'][np.arange(3)[:, None], a['gripper_indices']]
+    np.testing.assert_allclose(held, a['grippers_after'], atol=0.02)
+    # The state is chained within a rollout.
+    same = a['rollout_id'][1:] == a['rollout_id'][:-1]
+    np.testing.assert_array_equal(a['opening_before'][1:][same], a['opening_after'][:-1][same])
+    assert 'tuples' in log.stderr and 'rejected' in log.stderr
+
+
+def test_finished_shards_are_skipped_and_shard_selection_works(two_runs, tmp_path, capsys):
+    first, _, config, _ = two_runs
+    stamp = os.path.getmtime(first / 'shard-00000.npz')
+    assert '2 already finished' in generate_here(capsys, first, config)
+    assert os.path.getmtime(first / 'shard-00000.npz') == stamp
+    generate_here(capsys, tmp_path, config, '--shard', '1/2')
+    assert sorted(p.name for p in tmp_path.glob('shard-*.npz')) == ['shard-00001.npz']
+    a, b = dataset.load_shard(tmp_path / 'shard-00001.npz'), dataset.load_shard(first / 'shard-00001.npz')
+    np.testing.assert_array_equal(a['opening_after'], b['opening_after'])
+
+
+def test_check_reports_statistics_and_bad_shards(two_runs, tmp_path, capsys):
+    first, _, _, _ = two_runs
+    capsys.readouterr()
+    assert generate_command.main(['--out', str(first), '--check']) == 0
+    assert '6 tuples in 2 usable shards, 0 unusable' in capsys.readouterr().out
+    for name in ('shard-00000.npz', 'shard-00001.npz'):
+        (tmp_path / name).write_bytes((first / name).read_bytes())
+    (tmp_path / 'shard-00001.npz').write_bytes(b'broken')
+    assert generate_command.main(['--out', str(tmp_path), '--check']) == 1
+    printed = capsys.readouterr().out
+    assert 'shard-00001.npz' in printed and '1 unusable' in printed
