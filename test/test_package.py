@@ -1,0 +1,96 @@
+"""The package as colcon and pip see it: console scripts, package.xml, setup.cfg/setup.py, data files."""
+import configparser
+import importlib
+import os
+import runpy
+import xml.etree.ElementTree as ElementTree
+from importlib.metadata import entry_points
+from pathlib import Path
+
+import pytest
+import yaml
+
+from helpers.processes import SCRIPTS_DIR
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGE = 'garment_insertion_ros'
+CONSOLE_SCRIPTS = ('garment-insertion', 'perception_node', 'dynamics_node', 'mpc_node', 'fake_robot_node',
+                   'bag_player_node')
+
+
+@pytest.mark.parametrize('name', CONSOLE_SCRIPTS)
+def test_console_script_is_installed_in_the_venv(name):
+    script = SCRIPTS_DIR / name
+    assert script.is_file(), f'{script} missing: run `make setup`'
+    assert os.access(script, os.X_OK)
+
+
+@pytest.mark.parametrize('name', CONSOLE_SCRIPTS)
+def test_console_script_target_exists(name):
+    """The script's module:function resolves (a script whose module is missing fails only when run)."""
+    matches = [ep for ep in entry_points(group='console_scripts') if ep.name == name]
+    assert matches, f'no console_scripts entry point {name!r} (is the package installed?)'
+    module_name, _, attribute = matches[0].value.partition(':')
+    assert module_name.startswith(PACKAGE + '.')
+    assert callable(getattr(importlib.import_module(module_name), attribute))
+
+
+def test_cli_offers_record_and_play():
+    from garment_insertion_ros.cli import build_parser
+    help_text = build_parser().format_help()
+    assert 'record' in help_text and 'play' in help_text
+    args = build_parser().parse_args(['play', 'some_bag', '--rate', '2', '--loop', '--topics', '/a'])
+    assert (args.bag, args.rate, args.loop, args.topics) == ('some_bag', 2.0, True, ['/a'])
+    args = build_parser().parse_args(['record', '--out', 'b', '--topics', '/a', '/b', '--storage', 'sqlite3'])
+    assert (args.out, args.topics, args.storage, args.duration) == ('b', ['/a', '/b'], 'sqlite3', None)
+
+
+def test_package_xml_is_format_3_with_the_runtime_depends():
+    root = ElementTree.parse(ROOT / 'package.xml').getroot()
+    assert root.tag == 'package' and root.get('format') == '3'
+    assert root.findtext('name') == PACKAGE
+    exec_depends = {e.text for e in root.findall('exec_depend')}
+    assert {'rclpy', 'std_msgs', 'sensor_msgs', 'geometry_msgs', 'visualization_msgs', 'std_srvs'} <= exec_depends
+    assert 'python3-pytest' in {e.text for e in root.findall('test_depend')}
+    assert root.find('export').findtext('build_type') == 'ament_python'
+
+
+def test_setup_cfg_puts_executables_where_ros2_run_looks():
+    config = configparser.ConfigParser()
+    config.read(ROOT / 'setup.cfg')
+    assert config['develop']['script_dir'] == f'$base/lib/{PACKAGE}'
+    assert config['install']['install_scripts'] == f'$base/lib/{PACKAGE}'
+
+
+def _setup_kwargs(monkeypatch):
+    """The keyword arguments setup.py passes to setuptools.setup, without building anything."""
+    import setuptools
+    captured = {}
+    monkeypatch.setattr(setuptools, 'setup', lambda **kwargs: captured.update(kwargs))
+    monkeypatch.chdir(ROOT)
+    runpy.run_path(str(ROOT / 'setup.py'), run_name='__main__')
+    return captured
+
+
+def test_setup_py_installs_the_marker_package_xml_and_config(monkeypatch):
+    data_files = {dest: set(files) for dest, files in _setup_kwargs(monkeypatch)['data_files']}
+    assert (ROOT / 'resource' / PACKAGE).is_file()
+    assert f'resource/{PACKAGE}' in data_files['share/ament_index/resource_index/packages']
+    assert 'package.xml' in data_files[f'share/{PACKAGE}']
+    installed = set().union(*data_files.values())
+    for config_file in (ROOT / 'config').glob('*.yaml'):
+        assert str(config_file.relative_to(ROOT)) in installed, f'{config_file.name} is not installed'
+
+
+def test_setup_py_console_scripts_match_the_documented_ones(monkeypatch):
+    scripts = _setup_kwargs(monkeypatch)['entry_points']['console_scripts']
+    assert {line.split('=')[0].strip() for line in scripts} >= set(CONSOLE_SCRIPTS)
+
+
+@pytest.mark.parametrize('path', sorted((ROOT / 'config').glob('*_node.yaml')), ids=lambda p: p.name)
+def test_node_config_files_are_ros_parameters_files(path):
+    document = yaml.safe_load(path.read_text())
+    assert isinstance(document, dict) and document, f'{path.name} is empty'
+    for node_name, section in document.items():
+        assert isinstance(section, dict) and 'ros__parameters' in section, \
+            f"{path.name}: '{node_name}' needs a 'ros__parameters:' mapping"
