@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from garment_insertion_ros.perception import PerceptionConfig, PerceptionPipeline
+from garment_insertion_ros.perception import InputError, PerceptionConfig, PerceptionPipeline
 from garment_insertion_ros.perception.ordering import best_cyclic_alignment, ordered_opening
 from garment_insertion_ros.perception.synthetic import GRIPPER_RGB, Band, FlatRing, Sphere, render
 
@@ -151,3 +151,32 @@ def test_an_occluder_in_front_of_the_inner_edge_is_not_taken_for_the_opening():
     checked, unchecked = errors(0.01), errors(0.0)
     assert checked.max() < 0.007 and checked.mean() < 0.0015
     assert unchecked.max() > 2 * checked.max()     # the sphere's outline would bend the opening inwards
+
+
+def test_anchors_pin_the_grasped_indices_while_the_ring_turns():
+    """Rotating the ring about its axis is nearly invisible, so unanchored points slide along it;
+    the grippers' positions and indices keep the grasped points where they are."""
+    anchored, free = PerceptionPipeline(config()), PerceptionPipeline(config())
+    held = np.array([5, 21])
+    for frame_index in range(6):
+        band = Band(centre=(0.0, 0.0, 0.55), semi_axes=(0.15, 0.145), height=BAND_HEIGHT,
+                    angle=np.radians(6.0) * frame_index)
+        frame = band_scene(band, depth_noise_std=0.001, seed=frame_index)
+        truth = band.curve(32)
+        if frame_index == 0:
+            anchored.reset(reference_opening=truth)
+            free.reset(reference_opening=truth)
+        with_anchors = anchored.process(frame.rgb, frame.depth, frame.intrinsics, anchors=(held, truth[held])).opening
+        without = free.process(frame.rgb, frame.depth, frame.intrinsics).opening
+    anchored_error = np.linalg.norm(with_anchors[held] - truth[held], axis=1)
+    assert anchored_error.max() < 0.004
+    assert np.linalg.norm(without[held] - truth[held], axis=1).min() > 3 * anchored_error.max()
+
+
+def test_bad_anchors_are_input_errors():
+    frame = band_scene(Band(centre=(0.0, 0.0, 0.55)))
+    pipeline = PerceptionPipeline(config())
+    for anchors in [([0, 40], np.zeros((2, 3))), ([0, 0], np.zeros((2, 3))), ([0, 16], np.full((2, 3), np.nan)),
+                    ([0, 16], np.zeros((3, 3)))]:
+        with pytest.raises(InputError, match='anchors'):
+            pipeline.process(frame.rgb, frame.depth, frame.intrinsics, anchors=anchors)

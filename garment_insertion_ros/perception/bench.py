@@ -177,8 +177,8 @@ def sim_rows(config, scene_names, episodes, steps):
     for name in scene_names:
         scene = load_scene(name)
         env = InsertionEnv(scene)
-        pipeline = PerceptionPipeline(config)
-        curve_errors, point_errors, totals, failures, sources = [], [], [], {}, {}
+        pipelines = {'free': PerceptionPipeline(config), 'anchored': PerceptionPipeline(config)}
+        curve_errors, point_errors, totals, failures, sources = [], {'free': [], 'anchored': []}, [], {}, {}
         axis_step = np.asarray(scene.task.axis_direction, float) * scene.task.delta
         try:
             for seed in range(episodes):
@@ -187,21 +187,29 @@ def sim_rows(config, scene_names, episodes, steps):
                     if step:
                         env.move_grippers(env.gripper_positions() + axis_step)
                     frame = env.render()
-                    truth = transform_points(env.opening_points() * scene.scale, np.linalg.inv(frame.world_T_camera))
-                    if step == 0:
-                        pipeline.reset(reference_opening=truth)
-                    start = time.perf_counter()
-                    try:
-                        result = pipeline.process(frame.rgb, frame.depth, frame.intrinsics)
-                    except PerceptionError as error:   # counted by reason; the row says how often
-                        reason = getattr(error, 'reason', type(error).__name__)
-                        failures[reason] = failures.get(reason, 0) + 1
-                        continue
-                    totals.append((time.perf_counter() - start) * 1e3)
-                    sources[result.source] = sources.get(result.source, 0) + 1
-                    dense = _densify_closed(truth, 50)
-                    curve_errors.append(np.linalg.norm(result.opening[:, None] - dense[None], axis=2).min(axis=1).mean())
-                    point_errors.append(np.linalg.norm(result.opening - truth, axis=1).mean())
+                    camera_T_world = np.linalg.inv(frame.world_T_camera)
+                    truth = transform_points(env.opening_points() * scene.scale, camera_T_world)
+                    # What the node knows from the robot: which indices are held and where the grippers are.
+                    anchors = (env.gripper_indices, transform_points(env.gripper_positions() * scene.scale, camera_T_world))
+                    for kind, pipeline in pipelines.items():
+                        if step == 0:
+                            pipeline.reset(reference_opening=truth)
+                        start = time.perf_counter()
+                        try:
+                            result = pipeline.process(frame.rgb, frame.depth, frame.intrinsics,
+                                                      anchors=anchors if kind == 'anchored' else None)
+                        except PerceptionError as error:   # counted by reason; the row says how often
+                            if kind == 'free':
+                                reason = getattr(error, 'reason', type(error).__name__)
+                                failures[reason] = failures.get(reason, 0) + 1
+                            continue
+                        point_errors[kind].append(np.linalg.norm(result.opening - truth, axis=1).mean())
+                        if kind == 'free':
+                            totals.append((time.perf_counter() - start) * 1e3)
+                            sources[result.source] = sources.get(result.source, 0) + 1
+                            dense = _densify_closed(truth, 50)
+                            curve_errors.append(
+                                np.linalg.norm(result.opening[:, None] - dense[None], axis=2).min(axis=1).mean())
         finally:
             env.close()
         row = {'bench': 'sim_frame', 'scene': name, 'scale_m': scene.scale,
@@ -209,9 +217,11 @@ def sim_rows(config, scene_names, episodes, steps):
                'frames': len(totals), 'failures': failures, 'sources': sources}
         if totals:
             row |= {'median_ms': float(np.median(totals)), 'mean_curve_error_mm': float(np.mean(curve_errors) * 1e3),
-                    'mean_point_error_mm': float(np.mean(point_errors) * 1e3),
-                    'error_metric': 'curve: N_o points to the true opening polyline; point: index-wise '
-                                    '(ordering seeded from the truth at each episode start)'}
+                    'mean_point_error_mm': float(np.mean(point_errors['free']) * 1e3),
+                    'mean_point_error_anchored_mm': float(np.mean(point_errors['anchored']) * 1e3),
+                    'error_metric': 'curve: N_o points to the true opening polyline; point: index-wise, ordering '
+                                    'seeded from the truth at each episode start; anchored: grasped indices '
+                                    'pinned to the gripper positions'}
         rows.append(row)
     return rows
 

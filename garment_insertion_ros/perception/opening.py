@@ -196,12 +196,13 @@ def ring_centre_line(depth, garment, intrinsics, config):
     return centre_line
 
 
-def extract_opening(depth, garment, intrinsics, config, previous=None, topology=None):
+def extract_opening(depth, garment, intrinsics, config, previous=None, topology=None, anchors=None):
     """Garment mask + depth -> ((N_o,3) ordered opening points, source 'inner' / 'ring_points' / 'outer').
 
     ``topology`` (default: ``garment``) is the mask the contours are searched in, e.g. the garment plus
     the grippers holding it; depth is only ever read from ``garment`` pixels. ``previous`` is the last
-    frame's ordered opening, which fixes start and direction. With ``config.contour == 'midline'`` the
+    frame's ordered opening, which fixes start and direction; ``anchors`` (indices, positions) pins
+    the grasped points' indices (see ``ordering.ordered_opening``). With ``config.contour == 'midline'`` the
     result is the mean of the ordered hole contour and the ordered outer contour (the middle of the
     cloth band, e.g. the sim's ground truth) instead of the hole contour alone.
     """
@@ -209,11 +210,14 @@ def extract_opening(depth, garment, intrinsics, config, previous=None, topology=
     count = config.num_points
     if contours.hole is None:
         if contours.broken_ring or contours.fill_ratio < config.ring_fill_ratio:
-            return ordered_opening(ring_centre_line(depth, garment, intrinsics, config), count, previous), 'ring_points'
+            return ordered_opening(ring_centre_line(depth, garment, intrinsics, config), count, previous,
+                                  anchors), 'ring_points'
         return ordered_opening(contour_cloud(depth, garment, contours.outer, intrinsics, config), count,
-                               previous), 'outer'
-    inner = ordered_opening(contour_cloud(depth, garment, contours.hole, intrinsics, config), count, previous)
+                               previous, anchors), 'outer'
+    inner = ordered_opening(contour_cloud(depth, garment, contours.hole, intrinsics, config), count, previous,
+                            anchors)
     if config.contour == 'inner':
         return inner, 'inner'
-    outer = ordered_opening(contour_cloud(depth, garment, contours.outer, intrinsics, config), count, inner)
+    outer = ordered_opening(contour_cloud(depth, garment, contours.outer, intrinsics, config), count, inner,
+                            anchors)
     return (inner + outer) / 2, 'inner'

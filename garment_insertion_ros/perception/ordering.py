@@ -8,6 +8,9 @@ after frame.
 3. With a previous frame: start the resampling at the point of the new curve nearest to the previous
    point 0 (so the start does not jitter by a sample spacing), try both directions, and keep the one
    that, after the best cyclic shift, has the smallest summed distance to the previous points.
+4. With anchors (the grasped points and their known indices): those indices are pinned to the curve
+   points nearest the grippers and the points between them spread evenly, so tangential drift along
+   the opening cannot build up between frames.
 """
 import numpy as np
 
@@ -89,9 +92,38 @@ def best_cyclic_alignment(points, previous):
     return best
 
 
-def ordered_opening(points, count, previous=None):
-    """Unordered (M,3) opening cloud -> (count,3) ordered points, consistent with ``previous``."""
+def resample_between_anchors(polyline, count, anchor_indices, anchor_positions):
+    """Resample a closed polyline so that output index ``anchor_indices[k]`` lies at the curve point
+    nearest to ``anchor_positions[k]`` (e.g. the points the grippers hold), the indices between two
+    anchors equally spaced in arc length between them. Indices run along the polyline's direction."""
+    arc = _closed_arc_lengths(polyline)
+    length = arc[-1]
+    anchors = sorted(zip((int(i) % count for i in anchor_indices),
+                         (nearest_arc_length(polyline, np.asarray(p, float)) for p in anchor_positions)))
+    targets = np.empty(count)
+    for (index, start), (next_index, end) in zip(anchors, anchors[1:] + anchors[:1]):
+        steps = (next_index - index) % count or count   # a single anchor spans the whole loop
+        span = (end - start) % length or length
+        targets[(index + np.arange(steps)) % count] = start + span * np.arange(steps) / steps
+    closed = np.vstack([polyline, polyline[:1]])
+    targets %= length
+    return np.stack([np.interp(targets, arc, closed[:, axis]) for axis in range(3)], axis=1)
+
+
+def ordered_opening(points, count, previous=None, anchors=None):
+    """Unordered (M,3) opening cloud -> (count,3) ordered points, consistent with ``previous``.
+
+    ``anchors`` = (indices (A,), positions (A,3)) pins those indices to the curve points nearest the
+    positions (the grasped points, whose indices the controller knows); the direction is still the one
+    closest to ``previous`` (or the default angle order on a first frame)."""
     polyline = order_by_angle(points)
+    if anchors is not None:
+        indices, positions = anchors
+        reference = previous if previous is not None and len(previous) == count else resample_closed(polyline, count)
+        candidates = [resample_between_anchors(direction, count, indices, positions)
+                      for direction in (polyline, polyline[::-1].copy())]
+        costs = [np.linalg.norm(candidate - reference, axis=1).sum() for candidate in candidates]
+        return candidates[int(np.argmin(costs))]
     if previous is None or len(previous) != count:
         return resample_closed(polyline, count)
     best = None

@@ -76,20 +76,37 @@ class PerceptionPipeline:
         self.body = extract_body(depth, intrinsics, self.config.body, exclude=exclude)
         return self.body
 
-    def process(self, rgb, depth, intrinsics):
+    def process(self, rgb, depth, intrinsics, anchors=None):
+        """One frame -> PerceptionResult. ``anchors`` = (indices (A,), positions (A,3) camera frame):
+        the grasped points' indices in the opening ordering and the grippers' positions, which pin
+        those indices (the controller's gripper_indices stay true)."""
         timings = {}
         start = time.perf_counter()
         intrinsics = validate_frame(rgb, depth, intrinsics)
+        anchors = self._checked_anchors(anchors)
         garment = self.config.garment
         mask = garment_mask(rgb, depth, garment.colour, garment.depth_range_m, garment.closing_px)
         topology = with_touching_occluders(mask, colour_mask(rgb, garment.occluders))
         timings['segmentation'] = _elapsed_ms(start)
         opening, source = extract_opening(depth, mask, intrinsics, self.config.opening,
-                                          self.tracker.previous, topology)
+                                          self.tracker.previous, topology, anchors)
         self.tracker.update(opening)
         timings['total'] = _elapsed_ms(start)
         timings['opening'] = timings['total'] - timings['segmentation']
         return PerceptionResult(opening.copy(), self.body, source, timings)
+
+
+    def _checked_anchors(self, anchors):
+        if anchors is None:
+            return None
+        indices, positions = (np.asarray(part) for part in anchors)
+        count = self.config.opening.num_points
+        if (indices.ndim != 1 or positions.shape != (len(indices), 3) or not len(indices)
+                or not np.all(np.isfinite(positions)) or np.any((indices < 0) | (indices >= count))
+                or len(set(indices.tolist())) != len(indices)):
+            raise InputError(f'anchors must be distinct indices in [0, {count}) and finite (A, 3) positions, '
+                             f'got indices {indices.tolist()} and positions of shape {positions.shape}')
+        return indices.astype(int), positions.astype(np.float64)
 
 
 def _elapsed_ms(start):
