@@ -2,10 +2,19 @@
 # Every value says why it was chosen. Radii were chosen by measuring neighbour counts on the training
 # data with `python -m garment_insertion_ros.dynamics.radii data/train` (see results/dynamics/README.md).
 graph:
-  # PROVISIONAL until measured on the sim data.
+  # Measured on 500 tuples of data/train (N_o = 32, N_b = 512; ring spacing at rest 0.196, body point
+  # spacing 0.111).
+  # 0.5: 4 opening neighbours per point at rest (2 each side; the 3rd neighbour is 0.58 away), still 4 at
+  # the 15 % strain the sim tolerates, and folds bring non-adjacent points in (mean 4.01, not 4.00).
   connectivity_radius: 0.5
-  contact_radius: 0.4
-  action_radius: 0.5
+  # 0.3 (= one action step delta): touching opening points see 12 body points on average (p10 3) at the
+  # training density and ~4 at the MPC's 200-point clouds; contacts an action is about to make are
+  # already in the graph. 87 % of tuples have contact, 26 % of opening points touch; connected body
+  # points M: mean 47, p90 96 (what the fast path pays for). 0.2 left p10 = 1 neighbour; 0.4 doubles M.
+  contact_radius: 0.3
+  # ARGCN-3REL / LG-DEC only: the post-action gripper is exactly delta = 0.3 from its grasped point, so
+  # 0.4 always reaches it plus 3-5 ring neighbours (mean 3.8 points per gripper, p10 3).
+  action_radius: 0.4
 
 models:
   argcn:

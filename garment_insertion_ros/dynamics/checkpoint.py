@@ -35,7 +35,9 @@ def read_checkpoint(path):
     try:
         payload = torch.load(path, map_location='cpu', weights_only=True)
     except Exception as exc:  # truncated zip, not a torch file, pickle of disallowed types
-        raise CheckpointError(path, f'cannot be read as a torch checkpoint ({type(exc).__name__}: {exc})') from exc
+        detail = ' '.join(str(exc).split())
+        detail = detail if len(detail) < 400 else detail[:200] + ' ... ' + detail[-180:]
+        raise CheckpointError(path, f'cannot be read as a torch checkpoint ({type(exc).__name__}: {detail})') from exc
     if not isinstance(payload, dict) or payload.get('format') != FORMAT:
         found = payload.get('format') if isinstance(payload, dict) else type(payload).__name__
         raise CheckpointError(path, f'format {found!r}, expected {FORMAT!r}')

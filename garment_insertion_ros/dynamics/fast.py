@@ -26,6 +26,7 @@ class FastARGCN:
         if model.action_as_relation:
             raise ValueError('the fast path implements ARGCN with the action in the node features')
         self.dtype, self.chunk_size = dtype, chunk_size
+        self._buffers = {}
         self.layers = []
         with torch.no_grad():
             w_enc = model.encoder.weight.T.to(torch.float64)  # (16, D): pos 0:3, before 3:9, after 9:15, flag 15
@@ -85,6 +86,13 @@ class FastARGCN:
                 outputs.append(self._chunk(action, first_opening, first_body, structure))
         return torch.cat(outputs).to(torch.float64).numpy()
 
+    def _buffer(self, name, shape):
+        """Reused scratch tensors: fresh multi-MB temporaries each layer cost page faults."""
+        key = (name, shape)
+        if key not in self._buffers:
+            self._buffers[key] = torch.empty(shape, dtype=self.dtype)
+        return self._buffers[key]
+
     def _attend(self, receiver_term, sender_term, messages, adjacency):
         """Dense masked attention of one relation -> (C, N, D) aggregated messages (before W_b).
 
@@ -95,7 +103,11 @@ class FastARGCN:
         c, n_send = messages.shape[0], messages.shape[1]
         eps, k, d_k = self.epsilon, self.heads, self.head_dim
         # relu(u + v) + eps == max(u + eps + v, eps): one broadcast add and one in-place clamp
-        mass = (receiver_term + eps).transpose(1, 2).unsqueeze(-1) + sender_term.transpose(1, 2).unsqueeze(-2)
+        # head-major contiguous copies first: broadcasting strided views is several times slower
+        receiver_term = (receiver_term + eps).transpose(1, 2).contiguous().unsqueeze(-1)
+        sender_term = sender_term.transpose(1, 2).contiguous().unsqueeze(-2)
+        mass = self._buffer('mass', (c, k, receiver_term.shape[2], n_send))
+        torch.add(receiver_term, sender_term, out=mass)
         mass.clamp_min_(eps).mul_(adjacency)                                      # (C, K, N, S)
         values = torch.cat([messages.view(c, n_send, k, d_k).transpose(1, 2),
                             messages.new_ones(c, k, n_send, 1)], dim=-1)          # (C, K, S, d_k + 1)
@@ -123,8 +135,8 @@ class FastARGCN:
             self_term, msg_oo = f_open[..., :d], f_open[..., d:2 * d]
             u_oo, v_oo, u_bo = (f_open[..., 2 * d + i * k:2 * d + (i + 1) * k] for i in range(3))
             w_heads = fused['heads']
-            out = torch.addmm(self_term.reshape(-1, d), self._attend(u_oo, v_oo, msg_oo, structure['adj_oo'])
-                              .reshape(-1, d), w_heads[:d]).view(c, -1, d)
+            out = self._attend(u_oo, v_oo, msg_oo, structure['adj_oo']) @ w_heads[:d]
+            out += self_term
             if contact:
                 body_rest = f_body if last else f_body[..., d:]   # f_body lacks W_0 columns in the last layer
                 if not structure['full_contact']:
@@ -132,10 +144,10 @@ class FastARGCN:
                 contact_term = self._attend(u_bo, body_rest[..., d:], body_rest[..., :d], structure['adj_bo'])
                 contact_term = contact_term @ w_heads[d:]
                 if structure['full_contact']:
-                    out = out + contact_term
+                    out += contact_term
                 else:
-                    out = out.index_add(1, rows, contact_term)
+                    out.index_add_(1, rows, contact_term)
                 if not last:
                     h_body = torch.relu(f_body[..., :d])
-            h_opening = torch.relu(out)
+            h_opening = out.relu_()
         return h_opening @ self.dec_weight + self.dec_bias

@@ -192,6 +192,7 @@ def _train(model_name, data_dirs, out, model_config, training_config, log, comma
             payload['best_validation'] = val_loss
             payload['best_state_dict'] = {k: v.detach().clone() for k, v in model.state_dict().items()}
         payload['history'].append({'epoch': epoch, 'train_loss': train_loss, 'validation_loss': val_loss,
+                                   'processes': distributed.world_size,
                                    'seconds': seconds, 'lr': optimiser.param_groups[0]['lr']})
         payload.update(epoch=epoch, state_dict=model.state_dict(), optimizer=optimiser.state_dict(),
                        scheduler=schedule.state_dict())

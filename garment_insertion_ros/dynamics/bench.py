@@ -1,0 +1,76 @@
+"""``garment-insertion bench dynamics``: candidates/s of one batched ARGCN prediction call.
+
+One state (a ring of N_o points lowered over a sphere of N_b surface points so that part of it is in
+contact, see synthetic.contact_scene) and B random candidate actions of size delta = 0.3. ``fast`` is
+Predictor.predict (fast.py); ``reference`` is the literal per-edge eqs. 1-4 on B graph copies
+(reference.py). Weights are random (speed does not depend on their values); fp32 unless --fp64.
+"""
+import time
+
+import numpy as np
+import torch
+
+HELP = 'candidates/s of batched ARGCN prediction: fast path vs the literal reference'
+
+
+def add_arguments(parser):
+    parser.add_argument('--sizes', nargs='+', default=['40x200', '64x400'], help='N_o x N_b scenes')
+    parser.add_argument('--batches', nargs='+', type=int, default=[64, 256, 1024], help='candidates per call')
+    parser.add_argument('--impls', nargs='+', default=['fast', 'reference'], choices=('fast', 'reference'))
+    parser.add_argument('--repeats', type=int, default=5, help='timed calls per row (fastest is reported)')
+    parser.add_argument('--min-seconds', type=float, default=1.0, help='stop repeating after this long')
+    parser.add_argument('--threads', type=int, default=0, help='torch threads (0: torch default)')
+    parser.add_argument('--fp64', action='store_true')
+
+
+def _time(call, repeats, min_seconds):
+    call()  # warm-up (allocations, lazy init)
+    best, started = float('inf'), time.perf_counter()
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        call()
+        best = min(best, time.perf_counter() - t0)
+        if time.perf_counter() - started > min_seconds:
+            break
+    return best
+
+
+def run(args):
+    from garment_insertion_ros.dynamics.config import load_config
+    from garment_insertion_ros.dynamics.graph import radius_pairs
+    from garment_insertion_ros.dynamics.models import build_model
+    from garment_insertion_ros.dynamics.predictor import Predictor
+    from garment_insertion_ros.dynamics.reference import reference_predict
+    from garment_insertion_ros.dynamics.synthetic import contact_scene, random_targets
+
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    dtype = torch.float64 if args.fp64 else torch.float32
+    config = load_config()
+    torch.manual_seed(0)
+    model = build_model('argcn', config['models']['argcn']).eval()
+    predictor = Predictor(model, 'argcn', config['graph'], dtype=dtype)
+    rows = []
+    print(f'{"impl":<10} {"N_o x N_b":>10} {"M":>4} {"B":>5} {"ms/call":>9} {"candidates/s":>13}  '
+          f'(torch threads {torch.get_num_threads()}, {dtype})')
+    for size in args.sizes:
+        n_opening, n_body = (int(v) for v in size.lower().split('x'))
+        opening, body, grippers, rng = contact_scene(n_opening, n_body)
+        connected = len(np.unique(radius_pairs(opening, body, config['graph']['contact_radius'])[1]))
+        for batch in args.batches:
+            targets = random_targets(grippers, batch, rng)
+            for impl in args.impls:
+                if impl == 'fast':
+                    call = lambda: predictor.predict(opening, body, grippers, targets)  # noqa: E731
+                else:
+                    call = lambda: reference_predict(model, opening, body, grippers, targets,  # noqa: E731
+                                                     config['graph'], dtype=dtype)
+                seconds = _time(call, args.repeats if impl == 'fast' else 1, args.min_seconds)
+                row = {'impl': impl, 'n_opening': n_opening, 'n_body': n_body, 'batch': batch,
+                       'candidates_per_s': batch / seconds, 'ms_per_call': 1000 * seconds,
+                       'connected_body_points': connected, 'dtype': str(dtype).replace('torch.', ''),
+                       'threads': torch.get_num_threads()}
+                rows.append(row)
+                print(f'{impl:<10} {size:>10} {connected:>4} {batch:>5} {1000 * seconds:>9.1f} '
+                      f'{batch / seconds:>13.0f}', flush=True)
+    return rows

@@ -1,0 +1,97 @@
+"""The fast batched path and the training module equal the literal eqs. 1-4 (reference.py) in fp64."""
+import numpy as np
+import pytest
+import torch
+
+from garment_insertion_ros.dynamics.argcn import ARGCN
+from garment_insertion_ros.dynamics.attention import attention_weights, edge_attention_weights
+from garment_insertion_ros.dynamics.graph import build_graph, radius_pairs
+from garment_insertion_ros.dynamics.graph_dataset import batch_to, collate_graphs
+from garment_insertion_ros.dynamics.predictor import Predictor
+from garment_insertion_ros.dynamics.reference import reference_predict
+from garment_insertion_ros.dynamics.synthetic import contact_scene, random_targets
+
+torch.set_num_threads(1)
+GRAPH = {'connectivity_radius': 0.5, 'contact_radius': 0.3, 'action_radius': 0.4}
+
+
+def _model(seed=0, layers=8, epsilon=1e-3):
+    torch.manual_seed(seed)
+    return ARGCN(latent=64, layers=layers, heads=4, attention_epsilon=epsilon).double().eval()
+
+
+def _scene(n_opening=24, n_body=80, n_candidates=70, seed=0, height=0.45):
+    opening, body, grippers, rng = contact_scene(n_opening, n_body, seed=seed, height=height)
+    # float32-representable inputs: the training path stores graphs in float32
+    as32 = lambda a: a.astype(np.float32).astype(np.float64)  # noqa: E731
+    return as32(opening), as32(body), as32(grippers), as32(random_targets(grippers, n_candidates, rng))
+
+
+@pytest.mark.parametrize('height', [0.45, 3.0])  # partial contact / no contact at all
+def test_fast_path_equals_reference_fp64(height):
+    model = _model()
+    opening, body, grippers, targets = _scene(height=height)
+    connected = len(np.unique(radius_pairs(opening, body, GRAPH['contact_radius'])[1]))
+    # the reference keeps every body point; the fast path drops the unconnected ones
+    assert (0 < connected < len(body)) if height < 1 else connected == 0
+    reference = reference_predict(model, opening, body, grippers, targets, GRAPH)
+    fast = Predictor(model, 'argcn', GRAPH, dtype=torch.float64, chunk_size=32).predict(opening, body, grippers, targets)
+    assert fast.shape == (len(targets), len(opening), 3)
+    assert np.abs(fast - reference).max() < 1e-5
+    assert np.abs(reference - opening[None]).max() > 1e-3  # the comparison is not between two zeros
+
+
+def test_training_module_equals_reference_fp64():
+    model = _model(seed=1)
+    opening, body, grippers, targets = _scene(n_candidates=5)
+    reference = reference_predict(model, opening, body, grippers, targets, GRAPH)
+    graphs = [build_graph(opening, body, grippers, t, GRAPH) for t in targets]
+    with torch.no_grad():
+        displacement = model(batch_to(collate_graphs(graphs), torch.float64)).numpy()
+    assert np.abs(opening[None] + displacement - reference).max() < 1e-5
+
+
+def _zero_scores_model(model):
+    """alpha = 0 makes every attention score exactly zero: the all-zero case everywhere."""
+    with torch.no_grad():
+        for layer in model.layers:
+            layer.alpha.zero_()
+    return model
+
+
+def test_all_zero_scores_give_uniform_weights_and_paths_agree():
+    scores = torch.zeros(1, 3, 4, 2)
+    adjacency = torch.tensor([[[1., 1., 0., 0.], [1., 1., 1., 1.], [0., 0., 0., 0.]]])
+    weights = attention_weights(scores, adjacency, 1e-3)
+    assert torch.allclose(weights[0, 0, :, 0], torch.tensor([0.5, 0.5, 0., 0.]))
+    assert torch.allclose(weights[0, 1, :, 1], torch.full((4,), 0.25))
+    assert torch.equal(weights[0, 2], torch.zeros(4, 2))  # no neighbours: no message, no NaN
+    edge = edge_attention_weights(torch.zeros(3, 1), torch.tensor([0, 0, 1]), 2, 1e-3)
+    assert torch.allclose(edge[:, 0], torch.tensor([0.5, 0.5, 1.0]))
+
+    model = _zero_scores_model(_model(seed=2))
+    opening, body, grippers, targets = _scene(n_candidates=40)
+    reference = reference_predict(model, opening, body, grippers, targets, GRAPH)
+    fast = Predictor(model, 'argcn', GRAPH, dtype=torch.float64).predict(opening, body, grippers, targets)
+    assert np.isfinite(reference).all()
+    assert np.abs(fast - reference).max() < 1e-5
+
+
+def test_attention_is_continuous_near_all_zero_scores():
+    """A receiver whose scores go from all-zero to one tiny positive score changes its weights by a tiny
+    amount (a hard 0/0 -> uniform switch would jump to weight 1 on that neighbour)."""
+    adjacency = torch.ones(1, 1, 4, dtype=torch.float64)
+    zero = attention_weights(torch.zeros(1, 1, 4, 1, dtype=torch.float64), adjacency, 1e-3)
+    tiny = torch.zeros(1, 1, 4, 1, dtype=torch.float64)
+    tiny[0, 0, 0, 0] = 1e-7
+    assert (attention_weights(tiny, adjacency, 1e-3) - zero).abs().max() < 1e-4
+
+
+def test_float32_fast_path_matches_float64_reference():
+    model = _model(seed=3)
+    opening, body, grippers, targets = _scene(n_candidates=64)
+    reference = reference_predict(model, opening, body, grippers, targets, GRAPH)
+    model32 = ARGCN(64, 8, 4, 1e-3)
+    model32.load_state_dict({k: v.float() for k, v in model.state_dict().items()})
+    fast32 = Predictor(model32.eval(), 'argcn', GRAPH).predict(opening, body, grippers, targets)
+    assert np.abs(fast32 - reference).max() < 1e-4
