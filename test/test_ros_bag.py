@@ -149,9 +149,17 @@ def test_record_then_play_round_trip(storage, tmp_path, processes, ros_node):
     assert arrival[-1] - arrival[0] > 0.6 * recorded_span_s / rate
 
 
+# The error-path tests run the command module alone: the full CLI also imports every bench target
+# (torch, open3d), seconds per start on a loaded machine; the round trip above covers the CLI itself.
+RUN_COMMAND = ('import argparse, importlib, sys; '
+               "command = importlib.import_module('garment_insertion_ros.commands.' + sys.argv[1]); "
+               'parser = argparse.ArgumentParser(); command.add_arguments(parser); '
+               'sys.exit(command.run(parser.parse_args(sys.argv[2:])))')
+
+
 def test_record_refuses_an_existing_bag(tmp_path, processes):
     bag = string_bag(tmp_path / 'existing')
-    recorder = processes.script('garment-insertion', 'record', '--out', bag, '--topics', '/x', '--duration', '1')
+    recorder = processes.python('-c', RUN_COMMAND, 'record', '--out', bag, '--topics', '/x', '--duration', '1')
     assert recorder.wait(60) == 2
     assert 'error: cannot create bag' in recorder.output and 'Traceback' not in recorder.output
 
@@ -248,6 +256,6 @@ def test_unknown_message_type(tmp_path, ros_node):
 def test_play_command_reports_a_corrupt_bag_without_a_traceback(tmp_path, processes):
     bag = string_bag(tmp_path / 'bag', 'sqlite3')
     storage_file(bag).write_bytes(b'this is not an sqlite database' * 10)
-    player = processes.script('garment-insertion', 'play', bag)
+    player = processes.python('-c', RUN_COMMAND, 'play', bag)
     assert player.wait(60) == 2
     assert 'error: cannot open bag' in player.output and 'Traceback' not in player.output
