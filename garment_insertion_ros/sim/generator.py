@@ -8,6 +8,7 @@ is deterministic, so a shard's contents depend only on (config, seed, shard inde
 import dataclasses
 import hashlib
 import json
+import time
 
 import numpy as np
 
@@ -83,6 +84,8 @@ class RolloutGenerator:
         self.seed = int(seed)
         self.template = hanging_template(config.ring, config.sim)
         self.rejected = 0          # rollouts cut short by a blow-up
+        # Counters for the benchmark (not written to the shards).
+        self.stats = {'moves': 0, 'sim_steps': 0, 'step_seconds': 0.0, 'contacts': 0, 'moves_in_contact': 0}
 
     # ------------------------------------------------------------ one rollout
     def _start(self, rng, body, points):
@@ -152,7 +155,9 @@ class RolloutGenerator:
                 if targets is None:
                     info['end'] = 'no_action'
                     break
+                started = time.process_time()     # CPU time: meaningful on a shared machine
                 result = world.move_grippers(targets)
+                self._count(result, time.process_time() - started)
                 if result.blowup:
                     self.rejected += 1
                     info['end'] = 'blowup'
@@ -173,6 +178,13 @@ class RolloutGenerator:
         finally:
             world.close()
         return tuples, info
+
+    def _count(self, result, seconds):
+        self.stats['moves'] += 1
+        self.stats['sim_steps'] += result.sim_steps
+        self.stats['step_seconds'] += seconds
+        self.stats['contacts'] += result.contacts
+        self.stats['moves_in_contact'] += int(result.contacts > 0)
 
     # ------------------------------------------------------------ one shard
     def shard(self, shard_index, count, progress=None):
