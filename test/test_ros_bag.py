@@ -164,6 +164,15 @@ def test_record_refuses_an_existing_bag(tmp_path, processes):
     assert 'error: cannot create bag' in recorder.output and 'Traceback' not in recorder.output
 
 
+def test_record_duration_ends_a_recording_even_without_messages(tmp_path, processes):
+    bag = tmp_path / 'quiet'
+    recorder = processes.python('-c', RUN_COMMAND, 'record', '--out', bag, '--topics', '/never', '--duration', '0.5')
+    assert recorder.wait(60) == 0, recorder.output
+    assert 'waiting for /never to appear' in recorder.output and 'no topic appeared' in recorder.output
+    with Reader(bag) as reader:
+        assert reader.message_count == 0
+
+
 def test_recorder_skips_topics_whose_type_it_cannot_store(tmp_path, ros_node):
     node = ros_node('recorder_host')
     events = []
