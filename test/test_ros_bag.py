@@ -244,7 +244,8 @@ def test_garbage_metadata_and_missing_bag(tmp_path, ros_node):
 
 
 def test_payload_that_does_not_deserialize(tmp_path, ros_node):
-    bag = write_bag(tmp_path / 'bag', 'mcap', [('/chatter', 'std_msgs/msg/String', 1, b'\x00\x01\x00\x00\xff\xff\xff\x7f')])
+    huge_string_length = b'\x00\x01\x00\x00' + b'\xff\xff\xff\x7f'  # CDR header, then a 2 GB string length with no bytes
+    bag = write_bag(tmp_path / 'bag', 'mcap', [('/chatter', 'std_msgs/msg/String', 1, huge_string_length)])
     player = BagPlayer(ros_node('bad_payload_player'), bag)
     with pytest.raises(BagError, match='message 0 on /chatter .* does not deserialize as std_msgs/msg/String'):
         player.play()

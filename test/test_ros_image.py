@@ -101,7 +101,7 @@ def test_errors_name_what_was_expected():
         image_to_numpy(msg)
     msg = numpy_to_image(np.zeros((2, 3), np.uint16), '16UC1')
     msg.step = 5
-    with pytest.raises(ValueError, match='step is 5, expected at least width \\* channels \\* bytes = 3 \\* 1 \\* 2 = 6'):
+    with pytest.raises(ValueError, match=r'step is 5, expected at least width \* channels \* bytes = 3 \* 1 \* 2 = 6'):
         image_to_numpy(msg)
     with pytest.raises(ValueError, match="'rgb8' is not a REP 118 depth encoding"):
         depth_to_metres(numpy_to_image(np.zeros((1, 1, 3), np.uint8), 'rgb8'))
