@@ -105,3 +105,11 @@ def test_unknown_config_keys_are_rejected():
         PerceptionConfig.from_yaml(overrides={'opening': {'mls_radius': 0.02}})
     with pytest.raises(InputError, match='contour'):
         PerceptionConfig.from_yaml(overrides={'opening': {'contour': 'outer'}})
+
+
+def test_garment_without_depth_is_too_few_points(good_frame):
+    depth = good_frame.depth.copy()
+    depth[good_frame.labels == 0] = np.nan        # the band (object 0) returned no depth at all
+    with pytest.raises(OpeningNotFound) as caught:
+        pipeline().process(good_frame.rgb, depth, good_frame.intrinsics)
+    assert caught.value.reason == 'too_few_points'

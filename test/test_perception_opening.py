@@ -1,9 +1,10 @@
 """Opening extraction on synthetic RGB-D frames with known ground truth, and ordering over time."""
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 
 from garment_insertion_ros.perception import InputError, PerceptionConfig, PerceptionPipeline
-from garment_insertion_ros.perception.ordering import best_cyclic_alignment, ordered_opening
+from garment_insertion_ros.perception.ordering import best_cyclic_alignment, ordered_opening, resample_closed
 from garment_insertion_ros.perception.synthetic import GRIPPER_RGB, Band, FlatRing, Sphere, render
 
 OPENING_RADIUS = 0.15          # metres, like a scenario scale of 0.15
@@ -180,3 +181,18 @@ def test_bad_anchors_are_input_errors():
                     ([0, 16], np.zeros((3, 3)))]:
         with pytest.raises(InputError, match='anchors'):
             pipeline.process(frame.rgb, frame.depth, frame.intrinsics, anchors=anchors)
+
+
+@settings(max_examples=25, deadline=None)
+@given(shift=st.integers(0, 31), reverse=st.booleans(), semi_b=st.floats(0.08, 0.15), tilt=st.floats(-0.6, 0.6),
+       seed=st.integers(0, 1000))
+def test_any_shuffled_noisy_copy_of_the_previous_opening_comes_back_in_its_order(shift, reverse, semi_b, tilt, seed):
+    rng = np.random.default_rng(seed)
+    band = Band(centre=(0.02, -0.01, 0.6), axis=(np.sin(tilt), 0.0, np.cos(tilt)), semi_axes=(0.15, semi_b))
+    previous = resample_closed(band.curve(4000), 32)   # evenly spaced, as the pipeline outputs them
+    dense = np.roll(band.curve(400), 12 * shift, axis=0)
+    dense = dense[::-1] if reverse else dense
+    cloud = rng.permutation(dense + rng.normal(0.0, 0.0005, dense.shape))
+    ordered = ordered_opening(cloud, 32, previous)
+    spacing = np.linalg.norm(np.roll(previous, -1, axis=0) - previous, axis=1).min()
+    assert np.linalg.norm(ordered - previous, axis=1).max() < 0.5 * spacing
