@@ -1,6 +1,31 @@
-"""Perception core (Sec. VII-B): RGB-D frame -> ordered garment-opening points and body points.
+"""Perception core (paper Sec. VII-B): RGB-D frame -> ordered garment-opening points and body points.
 
-Pure numpy / OpenCV / Open3D, no rclpy; the perception node wraps :class:`PerceptionPipeline`.
+Pure numpy / OpenCV / Open3D, no rclpy; the perception node wraps :class:`PerceptionPipeline`::
+
+    pipeline = PerceptionPipeline(PerceptionConfig.from_yaml())        # config/perception.yaml
+    body = pipeline.capture_body(rgb, depth, intrinsics)                # once, before the task (N_b, 3)
+    result = pipeline.process(rgb, depth, intrinsics,                   # every frame
+                              anchors=(gripper_indices, gripper_positions_in_camera_frame))  # optional
+    result.opening (N_o, 3), result.source, result.timings_ms
+    transform_points(result.opening, base_T_camera)                     # camera -> base frame
+
+Inputs: rgb (H, W, 3) uint8, depth (H, W) float32/64 metres aligned to colour (0 / NaN = no return),
+intrinsics (fx, fy, cx, cy, width, height) like the sim's CameraFrame. Outputs are in the camera optical
+frame (x right, y down, z forward), metres.
+
+``result.source`` says how the opening was found: ``inner`` (the hole's contour; the default
+``contour: midline`` averages it with the outer contour), ``ring_points`` (no hole visible but a thin
+or broken ring: its pixels averaged per angular sector), ``outer`` (a filled blob: its outline).
+
+Failures are :class:`PerceptionError` subclasses, one per frame, meant to become a rate-limited error:
+:class:`InputError` (also a ValueError: dtype, shape, colour/depth/intrinsics size mismatch, no valid
+depth pixel, bad anchors or config), :class:`OpeningNotFound` with ``reason`` in ``no_garment_pixels``,
+``no_contour``, ``several_contours``, ``several_holes``, ``too_few_points``, and :class:`BodyNotFound`.
+A failed frame leaves the ordering state as it was.
+
+Modules: ``segmentation`` (masks), ``opening`` (contours -> cloud), ``mls`` (smoothing), ``ordering``
+(N_o ordered points over time), ``body``, ``geometry`` (pinhole, transforms), ``inputs`` (validation),
+``config``, ``pipeline``, ``synthetic`` (test/bench frames), ``bench``, ``pcl_reference`` (bench only).
 """
 from .config import PerceptionConfig
 from .errors import BodyNotFound, InputError, OpeningNotFound, PerceptionError
