@@ -1,7 +1,7 @@
 """Fault injection against the planner as a real process (mpc_node, dynamics_node over DDS), driven by a
 stand-in robot and perception in the test process (node_fixtures.RigWorld). Every test records every
 published target and re-checks it against the guard's rules: the count of unsafe targets must be 0."""
-import json
+import dataclasses
 import time
 
 import numpy as np
@@ -39,7 +39,8 @@ def start_planner(processes, rig, **parameters):
 
 
 def assert_all_targets_safe(rig):
-    records = rig.monitor.targets_since(0.0)
+    # Checked against the rig's true body: a garbage body on the topic is not where the body is.
+    records = [dataclasses.replace(r, body=rig.body) for r in rig.monitor.targets_since(0.0)]
     unsafe = unsafe_targets(records, guard_limits_for(rig.SCALE), slack=ARRIVAL + 1e-4)
     assert unsafe == [], f'{len(unsafe)} of {len(records)} published targets break a guard rule: {unsafe[:5]}'
     return len(records)
@@ -173,7 +174,7 @@ def test_garbage_clouds_and_poses_at_full_rate_neither_crash_nor_move_unsafely(p
     assert any('NaN/inf' in line for line in rejections) and any("frame 'camera" in line for line in rejections)
     # The far-away body cloud (finite, so not rejected as malformed) made it hold: a body far from the
     # expected place is never planned around. Perception re-captures the body; the planner goes on.
-    assert 'from the expected body axis' in (rig.monitor.state().get('hold_reason') or '')
+    wait_state(rig, 'holding', 10, reason_part='from the expected body axis')
     rig.body_pub.publish(xyz_to_pointcloud2(rig.body.astype(np.float32), 'base'))
     wait_targets(rig, 1, 30)
     assert_all_targets_safe(rig)

@@ -47,6 +47,15 @@ def test_step_gate_waits_for_arrival_then_a_newer_observation():
     assert gate.ready(None, None, 5.0)
 
 
+def test_step_gate_lets_the_cloth_settle_after_arrival():
+    gate = watchdog.StepGate(arrival_tolerance_m=0.005, settle_time_s=0.3)
+    target = np.zeros((2, 3))
+    gate.commanded(target, now_s=0.0)
+    assert not gate.ready(target, observation_stamp_s=1.0, now_s=1.0)  # arrives at 1.0
+    assert not gate.ready(target, observation_stamp_s=1.2, now_s=1.2)  # still settling
+    assert gate.ready(target, observation_stamp_s=1.31, now_s=1.31)
+
+
 def test_reply_deadline_fails_then_recovers():
     deadline = watchdog.ReplyDeadline('dynamics', 0.5)
     assert deadline.reason() is None

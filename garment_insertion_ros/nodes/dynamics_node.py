@@ -19,7 +19,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-import rclpy
 import torch
 from geometry_msgs.msg import PoseArray
 from rcl_interfaces.msg import SetParametersResult
@@ -33,7 +32,8 @@ from garment_insertion_ros.dynamics.predictor import Predictor
 from garment_insertion_ros.nodes.watchdog import RateLimitedLogger, StepGate
 from garment_insertion_ros.ros import prediction_msgs
 from garment_insertion_ros.ros.header import time_msg_to_ns
-from garment_insertion_ros.ros.params import ParamSpec, ParameterError, declare_parameters, with_default_params
+from garment_insertion_ros.nodes.node_main import run_node
+from garment_insertion_ros.ros.params import ParamSpec, declare_parameters
 from garment_insertion_ros.ros.pointcloud import pointcloud2_to_xyz, xyz_to_pointcloud2
 from garment_insertion_ros.ros.qos import command_qos, latched_qos, sensor_data_qos
 
@@ -243,20 +243,7 @@ class DynamicsNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=with_default_params(args, NODE_NAME))
-    try:
-        node = DynamicsNode()
-    except ParameterError as exc:
-        print(f'{NODE_NAME}: {exc}', file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    return run_node(NODE_NAME, DynamicsNode, args)
 
 
 if __name__ == '__main__':

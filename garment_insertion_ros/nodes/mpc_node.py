@@ -42,7 +42,8 @@ from garment_insertion_ros.nodes.scenario_task import TASK_PARAMETER_DOCS, task_
 from garment_insertion_ros.nodes.watchdog import (RateLimitedLogger, StepGate, finite_reason, staleness_reason,
                                                   tracking_reason)
 from garment_insertion_ros.ros.header import time_msg_to_ns
-from garment_insertion_ros.ros.params import ParamSpec, ParameterError, declare_parameters, with_default_params
+from garment_insertion_ros.nodes.node_main import run_node
+from garment_insertion_ros.ros.params import ParamSpec, declare_parameters
 from garment_insertion_ros.ros.pointcloud import pointcloud2_to_xyz
 from garment_insertion_ros.ros.qos import command_qos, latched_qos, sensor_data_qos
 
@@ -50,6 +51,8 @@ NODE_NAME = 'mpc_node'
 PARAMETERS = (
     ParamSpec('scenario', 'scarf_head', 'scene whose task (body axis, target depth, scale, step budget) is '
               'planned for; config/scenes/<name>.yaml'),
+    ParamSpec('scene_origin_in_base', [], 'where the scenario sits in the base frame: the same value as the '
+              "fake_robot_node's parameter; empty = its default placement", list_type='double'),
     ParamSpec('axis_origin', [], TASK_PARAMETER_DOCS['axis_origin'], list_type='double'),
     ParamSpec('axis_direction', [0.0, 0.0, -1.0], TASK_PARAMETER_DOCS['axis_direction'], list_type='double'),
     ParamSpec('target_depth', 0.1, TASK_PARAMETER_DOCS['target_depth'], min=0.0, max=5.0),
@@ -74,6 +77,8 @@ PARAMETERS = (
               'after motion_timeout_s', min=0.001, max=0.5),
     ParamSpec('arrival_tolerance', 0.005, 'grippers within this (m) of the command have arrived; the next '
               'step is planned from the first frame after that', min=1e-4, max=0.1),
+    ParamSpec('settle_time_s', 0.2, 'after the grippers arrive, plan from a frame at least this much later '
+              '(the cloth settles; the dynamics model predicts the settled state)', min=0.0, max=10.0),
     ParamSpec('body_max_offset', 0.15, 'hold when the body cloud centroid is further than this (m) from the '
               "task's body axis (a body far from the expected place)", min=0.0, max=10.0),
     ParamSpec('seed', 0, 'seed of the controller sampling', min=0, max=2 ** 31 - 1),
@@ -82,7 +87,7 @@ PARAMETERS = (
 )
 # Parameters that the running planner picks up when set; the others shape the planner at start-up.
 LIVE_PARAMETERS = ('control_rate_hz', 'perception_max_age_s', 'dynamics_timeout_s', 'motion_timeout_s',
-                   'tracking_tolerance', 'arrival_tolerance', 'body_max_offset', 'error_log_period_s')
+                   'tracking_tolerance', 'arrival_tolerance', 'settle_time_s', 'body_max_offset', 'error_log_period_s')
 
 
 def pose_array_positions(msg):
@@ -131,7 +136,7 @@ class MpcNode(Node):
         self.controller.reset(self.params['seed'])
 
         self.inputs = Inputs()
-        self.gate = StepGate(self.params['arrival_tolerance'])
+        self.gate = StepGate(self.params['arrival_tolerance'], self.params['settle_time_s'])
         self._publish_lock = threading.Lock()   # e-stop and publication exclude each other
         self.estopped = False
         self.estop_asserted = False
@@ -139,6 +144,8 @@ class MpcNode(Node):
         self.episode = {'step': 0, 'done': False, 'result': None}
         self.status = {}
         self.counts = {'published': 0, 'guard_rejections': 0, 'holds': 0}
+        self.consecutive_controller_holds = 0
+        self.max_consecutive_holds = int(self.config['evaluation']['max_consecutive_holds'])
         self._guard_cache = (None, None)  # (body bytes, CommandGuard)
         self._success_cache = (None, None)
 
@@ -175,6 +182,7 @@ class MpcNode(Node):
                 self.get_logger().warning(f"'{parameter.name}' takes effect after a node restart")
         self.report_error.period_s = self.report_hold.period_s = self.params['error_log_period_s']
         self.gate.arrival_tolerance_m = self.params['arrival_tolerance']
+        self.gate.settle_time_s = self.params['settle_time_s']
         remote = getattr(self.predictor.predictor, 'timeout_s', None)
         if remote is not None:
             self.predictor.predictor.timeout_s = self.params['dynamics_timeout_s']
@@ -270,6 +278,7 @@ class MpcNode(Node):
             self.gate.clear()
             self.controller.reset(self.params['seed'])
             self.episode = {'step': 0, 'done': False, 'result': None}
+            self.consecutive_controller_holds = 0
         self.get_logger().info('restarted: new episode from the current state')
         response.success, response.message = True, 'restarted'
         self._wake.set()
@@ -281,9 +290,13 @@ class MpcNode(Node):
         while self._running and rclpy.ok(context=self.context):
             self._wake.wait(1.0 / self.params['control_rate_hz'])
             self._wake.clear()
+            if not rclpy.ok(context=self.context):
+                break
             try:
                 self._cycle()
             except Exception as exc:  # a bug must not leave the robot with a silent planner
+                if not rclpy.ok(context=self.context):
+                    break  # shutting down: publishing on the closed context fails
                 self.report_error(f'cycle:{type(exc).__name__}', f'planning cycle failed: {type(exc).__name__}: {exc}')
                 self._publish_status('holding', f'internal error: {exc}')
 
@@ -334,16 +347,27 @@ class MpcNode(Node):
         except DynamicsUnavailable as exc:
             return self._hold(str(exc))
         if decision.hold:
-            return self._hold(f"controller holds: {decision.info.get('reason', 'no reason given')}")
+            return self._controller_hold(f"controller holds: {decision.info.get('reason', 'no reason given')}",
+                                         assessment)
         verdict = self._guard(body).check(grippers, decision.targets, body)
         if not verdict.ok:
             self.counts['guard_rejections'] += 1
-            return self._hold('guard refused the target: ' + '; '.join(verdict.reasons))
+            return self._controller_hold('guard refused the target: ' + '; '.join(verdict.reasons), assessment)
         if not self._publish_target(decision.targets, orientations, now):
             return self._publish_status('estopped', self.estop_reason)
+        self.consecutive_controller_holds = 0
         self.status.update(cost=decision.info.get('cost'), frame_to_target_ms=round((self._now_s() - stamp) * 1e3, 2))
         self._publish_markers(decision)
         self._publish_status('moving', None)
+
+    def _controller_hold(self, reason, assessment):
+        """A hold the controller or the guard chose (not a watchdog's): the episode ends after
+        evaluation.max_consecutive_holds of them in a row, the controller is stuck."""
+        self.consecutive_controller_holds += 1
+        if self.consecutive_controller_holds >= self.max_consecutive_holds:
+            self.get_logger().warning(f'{self.consecutive_controller_holds} holds in a row, last: {reason}')
+            return self._finish(assessment)
+        return self._hold(reason)
 
     def _out_of_steps(self):
         return self.task.step_budget > 0 and self.episode['step'] >= self.task.step_budget
@@ -416,25 +440,9 @@ class MpcNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=with_default_params(args, NODE_NAME))
-    try:
-        node = MpcNode()
-    except (ParameterError, CheckpointError, ValueError, FileNotFoundError) as exc:
-        print(f'mpc_node: {exc}', file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    executor = MultiThreadedExecutor(num_threads=2)
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        node.stop()
-        executor.shutdown(timeout_sec=1.0)
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    # Two threads: the planner thread blocks on dynamics replies, which the executor must keep serving.
+    return run_node(NODE_NAME, MpcNode, args, make_executor=lambda: MultiThreadedExecutor(num_threads=2),
+                    expected_errors=(CheckpointError, ValueError, FileNotFoundError))
 
 
 if __name__ == '__main__':

@@ -22,7 +22,6 @@ import sys
 import time
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image, PointCloud2
@@ -37,7 +36,8 @@ from garment_insertion_ros.perception.pipeline import PerceptionPipeline
 from garment_insertion_ros.ros.camera_info import camera_info_to_intrinsics
 from garment_insertion_ros.ros.header import time_msg_to_ns
 from garment_insertion_ros.ros.image import depth_to_metres, image_to_numpy
-from garment_insertion_ros.ros.params import ParamSpec, ParameterError, declare_parameters, with_default_params
+from garment_insertion_ros.nodes.node_main import run_node
+from garment_insertion_ros.ros.params import ParamSpec, declare_parameters
 from garment_insertion_ros.ros.pointcloud import xyz_to_pointcloud2
 from garment_insertion_ros.ros.qos import latched_qos, sensor_data_qos
 from garment_insertion_ros.sim.geometry import quat_to_matrix
@@ -208,20 +208,7 @@ class PerceptionNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=with_default_params(args, NODE_NAME))
-    try:
-        node = PerceptionNode()
-    except ParameterError as exc:
-        print(f'{NODE_NAME}: {exc}', file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    return run_node(NODE_NAME, PerceptionNode, args)
 
 
 if __name__ == '__main__':

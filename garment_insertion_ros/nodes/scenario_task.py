@@ -25,11 +25,13 @@ def explicit_task(name, axis_origin, axis_direction, target_depth, scale, step_b
                 target_depth=float(target_depth), name=name, scale=float(scale), step_budget=int(step_budget))
 
 
-def scenario_task(name):
-    """The base-frame Task of a simulated scenario (config/scenes/<name>.yaml)."""
-    from garment_insertion_ros.sim.scene import load_scene  # the simulator only when a scenario is used
+def scenario_task(name, scene_origin_in_base=None):
+    """The base-frame Task of a simulated scenario (config/scenes/<name>.yaml), placed like the fake robot
+    places it (the same ``scene_origin_in_base``; empty = the default placement)."""
+    from garment_insertion_ros.robot.frames import scene_frame_for
+    from garment_insertion_ros.sim.scene import load_scene
     scene = load_scene(name)
-    frame = scene_frame(scene)
+    frame = scene_frame_for(scene, scene_origin_in_base)
     task = scene.task
     return Task(axis_origin=frame.points_to_base(np.asarray(task.axis_origin, float)),
                 axis_direction=np.asarray(task.axis_direction, float),
@@ -37,13 +39,9 @@ def scenario_task(name):
                 step_budget=int(getattr(task, 'step_budget', 0) or 0))
 
 
-def scene_frame(scene):
-    raise NotImplementedError  # filled in once the fake robot's scene placement exists
-
-
 def task_from_parameters(params):
     """Explicit task parameters win; otherwise the scenario's."""
     if params['axis_origin']:
         return explicit_task(params['scenario'], params['axis_origin'], params['axis_direction'],
                              params['target_depth'], params['scale'], params['step_budget'])
-    return scenario_task(params['scenario'])
+    return scenario_task(params['scenario'], params['scene_origin_in_base'])

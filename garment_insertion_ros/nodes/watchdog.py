@@ -57,10 +57,11 @@ def finite_reason(what, array):
 @dataclass
 class StepGate:
     """Decides when the next planning step may start after a command: the grippers have arrived within
-    ``arrival_tolerance_m`` of the command and an observation taken after the arrival has come in (so the
-    planner never plans from a frame of the cloth still in motion)."""
+    ``arrival_tolerance_m`` of the command and an observation taken at least ``settle_time_s`` after the
+    arrival has come in (so the planner never plans from a frame of the cloth still in motion)."""
 
     arrival_tolerance_m: float
+    settle_time_s: float = 0.0
     command: np.ndarray = None
     command_time_s: float = None
     arrival_time_s: float = None
@@ -85,7 +86,7 @@ class StepGate:
                     gripper_tracking_error(measured_grippers, self.command) > self.arrival_tolerance_m:
                 return False
             self.arrival_time_s = now_s
-        return observation_stamp_s is not None and observation_stamp_s > self.arrival_time_s
+        return observation_stamp_s is not None and observation_stamp_s > self.arrival_time_s + self.settle_time_s
 
 
 class ReplyDeadline:

@@ -1,0 +1,27 @@
+# mpc_node parameters (garment_insertion_ros/nodes/mpc_node.py declares each with its description and range;
+# values outside the range are refused at start-up and when set at run time, naming the allowed range).
+# Controller, guard and success settings are in config/control.yaml (lengths there in opening radii).
+mpc_node:
+  ros__parameters:
+    scenario: scarf_head            # task (body axis, target depth, scale, step budget) of config/scenes/<name>.yaml
+    scene_origin_in_base: []        # same as fake_robot_node's; [] = its default placement
+    axis_origin: []                 # set these five on a real robot instead of a scenario (m, base frame)
+    axis_direction: [0.0, 0.0, -1.0]
+    target_depth: 0.1
+    scale: 0.1
+    step_budget: 0
+    controller: mpc                 # mpc (the paper) | mpc_centroid | visual_feedback
+    dynamics: remote                # remote (dynamics_node over /dynamics/request) | in_process
+    checkpoint: ''                  # for in_process; '' = the shipped checkpoint
+    observation_source: perception  # perception (/perception/*) | ground_truth (/sim/*)
+    base_frame: base
+    control_rate_hz: 10.0           # watchdog period; planning also starts on every new opening
+    perception_max_age_s: 1.0       # camera at 10 Hz: 10 frames missing -> hold
+    dynamics_timeout_s: 1.0         # 256 candidates take ~0.1 s on one core; 10x margin for a loaded machine
+    motion_timeout_s: 5.0           # a 0.3-radius step (~2.5 cm) takes < 1 s at the fake robot's 0.1 m/s
+    tracking_tolerance: 0.02        # m
+    arrival_tolerance: 0.005        # m; the fake robot's IK lands within 2 mm
+    settle_time_s: 0.2              # the fake robot settles the cloth for <= 0.5 s sim time (~0.1 s wall) after a move
+    body_max_offset: 0.15           # m from the task axis; a head or a hand is well within this
+    seed: 0
+    error_log_period_s: 2.0

@@ -1,0 +1,40 @@
+"""The ``main()`` of the package's planner-side nodes: init with config/<node>.yaml, build, spin, shut down.
+
+A bad parameter value ends the process with exit code 2 and the reason on stderr. Ctrl-C (SIGINT) and
+SIGTERM shut rclpy down; a callback still running at that moment may fail to publish on the dead
+context, which is part of a normal shutdown, not an error.
+"""
+import sys
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+from garment_insertion_ros.ros.params import ParameterError, with_default_params
+
+
+def run_node(node_name, build, args=None, make_executor=SingleThreadedExecutor, expected_errors=()):
+    """Run the node ``build()`` returns until shutdown; returns the process exit code."""
+    rclpy.init(args=with_default_params(args, node_name))
+    try:
+        node = build()
+    except (ParameterError, *expected_errors) as exc:
+        print(f'{node_name}: {exc}', file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    executor = make_executor()
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception:
+        if rclpy.ok():
+            raise  # a real failure while running
+    finally:
+        stop = getattr(node, 'stop', None)
+        if stop is not None:
+            stop()
+        executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
