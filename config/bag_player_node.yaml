@@ -6,4 +6,5 @@ bag_player:
     rate: 1.0
     loop: false
     topics: []
+    publish_clock: false
     wait_for_subscribers_s: 0.0

@@ -213,6 +213,19 @@ def test_loop_replays_until_stopped(tmp_path, ros_node):
     assert [m.data for m in heard[:5]] == ['message 0', 'message 1'] * 2 + ['message 0']
 
 
+def test_clock_carries_the_recorded_time(tmp_path, ros_node):
+    from rosgraph_msgs.msg import Clock
+    node = ros_node('clock_player')
+    clock = []
+    node.create_subscription(Clock, '/clock', clock.append, command_qos())
+    player = BagPlayer(node, string_bag(tmp_path / 'bag', stamps_s=(0.0, 0.25)), rate=10.0, clock=True)
+    wait_until(lambda: player._clock_publisher.get_subscription_count(), 30, message='the /clock listener')
+    player.play()
+    wait_until(lambda: len(clock) == 2, 30, message='two /clock messages')
+    player.close()
+    assert [(c.clock.sec, c.clock.nanosec) for c in clock] == [(100, 0), (100, 250_000_000)]
+
+
 def test_unknown_topics_are_skipped_with_a_warning(tmp_path, ros_node):
     events = []
     player = BagPlayer(ros_node('filter_player'), string_bag(tmp_path / 'bag'), rate=100.0,

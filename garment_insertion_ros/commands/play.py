@@ -10,6 +10,8 @@ def add_arguments(parser):
     parser.add_argument('--rate', type=float, default=1.0, help='playback speed factor (2 = twice as fast)')
     parser.add_argument('--loop', action='store_true', help='start again at the end until Ctrl-C')
     parser.add_argument('--topics', nargs='+', metavar='TOPIC', help='play only these topics (default: all)')
+    parser.add_argument('--clock', action='store_true',
+                        help='also publish the recorded time on /clock (for nodes with use_sim_time)')
     parser.add_argument('--wait-for-subscribers', type=float, default=0.0, metavar='S',
                         help='first wait up to S seconds until every played topic has a subscriber')
 
@@ -27,7 +29,8 @@ def run(args):
     with SpinningNode('bag_player') as session:
         try:
             published = play_bag(session.node, args.bag, rate=args.rate, loop=args.loop, topics=args.topics,
-                                 wait_for_subscribers_s=args.wait_for_subscribers, stop=stop, say=_say)
+                                 clock=args.clock, wait_for_subscribers_s=args.wait_for_subscribers,
+                                 stop=stop, say=_say)
         except BagError as exc:
             print(f'error: {exc}', file=sys.stderr)
             return 2

@@ -19,6 +19,7 @@ PARAMETERS = (
     ParamSpec('rate', 1.0, 'playback speed factor: 2.0 plays twice as fast', min=0.01, max=100.0),
     ParamSpec('loop', False, 'start again at the end of the bag'),
     ParamSpec('topics', [], 'topics to play; empty plays every topic', list_type='string'),
+    ParamSpec('publish_clock', False, 'also publish the recorded time on /clock (for use_sim_time nodes)'),
     ParamSpec('wait_for_subscribers_s', 0.0,
               'before playing, wait up to this long until every played topic has a subscriber',
               min=0.0, max=600.0),
@@ -46,7 +47,7 @@ def main(args=None):
             return 2
         try:
             published = play_bag(node, params['bag'], rate=params['rate'], loop=params['loop'],
-                                 topics=params['topics'] or None,
+                                 topics=params['topics'] or None, clock=params['publish_clock'],
                                  wait_for_subscribers_s=params['wait_for_subscribers_s'], stop=stop)
         except BagError as exc:
             node.get_logger().error(str(exc))

@@ -13,14 +13,17 @@ from pathlib import Path
 from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
+from rosgraph_msgs.msg import Clock
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer, WriterError
 from rosbags.typesys import Stores, get_typestore
 
+from garment_insertion_ros.ros.header import to_time_msg
 from garment_insertion_ros.ros.message_types import UnknownMessageType, message_class
 
 STORAGE_PLUGINS = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 RECORD_QUEUE_DEPTH = 100  # generous: a burst of frames must not be dropped while the disk catches up
+CLOCK_QOS = QoSProfile(depth=10)  # reliable + volatile, like ros2 bag play --clock
 _ZERO_TIME = QosTime(sec=0, nsec=0)  # "system default" (infinite) deadline / lifespan / lease
 
 
@@ -213,12 +216,13 @@ def _open_reader(path):
 class BagPlayer:
     """Publishes a bag's messages with their recorded timing, scaled by ``rate`` (2.0 = twice as fast).
 
-    ``topics`` restricts playback (topics not in the bag are skipped with a warning). A type that cannot
-    be imported raises BagError before anything is published; so does a message that does not
-    deserialize as its recorded type, or storage that turns out to be corrupt while reading.
+    ``topics`` restricts playback (topics not in the bag are skipped with a warning). With ``clock`` the
+    recorded time is also published on /clock before each message, for nodes with use_sim_time.
+    A type that cannot be imported raises BagError before anything is published; so does a message that
+    does not deserialize as its recorded type, or storage that turns out to be corrupt while reading.
     """
 
-    def __init__(self, node, path, rate=1.0, loop=False, topics=None, on_event=None):
+    def __init__(self, node, path, rate=1.0, loop=False, topics=None, clock=False, on_event=None):
         if not rate > 0:
             raise BagError(f'rate must be > 0, got {rate}')
         self.node = node
@@ -227,6 +231,7 @@ class BagPlayer:
         self.loop = loop
         self.published = 0
         self._on_event = on_event or (lambda text: node.get_logger().info(text))
+        self._clock_publisher = node.create_publisher(Clock, '/clock', CLOCK_QOS) if clock else None
         self._reader = _open_reader(self.path)
         try:
             self._connections = self._select(topics)
@@ -310,6 +315,8 @@ class BagPlayer:
                 first_stamp = stamp if first_stamp is None else first_stamp
                 if not self._sleep_until(start_wall + (stamp - first_stamp) / 1e9 / self.rate, stop):
                     return
+                if self._clock_publisher is not None:
+                    self._clock_publisher.publish(Clock(clock=to_time_msg(stamp)))
                 self._publishers[connection.topic].publish(raw)
                 self.published += 1
                 index += 1
@@ -336,9 +343,11 @@ class BagPlayer:
             stop.wait(min(remaining, 0.05))
 
     def close(self):
-        for publisher in self._publishers.values():
-            self.node.destroy_publisher(publisher)
+        for publisher in [*self._publishers.values(), self._clock_publisher]:
+            if publisher is not None:
+                self.node.destroy_publisher(publisher)
         self._publishers.clear()
+        self._clock_publisher = None
         if self._reader.is_open:
             self._reader.close()
 
@@ -348,10 +357,11 @@ class BagPlayer:
             publisher.wait_for_all_acked(Duration(seconds=timeout_s))
 
 
-def play_bag(node, path, rate=1.0, loop=False, topics=None, wait_for_subscribers_s=0.0, stop=None, say=None):
+def play_bag(node, path, rate=1.0, loop=False, topics=None, clock=False, wait_for_subscribers_s=0.0, stop=None,
+             say=None):
     """Play a bag once (or until ``stop`` with ``loop``) on ``node``; returns messages published."""
     say = say or (lambda text: node.get_logger().info(text))
-    player = BagPlayer(node, path, rate=rate, loop=loop, topics=topics, on_event=say)
+    player = BagPlayer(node, path, rate=rate, loop=loop, topics=topics, clock=clock, on_event=say)
     try:
         say(f'playing {path}: {player.message_count()} messages on {", ".join(player.topics) or "no topics"} '
             f'at rate {rate}{" in a loop" if loop else ""}')
