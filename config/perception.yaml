@@ -39,6 +39,7 @@ body:
   depth_range_m: [0.05, 2.0]
   num_points: 256           # N_b
   depth_extent_m: 0.15
-  opening_px: 3
+  closing_px: 7             # fills dropped pixels and thin things (the band) crossing the silhouette
+  depth_window_px: 3        # contour depth: median of +-3 pixels along the contour
   min_area_px: 50
   include_visible_surface: false

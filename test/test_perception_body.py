@@ -68,11 +68,15 @@ def test_visible_surface_can_be_kept_too():
     assert body[:, 2].min() == pytest.approx(DISTANCE - RADIUS, abs=0.004)   # the top of the head
 
 
-def test_garment_in_front_of_the_body_is_not_body():
-    band = Band(centre=(0.0, 0.0, 0.45), semi_axes=(0.15, 0.15), height=0.03)
+def test_garment_crossing_the_silhouette_neither_counts_as_body_nor_cuts_it():
+    # A band in front of the head whose image crosses the head's outline twice.
+    band = Band(centre=(0.03, 0.0, 0.45), semi_axes=(0.06, 0.06), height=0.01)
     frame = head_scene(band)
     body = PerceptionPipeline(body_config()).capture_body(frame.rgb, frame.depth, frame.intrinsics)
     assert np.abs(np.hypot(body[:, 0], body[:, 1]) - SILHOUETTE_RADIUS).max() < 2.5 * PIXEL
+    sectors = np.floor((np.arctan2(body[:, 1], body[:, 0]) + np.pi) / (2 * np.pi) * 36).astype(int)
+    assert len(np.unique(sectors)) == 36       # the whole outline, also where the band crosses it
+    assert body[:, 2].min() > 0.5              # no point at the band's depth (0.45)
 
 
 def test_nothing_in_the_depth_range():

@@ -1,6 +1,7 @@
 """Body cloud from a depth frame captured before the task starts (Sec. VII-B of the paper).
 
-The body is segmented by depth range; the outer contour of its silhouette is back-projected and
+The body is segmented by depth range (garment and gripper pixels excluded, then bridged by a closing
+where they cross the silhouette); the outer contour of its silhouette is back-projected and
 extended along the camera's z axis by ``depth_extent_m`` (the unseen far side is assumed to continue
 straight away from the camera, e.g. a head seen from above or a hand seen from the front), then
 downsampled to N_b points of roughly uniform density (voxel grid, then farthest-point sampling).
@@ -14,7 +15,8 @@ import open3d as o3d
 from .errors import BodyNotFound
 from .geometry import back_project
 from .inputs import valid_depth_mask
-from .segmentation import body_mask
+from .contour_depth import contour_depths
+from .segmentation import body_mask, depth_range_mask
 
 
 def silhouette_contour_pixels(mask, min_area_px):
@@ -54,11 +56,14 @@ def median_spacing(points):
 
 
 def extract_body(depth, intrinsics, config, exclude=None):
-    """Depth frame (before the task) -> (N_b,3) body points in the camera frame."""
-    mask = body_mask(depth, config.depth_range_m, exclude=exclude, opening_px=config.opening_px)
+    """Depth frame (before the task) -> (N_b,3) body points in the camera frame. ``exclude``: pixels
+    known not to be body (the garment, the grippers)."""
+    mask = body_mask(depth, config.depth_range_m, exclude=exclude, closing_px=config.closing_px)
     pixels = silhouette_contour_pixels(mask, config.min_area_px)
-    z = depth[pixels[:, 1], pixels[:, 0]].astype(np.float64)
-    keep = valid_depth_mask(z)
+    # Depth only from pixels measured on the body, not from what the closing filled in.
+    measured = mask & depth_range_mask(depth, config.depth_range_m) & (True if exclude is None else ~exclude)
+    z = contour_depths(depth, measured, pixels, config.depth_window_px)
+    keep = np.isfinite(z)
     contour = back_project(pixels[keep, 0], pixels[keep, 1], z[keep], intrinsics)
     if len(contour) < 3:
         raise BodyNotFound(f'only {len(contour)} body contour pixels with valid depth')
@@ -68,6 +73,6 @@ def extract_body(depth, intrinsics, config, exclude=None):
         spacing = min(spacing, config.depth_extent_m / max(1, 2 * config.num_points // len(contour)))
     cloud = extend_along_camera_axis(contour, config.depth_extent_m, spacing)
     if config.include_visible_surface:
-        rows, cols = np.nonzero(mask & valid_depth_mask(depth))
+        rows, cols = np.nonzero(measured)
         cloud = np.vstack([cloud, back_project(cols, rows, depth[rows, cols], intrinsics)])
     return uniform_downsample(cloud, config.num_points)

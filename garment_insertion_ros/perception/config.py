@@ -71,7 +71,8 @@ class BodyConfig:
     depth_range_m: tuple = (0.05, 2.0)
     num_points: int = 256                 # N_b
     depth_extent_m: float = 0.15          # how far the contour is extended along the camera z axis
-    opening_px: int = 3
+    closing_px: int = 7                   # fills dropouts and thin things crossing the silhouette
+    depth_window_px: int = 3              # contour depth: median over +-w pixels along the contour
     min_area_px: float = 50.0
     include_visible_surface: bool = False  # also keep the seen top surface, not only the extended contour
 

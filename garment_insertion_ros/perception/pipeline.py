@@ -64,7 +64,8 @@ class PerceptionPipeline:
         self.tracker.reset(reference_opening)
 
     def capture_body(self, rgb, depth, intrinsics):
-        """Segment the body by depth (garment-coloured pixels excluded when rgb is given) and keep it."""
+        """Segment the body by depth (garment- and gripper-coloured pixels excluded when rgb is given)
+        and keep it."""
         if rgb is None:
             validate_depth(depth)
             intrinsics = Intrinsics.from_any(intrinsics)
@@ -73,6 +74,9 @@ class PerceptionPipeline:
             intrinsics = validate_frame(rgb, depth, intrinsics)
             garment = self.config.garment
             exclude = garment_mask(rgb, depth, garment.colour, garment.depth_range_m, garment.closing_px)
+            occluders = colour_mask(rgb, garment.occluders)
+            if occluders is not None:
+                exclude |= occluders
         self.body = extract_body(depth, intrinsics, self.config.body, exclude=exclude)
         return self.body
 

@@ -57,13 +57,15 @@ def garment_mask(rgb, depth, colour, depth_range, closing_px=3):
     return _morphology(colour.mask(rgb) & in_range, cv2.MORPH_CLOSE, closing_px)
 
 
-def body_mask(depth, depth_range, exclude=None, opening_px=3):
-    """The largest connected region of valid depth in the body's depth range, minus ``exclude`` pixels
-    (e.g. the garment's colour mask). An opening first drops isolated noise pixels."""
+def body_mask(depth, depth_range, exclude=None, closing_px=7):
+    """The largest connected region of valid depth in the body's depth range, not counting ``exclude``
+    pixels (the garment and the grippers). A closing then fills what lies in front of the body but is
+    thin in the image (dropped depth pixels, a cloth band crossing the silhouette), so the silhouette is
+    the body's own; thin body parts such as fingers survive, unlike with an opening."""
     mask = depth_range_mask(depth, depth_range)
     if exclude is not None:
         mask &= ~exclude
-    mask = _morphology(mask, cv2.MORPH_OPEN, opening_px)
+    mask = close_gaps(mask, closing_px)   # before choosing: a band across the body must not split it
     count, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
     if count <= 1:
         return np.zeros_like(mask)
