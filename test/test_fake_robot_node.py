@@ -66,6 +66,7 @@ def test_fake_robot_node_end_to_end(robot_process, ros_node):
     status = Collector(node, String, '/sim/task_status', 10)
     verdicts = Collector(node, String, '/robot/command_status', 10)
     target_pub = node.create_publisher(PoseArray, '/bimanual_target', command_qos())
+    left_target_pub = node.create_publisher(PoseStamped, '/left_arm/target_pose', command_qos())
 
     def latest_status():
         return json.loads(status.last().data) if status.count() else {}
@@ -97,6 +98,7 @@ def test_fake_robot_node_end_to_end(robot_process, ros_node):
 
     # --- an accepted target is followed ---------------------------------------------------------------
     target = start + [0.0, 0.0, -0.03]
+    wait_until(lambda: target_pub.get_subscription_count() > 0, 10.0, message='target subscriber')
     seen = verdicts.count()
     target_pub.publish(pose_array(target))
     wait_until(lambda: np.abs(positions(ee.last()) - target).max() < 0.003, MOTION_TIMEOUT_S,
@@ -121,8 +123,27 @@ def test_fake_robot_node_end_to_end(robot_process, ros_node):
     wait_until(lambda: latest_status().get('commands_refused') == len(bad) and
                'NaN' in latest_status().get('last_refusal', ''), 10.0, message='refusals in the task status')
     robot_process.wait_for_line(r'target refused .*cannot reach', 10.0)
+    # A flood of garbage: every message refused, the log rate-limited, the node alive and still.
+    logged_before = sum('target refused' in line for line in robot_process.lines)
+    garbage = pose_array([[math.nan, math.inf, 0.0], here[1]])
+    for _ in range(200):
+        target_pub.publish(garbage)
+    wait_until(lambda: latest_status().get('commands_refused', 0) >= len(bad) + 1, 10.0, message='flood refused')
     np.testing.assert_allclose(positions(ee.last()), here, atol=1e-4)
     assert robot_process.popen.poll() is None, 'refusals must not crash the node'
+    assert sum('target refused' in line for line in robot_process.lines) - logged_before < 20
+
+    # --- a per-arm target moves that arm only -------------------------------------------------------------
+    arm_target = PoseStamped()
+    arm_target.header.frame_id = 'base'
+    arm_target.pose = pose_array([here[0] + [0.0, 0.01, -0.01]]).poses[0]
+    wait_until(lambda: left_target_pub.get_subscription_count() > 0, 10.0, message='per-arm target subscriber')
+    left_target_pub.publish(arm_target)
+    wait_until(lambda: np.abs(positions(ee.last())[0] - (here[0] + [0.0, 0.01, -0.01])).max() < 0.003,
+               MOTION_TIMEOUT_S, message='left arm reaching its own target')
+    wait_until(lambda: not any(joints.last().velocity), 10.0, message='joints at rest')
+    np.testing.assert_allclose(positions(ee.last())[1], here[1], atol=0.002)
+    here = positions(ee.last())
 
     # --- pause and resume ------------------------------------------------------------------------------
     assert call(node, SetBool, '/sim/set_running', SetBool.Request(data=False)).success
@@ -150,3 +171,12 @@ def test_fake_robot_node_rejects_a_bad_parameter(processes):
     process = start_node(processes, 'fake_robot_node', {'depth_encoding': 'mono8'})
     assert process.wait(START_TIMEOUT_S) == 2
     assert 'depth_encoding' in process.output and '16UC1' in process.output
+
+
+def test_shipped_config_matches_the_declared_parameters():
+    from garment_insertion_ros.nodes.fake_robot_node import NODE_NAME, PARAMETERS
+    from garment_insertion_ros.ros.params import check_parameters, default_params_file, read_node_parameters
+
+    values = read_node_parameters(default_params_file(NODE_NAME), NODE_NAME)
+    assert check_parameters(values, PARAMETERS) == []
+    assert set(values) == {spec.name for spec in PARAMETERS}, 'every parameter has its default in the YAML'

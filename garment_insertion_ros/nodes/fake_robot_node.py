@@ -95,8 +95,10 @@ PARAMETERS = (
               min=0.001, max=1.0, read_only=True),
     ParamSpec('track_orientation', False, 'follow the targets\' orientations too (else position-only IK; '
               'the cloth grippers are points)', read_only=True),
-    ParamSpec('settle_chunk_steps', 100, 'simulator steps of cloth settling per control period after a '
+    ParamSpec('settle_chunk_steps', 20, 'simulator steps of cloth settling per control period after a '
               'motion (bounds the work per tick)', min=1, max=5000, read_only=True),
+    ParamSpec('settle_max_steps', 1500, 'cloth settling after a motion stops after this many simulator steps',
+              min=0, max=100000, read_only=True),
     ParamSpec('log_period_s', 2.0, 'the same kind of refusal or error is logged at most once per this period',
               min=0.1, max=600.0),
 )
@@ -113,7 +115,8 @@ def build_robot(params):
         max_joint_step_rad=params['max_joint_step'], max_travel_m=params['max_travel'],
         ik_position_tolerance_m=params['ik_position_tolerance'],
         ik_orientation_tolerance_rad=params['ik_orientation_tolerance'],
-        track_orientation=params['track_orientation'], settle_chunk_steps=params['settle_chunk_steps'])
+        track_orientation=params['track_orientation'], settle_chunk_steps=params['settle_chunk_steps'],
+        settle_max_steps=params['settle_max_steps'])
     return FakeRobot(env, frame, config, task_monitor_factory=task_monitor_factory)
 
 

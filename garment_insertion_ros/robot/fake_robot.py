@@ -34,7 +34,8 @@ class FakeRobotConfig:
     ik_position_tolerance_m: float = 0.002
     ik_orientation_tolerance_rad: float = 0.05
     track_orientation: bool = False      # False: the targets' orientations are ignored (position-only IK)
-    settle_chunk_steps: int = 100        # cloth settling work per tick once a motion has ended
+    settle_chunk_steps: int = 20         # cloth settling work per tick once a motion has ended
+    settle_max_steps: int = 1500         # settling gives up after this many steps (the sim's own cap)
 
 
 @dataclass
@@ -79,6 +80,7 @@ class FakeRobot:
         self.sim_steps = 0
         self.blowup = False
         self.settling = False
+        self._settle_steps = 0
         self.seed = None
 
     # ---- episode -----------------------------------------------------------------------------------
@@ -187,9 +189,12 @@ class FakeRobot:
             steps, blowup = self.cloth.follow(self._gripper_targets_sim())
             self.blowup = self.blowup or blowup
             self.settling = self.trajectory.finished(self.trajectory_time)
+            self._settle_steps = 0
         elif self.settling:
-            steps, settled = self.cloth.settle(self.config.settle_chunk_steps)
-            self.settling = not settled and steps > 0
+            chunk = min(self.config.settle_chunk_steps, self.config.settle_max_steps - self._settle_steps)
+            steps, settled = self.cloth.settle(chunk)
+            self._settle_steps += steps
+            self.settling = not settled and steps > 0 and self._settle_steps < self.config.settle_max_steps
         self.sim_steps += steps
         return TickReport(moving=moving, sim_steps=steps, blowup=self.blowup,
                           seconds=time.perf_counter() - started)

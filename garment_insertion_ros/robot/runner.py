@@ -55,7 +55,7 @@ class RobotRunner:
         self._thread = threading.Thread(target=self._loop, name='fake_robot_sim', daemon=True)
         self._tick_seconds = []              # recent tick durations, for the status
         self._stepping_ticks = []            # (seconds, sim steps) of recent ticks that stepped the cloth
-        self._robot_time_started = None
+        self._clock_window = []              # (wall time, robot time) of recent ticks
 
     # ---- mailbox (any thread) ----------------------------------------------------------------------
     def start(self):
@@ -122,6 +122,8 @@ class RobotRunner:
                 self._guarded(self._do_command, target)
             if running:
                 self._guarded(self._do_tick)
+            else:
+                self._clock_window.clear()   # a pause is not the physics falling behind
             self._guarded(self._publish_state)
             now = time.monotonic()
             if now >= next_camera:
@@ -130,7 +132,11 @@ class RobotRunner:
             if now >= next_status:
                 self._guarded(self._publish_status)
                 next_status = max(next_status + self.status_period_s, now)
-            next_tick = max(next_tick + self.control_period_s, time.monotonic())
+            # Keep the schedule through small delays; after falling a whole period behind, drop the backlog
+            # (slow motion) rather than running ticks back to back to catch up.
+            next_tick += self.control_period_s
+            if next_tick < time.monotonic() - self.control_period_s:
+                next_tick = time.monotonic()
             self._wake.wait(max(0.0, next_tick - time.monotonic()))
             self._wake.clear()
 
@@ -149,7 +155,7 @@ class RobotRunner:
             result['outcome'] = Outcome(False, self.robot.not_ready_reason)
         self._tick_seconds.clear()
         self._stepping_ticks.clear()
-        self._robot_time_started = (time.monotonic(), self.robot.robot_time)
+        self._clock_window.clear()
         done.set()
 
     def _do_command(self, target):
@@ -159,6 +165,7 @@ class RobotRunner:
     def _do_tick(self):
         report = self.robot.tick()
         self._tick_seconds = (self._tick_seconds + [report.seconds])[-200:]
+        self._clock_window = (self._clock_window + [(time.monotonic(), self.robot.robot_time)])[-250:]
         if report.sim_steps:
             self._stepping_ticks = (self._stepping_ticks + [(report.seconds, report.sim_steps)])[-200:]
 
@@ -181,7 +188,8 @@ class RobotRunner:
 
     def statistics(self):
         """Measured rates: cloth sim steps per second of tick time (recent ticks that stepped the cloth), tick
-        durations, and robot time over wall time since the last reset (1.0 = keeping up with real time)."""
+        durations, and robot time over wall time across the recent running ticks (1.0 = keeping up with real
+        time; below 1 the robot runs in slow motion because the cloth physics cannot keep up)."""
         stats = {}
         seconds = sum(s for s, _ in self._stepping_ticks)
         if seconds > 0:
@@ -189,8 +197,7 @@ class RobotRunner:
         if self._tick_seconds:
             stats['tick_ms_median'] = round(1000 * float(np.median(self._tick_seconds)), 2)
             stats['tick_ms_max'] = round(1000 * float(np.max(self._tick_seconds)), 2)
-        if self._robot_time_started is not None:
-            wall = time.monotonic() - self._robot_time_started[0]
-            if wall > 0.5:
-                stats['real_time_factor'] = round((self.robot.robot_time - self._robot_time_started[1]) / wall, 3)
+        window = self._clock_window
+        if len(window) >= 2 and window[-1][0] - window[0][0] > 0.5:
+            stats['real_time_factor'] = round((window[-1][1] - window[0][1]) / (window[-1][0] - window[0][0]), 3)
         return stats

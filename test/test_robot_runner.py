@@ -1,0 +1,113 @@
+"""The simulation thread: paced ticks, latest-target-wins mailbox, pause, reset, errors that do not kill it."""
+import threading
+
+import numpy as np
+import pytest
+
+from garment_insertion_ros.robot.fake_robot import FakeRobot
+from garment_insertion_ros.robot.frames import scene_frame_for
+from garment_insertion_ros.robot.runner import RobotRunner
+from garment_insertion_ros.robot.sim_adapter import open_scene
+from helpers.polling import wait_until
+
+
+class RecordingListener:
+    def __init__(self):
+        self.lock = threading.Lock()
+        self.states, self.cameras, self.statuses, self.commands, self.errors = [], [], [], [], []
+
+    def on_state(self, state):
+        with self.lock:
+            self.states.append(state)
+
+    def on_camera(self, frame, opening, body):
+        with self.lock:
+            self.cameras.append((frame.rgb.shape, opening.shape, body.shape))
+
+    def on_status(self, status):
+        with self.lock:
+            self.statuses.append(status)
+
+    def on_command(self, outcome, source):
+        with self.lock:
+            self.commands.append((outcome, source))
+
+    def on_error(self, text):
+        with self.lock:
+            self.errors.append(text)
+
+
+@pytest.fixture
+def running(request):
+    env, scene, monitor = open_scene('scarf_head')
+    robot = FakeRobot(env, scene_frame_for(scene), task_monitor_factory=monitor)
+    assert robot.reset(0).accepted
+    listener = RecordingListener()
+    runner = RobotRunner(robot, listener, camera_period_s=0.2, status_period_s=0.1)
+    runner.start()
+    yield runner, robot, listener
+    runner.stop()
+    robot.close()
+
+
+def test_publishes_state_camera_and_status_at_their_rates(running):
+    runner, robot, listener = running
+    wait_until(lambda: len(listener.cameras) >= 2 and len(listener.statuses) >= 3, 30.0, message='camera + status')
+    assert len(listener.states) > len(listener.cameras), 'state every control period, camera less often'
+    rgb_shape, opening_shape, _ = listener.cameras[-1]
+    assert rgb_shape == (240, 320, 3) and opening_shape[1] == 3
+    assert listener.statuses[-1]['running'] is True and listener.errors == []
+
+
+def test_a_target_waiting_to_be_planned_is_replaced_and_reported():
+    env, scene, _ = open_scene('scarf_head')
+    robot = FakeRobot(env, scene_frame_for(scene))
+    assert robot.reset(0).accepted
+    listener = RecordingListener()
+    runner = RobotRunner(robot, listener)
+    tools = robot.tool_positions()
+    first, second = list(tools + [0, 0, -0.01]), list(tools + [0, 0, -0.02])
+    runner.submit_target(first, source='first')   # the thread is not started: both wait in the mailbox
+    runner.submit_target(second, source='second')
+    assert [(o.accepted, source) for o, source in listener.commands] == [(False, 'first')]
+    assert 'superseded' in listener.commands[0][0].reason
+    runner.start()
+    try:
+        wait_until(lambda: len(listener.commands) == 2, 10.0, message='the second target planned')
+        assert listener.commands[1][0].accepted and listener.commands[1][1] == 'second'
+        wait_until(lambda: not robot.moving and not robot.settling, 30.0, message='motion finished')
+        np.testing.assert_allclose(robot.tool_positions(), second, atol=robot.config.ik_position_tolerance_m)
+    finally:
+        runner.stop()
+        robot.close()
+
+
+def test_pause_freezes_robot_time_and_reset_waits_for_the_thread(running):
+    runner, robot, listener = running
+    runner.set_running(False)
+    wait_until(lambda: listener.statuses and listener.statuses[-1]['running'] is False, 5.0)
+    frozen = robot.robot_time
+    count = len(listener.states)
+    wait_until(lambda: len(listener.states) > count + 10, 10.0, message='state while paused')
+    assert robot.robot_time == frozen
+    runner.set_running(True)
+    runner.submit_target(list(robot.tool_positions() + [0, 0, -0.02]))
+    wait_until(lambda: robot.commands_accepted == 1, 10.0)
+    outcome = runner.request_reset(0)
+    assert outcome.accepted and robot.commands_accepted == 0 and not robot.moving
+
+
+def test_an_exception_in_a_tick_is_reported_and_the_loop_goes_on(running, monkeypatch):
+    runner, robot, listener = running
+    calls = {'n': 0}
+    original = robot.tick
+
+    def flaky_tick():
+        calls['n'] += 1
+        if calls['n'] == 3:
+            raise RuntimeError('injected physics failure')
+        return original()
+    monkeypatch.setattr(robot, 'tick', flaky_tick)
+    wait_until(lambda: listener.errors, 10.0, message='the error reported')
+    assert 'injected physics failure' in listener.errors[0]
+    wait_until(lambda: calls['n'] > 10, 10.0, message='ticks continuing after the error')
