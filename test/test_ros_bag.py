@@ -173,6 +173,23 @@ def test_record_duration_ends_a_recording_even_without_messages(tmp_path, proces
         assert reader.message_count == 0
 
 
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_in_process_recorder_with_compression(tmp_path, ros_node, storage):
+    """The recorder driven by a background executor thread (sqlite3 objects are thread-bound)."""
+    node = ros_node('compressing_recorder')
+    publisher = node.create_publisher(String, '/chatter', command_qos())
+    recorder = BagRecorder(node, tmp_path / 'bag', ['/chatter'], storage, compress=True, on_event=lambda _: None)
+    wait_until(lambda: publisher.get_subscription_count(), 30, message='the recorder to subscribe')
+    sent = [String(data=str(i) * 100_000) for i in range(5)]
+    for msg in sent:
+        publisher.publish(msg)
+    # Acknowledged means the DDS reader holds them; the executor may not have run the callbacks yet.
+    wait_until(lambda: recorder.counts['/chatter'] == len(sent), 30, message='the recorder to take all')
+    recorder.close()
+    assert read_bag(tmp_path / 'bag')[0] == {'/chatter': sent}
+    assert storage_file(tmp_path / 'bag').stat().st_size < 100_000  # 500 kB of repetitive text, compressed
+
+
 def test_recorder_skips_topics_whose_type_it_cannot_store(tmp_path, ros_node):
     node = ros_node('recorder_host')
     events = []

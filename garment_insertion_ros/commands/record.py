@@ -3,6 +3,8 @@ import sys
 import threading
 import time
 
+DRAIN_S = 0.3  # after the stop request, keep taking messages that already arrived for this long
+
 HELP = 'record topics to a rosbag2 bag (mcap or sqlite3) until Ctrl-C or --duration'
 DESCRIPTION = (HELP + '. Topics may appear after recording starts; each is recorded with its publishers\' '
                'type and QoS (a latched topic stays latched on replay).')
@@ -12,6 +14,8 @@ def add_arguments(parser):
     parser.add_argument('--out', required=True, metavar='BAG', help='bag directory to create (must not exist)')
     parser.add_argument('--topics', required=True, nargs='+', metavar='TOPIC', help='topics to record')
     parser.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap', help='storage plugin')
+    parser.add_argument('--compress', action='store_true',
+                        help='zstd compression (mcap: compressed chunks; sqlite3: per message)')
     parser.add_argument('--duration', type=float, metavar='S', help='stop after S seconds')
 
 
@@ -30,7 +34,8 @@ def run(args):
     stop_on_signals(stop)
     with SpinningNode('bag_recorder') as session:
         try:
-            recorder = BagRecorder(session.node, args.out, args.topics, args.storage, on_event=_say)
+            recorder = BagRecorder(session.node, args.out, args.topics, args.storage, compress=args.compress,
+                                   on_event=_say)
         except BagError as exc:
             print(f'error: {exc}', file=sys.stderr)
             return 2
@@ -39,6 +44,7 @@ def run(args):
         deadline = None if args.duration is None else time.monotonic() + args.duration
         while not stop.is_set() and (deadline is None or time.monotonic() < deadline):
             stop.wait(0.05 if deadline is None else max(0.0, min(0.05, deadline - time.monotonic())))
+        time.sleep(DRAIN_S)  # messages DDS already holds still reach their callbacks
         session.stop_spinning()  # no callback may write while the bag is being closed
         recorder.close()
     counts = ', '.join(f'{topic}: {n}' for topic, n in recorder.counts.items()) or 'no topic appeared'

@@ -15,13 +15,16 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProf
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
-from rosbags.rosbag2 import Reader, StoragePlugin, Writer, WriterError
+from rosbags.rosbag2 import CompressionFormat, CompressionMode, Reader, StoragePlugin, Writer, WriterError
 from rosbags.typesys import Stores, get_typestore
 
 from garment_insertion_ros.ros.header import to_time_msg
 from garment_insertion_ros.ros.message_types import UnknownMessageType, message_class
 
 STORAGE_PLUGINS = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
+# zstd compression where each storage does it natively: mcap compresses its chunks (any mcap tool reads
+# them), rosbag2's sqlite3 compresses message by message.
+COMPRESSION_MODES = {'mcap': CompressionMode.STORAGE, 'sqlite3': CompressionMode.MESSAGE}
 RECORD_QUEUE_DEPTH = 100  # generous: a burst of frames must not be dropped while the disk catches up
 CLOCK_QOS = QoSProfile(depth=10)  # reliable + volatile, like ros2 bag play --clock
 _ZERO_TIME = QosTime(sec=0, nsec=0)  # "system default" (infinite) deadline / lifespan / lease
@@ -75,7 +78,8 @@ class _WriterThread:
     that opened it, and subscription callbacks run on the executor's thread. Disk writes also stay off
     the executor, so a slow disk cannot stall message reception."""
 
-    def __init__(self, path, storage, typestore):
+    def __init__(self, path, storage, typestore, compress):
+        self._compress = compress
         self._queue = queue.SimpleQueue()
         self._typestore = typestore
         self._opened = threading.Event()
@@ -89,6 +93,8 @@ class _WriterThread:
     def _run(self, path, storage):
         try:
             writer = Writer(path, version=9, storage_plugin=STORAGE_PLUGINS[storage])
+            if self._compress:
+                writer.set_compression(COMPRESSION_MODES[storage], CompressionFormat.ZSTD)
             writer.open()
         except (WriterError, OSError) as exc:
             self.error = exc
@@ -128,11 +134,12 @@ class BagRecorder:
     """Records ``topics`` into a new bag at ``path`` once each appears on the graph.
 
     A topic's type and QoS are taken from its publishers when it is first seen, so topics may appear
-    after recording started. Call ``poll_graph()`` periodically (a timer does it when ``node`` spins)
-    and ``close()`` at the end: only a closed bag has its metadata written.
+    after recording started. ``compress`` stores zstd-compressed data. Call ``poll_graph()``
+    periodically (a timer does it when ``node`` spins) and ``close()`` at the end: only a closed bag
+    has its metadata written. Callbacks may run on any executor thread: one thread owns the writer.
     """
 
-    def __init__(self, node, path, topics, storage='mcap', graph_poll_s=0.2, on_event=None):
+    def __init__(self, node, path, topics, storage='mcap', compress=False, graph_poll_s=0.2, on_event=None):
         if storage not in STORAGE_PLUGINS:
             raise BagError(f"storage '{storage}' is not supported, expected one of {', '.join(STORAGE_PLUGINS)}")
         if not topics:
@@ -143,7 +150,7 @@ class BagRecorder:
         self._on_event = on_event or (lambda text: node.get_logger().info(text))
         self._pending = list(dict.fromkeys(absolute_topic(t) for t in topics))
         self._typestore = get_typestore(Stores.ROS2_JAZZY)
-        self._writer = _WriterThread(self.path, storage, self._typestore)
+        self._writer = _WriterThread(self.path, storage, self._typestore, compress)
         self._closed = False
         self._subscriptions = []
         self._timer = node.create_timer(graph_poll_s, self.poll_graph)
