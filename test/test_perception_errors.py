@@ -113,3 +113,7 @@ def test_garment_without_depth_is_too_few_points(good_frame):
     with pytest.raises(OpeningNotFound) as caught:
         pipeline().process(good_frame.rgb, depth, good_frame.intrinsics)
     assert caught.value.reason == 'too_few_points'
+
+
+def test_shipped_yaml_and_code_defaults_agree():
+    assert PerceptionConfig.from_yaml() == PerceptionConfig()

@@ -29,9 +29,9 @@ def default_config_path():
 
 @dataclass(frozen=True)
 class GarmentConfig:
-    hsv_lower: tuple = (50, 120, 60)      # saturated green
-    hsv_upper: tuple = (70, 255, 255)
-    occluder_hsv_ranges: tuple = ()      # ((lower, upper), ...): grippers etc. covering the garment
+    hsv_lower: tuple = (170, 120, 40)     # the sim's red ring; lower H > upper H wraps around 0
+    hsv_upper: tuple = (10, 255, 255)
+    occluder_hsv_ranges: tuple = (((18, 120, 40), (35, 255, 255)),)   # ((lower, upper), ...): grippers
     depth_range_m: tuple = (0.05, 5.0)
     closing_px: int = 3
 
@@ -70,7 +70,7 @@ class OpeningConfig:
 class BodyConfig:
     depth_range_m: tuple = (0.05, 2.0)
     num_points: int = 256                 # N_b
-    depth_extent_m: float = 0.15          # how far the contour is extended along the camera z axis
+    depth_extent_m: float = 0.2           # how far the contour is extended along the camera z axis
     closing_px: int = 7                   # fills dropouts and thin things crossing the silhouette
     depth_window_px: int = 3              # contour depth: median over +-w pixels along the contour
     min_area_px: float = 50.0
