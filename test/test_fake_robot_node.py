@@ -153,6 +153,7 @@ def test_fake_robot_node_end_to_end(robot_process, ros_node):
     count = ee.count()
     wait_until(lambda: ee.count() > count + 20, 10.0, message='ee poses while paused')
     np.testing.assert_allclose(positions(ee.last()), here, atol=1e-4)
+    assert not any(joints.last().velocity), 'a paused robot reports zero joint velocities'
     assert call(node, SetBool, '/sim/set_running', SetBool.Request(data=True)).success
     wait_until(lambda: np.abs(positions(ee.last()) - paused_target).max() < 0.003, MOTION_TIMEOUT_S,
                message='motion resuming after set_running true')

@@ -152,3 +152,22 @@ def test_unreachable_start_makes_the_robot_refuse_everything():
         assert 'error' in robot.task_status()
     finally:
         robot.close()
+
+
+def test_track_orientation_reaches_a_downward_gripper_and_refuses_a_zero_quaternion():
+    env, scene, _ = open_scene('scarf_head')
+    robot = FakeRobot(env, scene_frame_for(scene), FakeRobotConfig(track_orientation=True))
+    try:
+        assert robot.reset(0).accepted
+        down = np.array([1.0, 0.0, 0.0, 0.0])
+        target = robot.tool_positions() + [0.0, 0.0, -0.02]
+        outcome = robot.command(list(target), [down, down])
+        assert outcome.accepted, outcome.reason
+        run_until_still(robot)
+        for position, quaternion in robot.tool_poses():
+            assert min(np.abs(quaternion - down).max(), np.abs(quaternion + down).max()) < 0.05
+        np.testing.assert_allclose(robot.tool_positions(), target, atol=robot.config.ik_position_tolerance_m)
+        refused = robot.command(list(target), [np.zeros(4), down])
+        assert not refused.accepted and 'quaternion' in refused.reason
+    finally:
+        robot.close()

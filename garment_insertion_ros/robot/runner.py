@@ -171,8 +171,9 @@ class RobotRunner:
 
     def _publish_state(self):
         robot = self.robot
-        self.listener.on_state(RobotState(robot.joint_names, robot.joints, robot.joint_velocities(),
-                                          robot.tool_poses(), robot.moving))
+        velocities = robot.joint_velocities() if self.running else np.zeros(len(robot.joint_names))  # paused: still
+        self.listener.on_state(RobotState(robot.joint_names, robot.joints, velocities, robot.tool_poses(),
+                                          robot.moving))
 
     def _publish_camera(self):
         if not self.robot.ready:
