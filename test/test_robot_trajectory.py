@@ -88,3 +88,16 @@ def test_bimanual_plan_refuses_travel_beyond_the_limit(kinematics):
     (left, _), (right, _) = kinematics.tool_poses(start)
     plan = planner.plan(start, {'left': ToolTarget(left + [0.0, 0.0, -0.3]), 'right': ToolTarget(right)})
     assert not plan.accepted and 'max_travel_m' in plan.reason
+
+
+def test_tool_speed_is_capped(kinematics):
+    planner = BimanualMotionPlanner(kinematics, speed_scale=1.0, max_tool_speed_mps=0.05)
+    start = kinematics.nominal_joints()
+    (left, _), (right, _) = kinematics.tool_poses(start)
+    plan = planner.plan(start, {'left': ToolTarget(left + [0.0, 0.0, -0.1]), 'right': ToolTarget(right + [0.0, 0.0, -0.1])})
+    assert plan.accepted, plan.reason
+    assert plan.trajectory.duration >= 0.1 / 0.05 - 1e-9
+    period = 0.05
+    times, positions = sampled(plan.trajectory, period)
+    tools = np.array([kinematics.tool_poses(q)[0][0] for q in positions])
+    assert np.max(np.linalg.norm(np.diff(tools, axis=0), axis=1)) / period <= 0.05 * 1.05
