@@ -33,7 +33,6 @@ opening:
   mls_radius_m: 0.02
   mls_order: 2
   mls_manifold: curve       # the opening is a 1-D curve; 'surface' is PCL's behaviour
-  mls_max_neighbors: 24
   min_points: 12
 body:
   depth_range_m: [0.05, 2.0]

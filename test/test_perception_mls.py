@@ -2,6 +2,7 @@
 import numpy as np
 import pytest
 
+from garment_insertion_ros.perception import pcl_reference
 from garment_insertion_ros.perception.mls import mls_smooth
 
 RNG = np.random.default_rng(7)
@@ -73,3 +74,15 @@ def test_bad_parameters_raise(kwargs):
     arguments = dict(radius=0.02) | kwargs
     with pytest.raises(ValueError):
         mls_smooth(noisy_plane(50), **arguments)
+
+
+@pytest.mark.skipif(not pcl_reference.available(), reason='pcl_mls_smoothing (Debian pcl-tools) not installed')
+def test_matches_pcl_moving_least_squares_on_a_noisy_sphere():
+    directions = RNG.normal(size=(1500, 3))
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    points = directions * (0.1 + RNG.normal(0.0, 0.002, 1500))[:, None] + [0.0, 0.0, 0.6]
+    ours = mls_smooth(points, radius=0.02, order=2, manifold='surface')
+    theirs, _, _ = pcl_reference.pcl_mls(points, radius=0.02, order=2)
+    assert theirs.shape == ours.shape
+    moved = np.linalg.norm(ours - points, axis=1).mean()
+    assert np.linalg.norm(ours - theirs, axis=1).mean() < 0.2 * moved   # same method, float32 I/O aside

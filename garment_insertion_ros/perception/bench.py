@@ -132,13 +132,12 @@ def mls_rows(config):
     rows = []
     radius = config.opening.mls_radius_m
     for name, points, truth_distance in mls_clouds(config):
-        # max_neighbors high enough that the hybrid search is the radius search PCL does.
-        ours, ours_ms = _timed(lambda: mls_smooth(points, radius, 2, 'surface', max_neighbors=128))
+        ours, ours_ms = _timed(lambda: mls_smooth(points, radius, 2, 'surface'))
         row = {'bench': 'mls_vs_pcl', 'cloud': name, 'points': len(points), 'radius_m': radius, 'order': 2,
                'ours_ms': ours_ms, 'rms_input_mm': _rms_mm(truth_distance(points)),
                'rms_ours_mm': _rms_mm(truth_distance(ours))}
         if name.startswith('opening'):
-            curve, curve_ms = _timed(lambda: mls_smooth(points, radius, 2, 'curve', max_neighbors=128))
+            curve, curve_ms = _timed(lambda: mls_smooth(points, radius, 2, 'curve'))
             row |= {'ours_curve_ms': curve_ms, 'rms_ours_curve_mm': _rms_mm(truth_distance(curve))}
         if not pcl_reference.available():
             row['pcl'] = f'{pcl_reference.TOOL} not found (apt-get install pcl-tools); PCL columns left out'

@@ -62,7 +62,6 @@ class OpeningConfig:
     mls_radius_m: float = 0.02
     mls_order: int = 2
     mls_manifold: str = 'curve'
-    mls_max_neighbors: int = 24
     min_points: int = 12                  # fewer points after filtering -> OpeningNotFound
 
 

@@ -158,8 +158,7 @@ def contour_cloud(depth, depth_mask, pixels, intrinsics, config):
     if len(points) >= config.min_points:
         points = filter_cloud(points, config)
     _require_points(points, config, 'opening contour')
-    return mls_smooth(points, config.mls_radius_m, config.mls_order, config.mls_manifold,
-                      config.mls_max_neighbors)
+    return mls_smooth(points, config.mls_radius_m, config.mls_order, config.mls_manifold)
 
 
 def ring_centre_line(depth, garment, intrinsics, config):
