@@ -110,3 +110,18 @@ def test_strain_reveals_a_blown_up_state(template):
         assert world.max_strain(stretched) > SIM.strain_limit
         nodes[3] = np.nan
         assert world.max_strain(nodes) == float('inf')
+
+
+def test_ring_rests_on_a_user_mesh_body(template, tmp_path):
+    from garment_insertion_ros.sim import meshio
+    sphere = bodies.BodySpec('sphere', [Primitive('sphere', (1.0,))])
+    vertices, triangles, _ = sphere.world_mesh()
+    path = tmp_path / 'ball.obj'
+    meshio.write_obj(path, vertices, triangles)
+    ball = bodies.mesh_body(path, scale=1.3)      # concave triangle-mesh collision
+    with held_world(template, (0.0, 0.0, 2.2), ball) as world:
+        world.release()
+        world.advance(600)
+        nodes = world.node_positions()
+        assert world.contact_count() > 0 and nodes[:, 2].min() > 0.0
+        assert np.linalg.norm(nodes, axis=1).min() > 1.25
