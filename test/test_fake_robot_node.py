@@ -8,13 +8,15 @@ import pytest
 from geometry_msgs.msg import Pose, PoseArray, PoseStamped
 from sensor_msgs.msg import CameraInfo, Image, JointState, PointCloud2
 from std_msgs.msg import String
+from rcl_interfaces.srv import SetParameters
+from rclpy.parameter import Parameter
 from std_srvs.srv import SetBool, Trigger
 
 from garment_insertion_ros.ros.image import depth_to_metres, image_to_numpy
 from garment_insertion_ros.ros.pointcloud import pointcloud2_to_xyz
 from garment_insertion_ros.ros.qos import command_qos, latched_qos, sensor_data_qos
 from helpers.polling import wait_until
-from node_fixtures import Collector, start_node
+from node_fixtures import Collector, call_service, start_node
 
 START_TIMEOUT_S = 60.0     # a loaded 2-core machine: imports + scene build take seconds
 MOTION_TIMEOUT_S = 30.0
@@ -33,14 +35,6 @@ def pose_array(points, frame_id='base'):
         pose.orientation.w = 1.0
         msg.poses.append(pose)
     return msg
-
-
-def call(node, srv_type, name, request, timeout_s=60.0):
-    client = node.create_client(srv_type, name)
-    assert client.wait_for_service(timeout_sec=timeout_s), f'{name} not available'
-    future = client.call_async(request)
-    wait_until(future.done, timeout_s, message=f'{name} reply')
-    return future.result()
 
 
 @pytest.fixture
@@ -146,7 +140,7 @@ def test_fake_robot_node_end_to_end(robot_process, ros_node):
     here = positions(ee.last())
 
     # --- pause and resume ------------------------------------------------------------------------------
-    assert call(node, SetBool, '/sim/set_running', SetBool.Request(data=False)).success
+    assert call_service(node, SetBool, '/sim/set_running', SetBool.Request(data=False)).success
     wait_until(lambda: latest_status().get('running') is False, 10.0, message='status saying paused')
     paused_target = here + [0.02, 0.0, 0.0]
     target_pub.publish(pose_array(paused_target))
@@ -154,15 +148,27 @@ def test_fake_robot_node_end_to_end(robot_process, ros_node):
     wait_until(lambda: ee.count() > count + 20, 10.0, message='ee poses while paused')
     np.testing.assert_allclose(positions(ee.last()), here, atol=1e-4)
     assert not any(joints.last().velocity), 'a paused robot reports zero joint velocities'
-    assert call(node, SetBool, '/sim/set_running', SetBool.Request(data=True)).success
+    assert call_service(node, SetBool, '/sim/set_running', SetBool.Request(data=True)).success
     wait_until(lambda: np.abs(positions(ee.last()) - paused_target).max() < 0.003, MOTION_TIMEOUT_S,
                message='motion resuming after set_running true')
 
     # --- reset to the seeded start ---------------------------------------------------------------------
-    reply = call(node, Trigger, '/sim/reset', Trigger.Request())
+    reply = call_service(node, Trigger, '/sim/reset', Trigger.Request(), timeout_s=60.0)
     assert reply.success, reply.message
     wait_until(lambda: np.abs(positions(ee.last()) - start).max() < 1e-4, 10.0, message='ee back at the start')
     wait_until(lambda: latest_status().get('commands_accepted') == 0, 10.0, message='status of the new episode')
+
+    # --- parameters: out-of-range and read-only values refused; a new seed gives another start ---------
+    def set_parameter(name, value):
+        request = SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
+        return call_service(node, SetParameters, '/fake_robot_node/set_parameters', request).results[0]
+    refused = set_parameter('seed', -1)
+    assert not refused.successful and '2147483647' in refused.reason, refused.reason
+    assert not set_parameter('scene', 'gown_head').successful, 'scene is read-only'
+    assert set_parameter('seed', 1).successful
+    assert call_service(node, Trigger, '/sim/reset', Trigger.Request(), timeout_s=60.0).success
+    wait_until(lambda: latest_status().get('seed') == 1, 10.0, message='status of the seed-1 episode')
+    assert np.abs(positions(ee.last()) - start).max() > 0.005, 'seed 1 starts elsewhere than seed 0'
 
     assert robot_process.stop() == 0
     assert 'Traceback' not in robot_process.output, robot_process.output
