@@ -95,3 +95,18 @@ def test_check_reports_statistics_and_bad_shards(two_runs, tmp_path, capsys):
     assert generate_command.main(['--out', str(tmp_path), '--check']) == 1
     printed = capsys.readouterr().out
     assert 'shard-00001.npz' in printed and '1 unusable' in printed
+
+
+def test_progress_line_reports_count_rate_eta_and_rejections():
+    import io
+    from garment_insertion_ros.sim.progress import Progress
+    stream = io.StringIO()
+    bar = Progress(20, stream=stream, log_every=0.0)
+    bar.update(5)
+    bar.update(5, blowup=True)
+    line = stream.getvalue().splitlines()[-1]
+    assert '10/20 tuples' in line and 'rejected blow-ups 1 (50.00% of rollouts)' in line
+    assert 'ETA 0:00:0' in line         # 10 more at a rate of thousands per second
+    bar.update(10)
+    bar.finish()
+    assert stream.getvalue().count('20/20') == 1

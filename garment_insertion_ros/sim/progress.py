@@ -24,6 +24,7 @@ class Progress:
         self.log_every = log_every
         self.started = time.monotonic()
         self._last_print = 0.0
+        self._drawn_done = None       # `done` at the last draw: finish() does not repeat the same line
 
     def update(self, tuples, blowup=False):
         self.done += tuples
@@ -46,6 +47,7 @@ class Progress:
                 f'elapsed {_clock(elapsed)} rejected blow-ups {self.rejected} ({rejected:.2f}% of rollouts)')
 
     def draw(self):
+        self._drawn_done = self.done
         if self.tty:
             self.stream.write('\r' + self.line())
         else:
@@ -53,7 +55,8 @@ class Progress:
         self.stream.flush()
 
     def finish(self):
-        self.draw()
+        if self._drawn_done != self.done:
+            self.draw()
         if self.tty:
             self.stream.write('\n')
         self.stream.flush()
