@@ -19,7 +19,7 @@ from .geometry import transform_points
 from .mls import mls_smooth
 from .opening import contour_points, find_opening_contours
 from .pipeline import PerceptionPipeline
-from .segmentation import colour_mask, garment_mask, with_touching_occluders
+from .segmentation import colour_mask, garment_mask, to_hsv, with_touching_occluders
 from .synthetic import GRIPPER_RGB, Band, Sphere, render
 
 HELP = ('perception: ms/frame at 320x240 and 640x480, opening error vs ground truth, '
@@ -104,8 +104,9 @@ def mls_clouds(config):
     band = synthetic_bands(1)[0]
     frame = synthetic_frame(band, 640, 480, seed=0)
     garment_cfg = config.garment
-    mask = garment_mask(frame.rgb, frame.depth, garment_cfg.colour, garment_cfg.depth_range_m, garment_cfg.closing_px)
-    topology = with_touching_occluders(mask, colour_mask(frame.rgb, garment_cfg.occluders))
+    hsv = to_hsv(frame.rgb)
+    mask = garment_mask(hsv, frame.depth, garment_cfg.colour, garment_cfg.depth_range_m, garment_cfg.closing_px)
+    topology = with_touching_occluders(mask, colour_mask(hsv, garment_cfg.occluders))
     hole = find_opening_contours(topology, config.opening).hole
     raw = replace(config.opening, depth_window_px=0)   # raw depths: no along-contour median
     contour = contour_points(frame.depth, mask, hole, frame.intrinsics, raw)

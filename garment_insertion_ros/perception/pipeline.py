@@ -22,7 +22,7 @@ from .errors import InputError
 from .inputs import validate_depth, validate_frame
 from .geometry import Intrinsics
 from .opening import extract_opening
-from .segmentation import colour_mask, garment_mask, with_touching_occluders
+from .segmentation import colour_mask, garment_mask, to_hsv, with_touching_occluders
 
 
 class OpeningTracker:
@@ -33,8 +33,8 @@ class OpeningTracker:
         self.previous = None
 
     def reset(self, reference=None):
-        """Forget the history; an optional (N_o,3) reference (e.g. the points the grippers hold, in the
-        order the controller uses) fixes the ordering of the next frame."""
+        """Forget the history; an optional (N_o,3) reference opening in the order the caller uses (e.g.
+        the simulator's or the first frame's) fixes start and direction of the next frame's ordering."""
         if reference is not None:
             reference = np.asarray(reference, dtype=np.float64)
             if reference.shape != (self.num_points, 3) or not np.all(np.isfinite(reference)):
@@ -50,7 +50,7 @@ class OpeningTracker:
 class PerceptionResult:
     opening: np.ndarray              # (N_o,3) ordered, camera frame
     body: np.ndarray                 # (N_b,3) camera frame, or None before capture_body
-    source: str                      # 'inner' (hole contour) or 'outer' (fallback)
+    source: str                      # 'inner' (hole contour), 'ring_points' or 'outer' (fallbacks)
     timings_ms: dict = field(default_factory=dict)
 
 
@@ -73,8 +73,9 @@ class PerceptionPipeline:
         else:
             intrinsics = validate_frame(rgb, depth, intrinsics)
             garment = self.config.garment
-            exclude = garment_mask(rgb, depth, garment.colour, garment.depth_range_m, garment.closing_px)
-            occluders = colour_mask(rgb, garment.occluders)
+            hsv = to_hsv(rgb)
+            exclude = garment_mask(hsv, depth, garment.colour, garment.depth_range_m, garment.closing_px)
+            occluders = colour_mask(hsv, garment.occluders)
             if occluders is not None:
                 exclude |= occluders
         self.body = extract_body(depth, intrinsics, self.config.body, exclude=exclude)
@@ -89,8 +90,9 @@ class PerceptionPipeline:
         intrinsics = validate_frame(rgb, depth, intrinsics)
         anchors = self._checked_anchors(anchors)
         garment = self.config.garment
-        mask = garment_mask(rgb, depth, garment.colour, garment.depth_range_m, garment.closing_px)
-        topology = with_touching_occluders(mask, colour_mask(rgb, garment.occluders))
+        hsv = to_hsv(rgb)
+        mask = garment_mask(hsv, depth, garment.colour, garment.depth_range_m, garment.closing_px)
+        topology = with_touching_occluders(mask, colour_mask(hsv, garment.occluders))
         timings['segmentation'] = _elapsed_ms(start)
         opening, source = extract_opening(depth, mask, intrinsics, self.config.opening,
                                           self.tracker.previous, topology, anchors)
@@ -98,7 +100,6 @@ class PerceptionPipeline:
         timings['total'] = _elapsed_ms(start)
         timings['opening'] = timings['total'] - timings['segmentation']
         return PerceptionResult(opening.copy(), self.body, source, timings)
-
 
     def _checked_anchors(self, anchors):
         if anchors is None:

@@ -11,13 +11,17 @@ import numpy as np
 from .inputs import valid_depth_mask
 
 
+def to_hsv(rgb):
+    return cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV)
+
+
 @dataclass(frozen=True)
 class HsvRange:
     lower: tuple  # (h, s, v)
     upper: tuple
 
-    def mask(self, rgb):
-        hsv = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV)
+    def mask(self, hsv):
+        """Boolean mask of the pixels of an HSV image (see ``to_hsv``) inside this range."""
         (h_lo, s_lo, v_lo), (h_hi, s_hi, v_hi) = self.lower, self.upper
         if h_lo <= h_hi:
             hit = cv2.inRange(hsv, (h_lo, s_lo, v_lo), (h_hi, s_hi, v_hi))
@@ -46,7 +50,7 @@ def _morphology(mask, operation, kernel_px):
     return cv2.morphologyEx(mask.astype(np.uint8), operation, kernel) > 0
 
 
-def garment_mask(rgb, depth, colour, depth_range, closing_px=3):
+def garment_mask(hsv, depth, colour, depth_range, closing_px=3):
     """Pixels of the garment colour inside the depth range.
 
     Pixels without depth stay in the mask (a dropped depth return on the cloth must not punch a hole
@@ -54,7 +58,7 @@ def garment_mask(rgb, depth, colour, depth_range, closing_px=3):
     bridges single-pixel gaps from noise."""
     with np.errstate(invalid='ignore'):
         in_range = ~valid_depth_mask(depth) | ((depth >= depth_range[0]) & (depth <= depth_range[1]))
-    return _morphology(colour.mask(rgb) & in_range, cv2.MORPH_CLOSE, closing_px)
+    return _morphology(colour.mask(hsv) & in_range, cv2.MORPH_CLOSE, closing_px)
 
 
 def body_mask(depth, depth_range, exclude=None, closing_px=7):
@@ -86,8 +90,8 @@ def with_touching_occluders(garment, occluders):
     return touching[labels]
 
 
-def colour_mask(rgb, ranges):
-    """Union of several HsvRange masks (None when there are none)."""
-    masks = [colour_range.mask(rgb) for colour_range in ranges]
+def colour_mask(hsv, ranges):
+    """Union of several HsvRange masks of an HSV image (None when there are none)."""
+    masks = [colour_range.mask(hsv) for colour_range in ranges]
     return np.logical_or.reduce(masks) if masks else None
 
