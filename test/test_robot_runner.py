@@ -111,3 +111,17 @@ def test_an_exception_in_a_tick_is_reported_and_the_loop_goes_on(running, monkey
     wait_until(lambda: listener.errors, 10.0, message='the error reported')
     assert 'injected physics failure' in listener.errors[0]
     wait_until(lambda: calls['n'] > 10, 10.0, message='ticks continuing after the error')
+
+
+def test_robot_time_never_runs_ahead_of_the_wall_clock_when_woken_often(running):
+    import time
+    runner, robot, listener = running
+    started_wall, started_robot = time.monotonic(), robot.robot_time
+    tools = robot.tool_positions()
+    for index in range(300):   # every submission wakes the thread
+        runner.submit_target(list(tools + [0, 0, -0.0001 * (index % 10)]))
+        runner.refuse_input('test refusal', 'flood')
+        time.sleep(0.002)
+    elapsed_wall = time.monotonic() - started_wall
+    assert robot.robot_time - started_robot <= elapsed_wall + 2 * robot.config.control_period_s
+    wait_until(lambda: robot.commands_refused >= 300, 10.0, message='every input refusal counted')

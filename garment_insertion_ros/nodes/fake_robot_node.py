@@ -177,7 +177,8 @@ class FakeRobotNode(Node):
         self.create_service(Trigger, '/sim/reset', self._on_reset, callback_group=group)
         self.create_service(SetBool, '/sim/set_running', self._on_set_running, callback_group=group)
         self.runner.start()
-        self.get_logger().info(f"fake robot ready: scene '{self.params['scene']}' at scale "
+        readiness = 'ready' if robot.ready else 'up but NOT READY (reset failed, see above)'
+        self.get_logger().info(f"fake robot {readiness}: scene '{self.params['scene']}' at scale "
                                f"{self.scene_frame.scale:.3f} m, origin {self.scene_frame.origin_in_base.tolist()} "
                                f'in {self._base}, seed {self.params["seed"]}')
 

@@ -17,8 +17,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from garment_insertion_ros.robot.kinematics import BimanualKinematics
-from garment_insertion_ros.robot.sim_adapter import ClothDriver
 from garment_insertion_ros.robot.motion import BimanualMotionPlanner, ToolTarget
+from garment_insertion_ros.robot.sim_adapter import ClothDriver
 from garment_insertion_ros.robot.trajectory import JointTrajectory
 from garment_insertion_ros.robot.urdf_builder import ARMS
 
@@ -236,7 +236,10 @@ class FakeRobot:
         return self.frame.points_to_base(self.env.body_points())
 
     def task_status(self):
-        status = {'seed': self.seed, 'ready': self.ready, 'moving': self.moving, 'settling': self.settling,
+        """JSON-ready episode status. ``step`` counts the commands executed (accepted) since the reset;
+        ``blowup`` stays true for the rest of the episode once the cloth exceeded its strain limit."""
+        status = {'seed': self.seed, 'step': self.commands_accepted, 'ready': self.ready, 'moving': self.moving,
+                  'settling': self.settling,
                   'commands_accepted': self.commands_accepted, 'commands_refused': self.commands_refused,
                   'last_refusal': self.last_refusal,
                   'sim_steps': self.sim_steps, 'robot_time_s': round(self.robot_time, 3), 'blowup': self.blowup}

@@ -120,11 +120,18 @@ class RobotRunner:
                 self.listener.on_command(self.robot.refuse(reason), source)
             if target is not None:
                 self._guarded(self._do_command, target)
-            if running:
-                self._guarded(self._do_tick)
-            else:
-                self._clock_window.clear()   # a pause is not the physics falling behind
-            self._guarded(self._publish_state)
+            now = time.monotonic()
+            if now >= next_tick:  # a wake-up by a new target is served at once but never adds a tick
+                if running:
+                    self._guarded(self._do_tick)
+                else:
+                    self._clock_window.clear()   # a pause is not the physics falling behind
+                self._guarded(self._publish_state)
+                # Keep the schedule through small delays; after falling a whole period behind, drop the
+                # backlog (slow motion) rather than running ticks back to back to catch up.
+                next_tick += self.control_period_s
+                if next_tick < time.monotonic() - self.control_period_s:
+                    next_tick = time.monotonic()
             now = time.monotonic()
             if now >= next_camera:
                 self._guarded(self._publish_camera)
@@ -132,12 +139,7 @@ class RobotRunner:
             if now >= next_status:
                 self._guarded(self._publish_status)
                 next_status = max(next_status + self.status_period_s, now)
-            # Keep the schedule through small delays; after falling a whole period behind, drop the backlog
-            # (slow motion) rather than running ticks back to back to catch up.
-            next_tick += self.control_period_s
-            if next_tick < time.monotonic() - self.control_period_s:
-                next_tick = time.monotonic()
-            self._wake.wait(max(0.0, next_tick - time.monotonic()))
+            self._wake.wait(max(0.0, min(next_tick, next_camera, next_status) - time.monotonic()))
             self._wake.clear()
 
     def _guarded(self, action, *args):
