@@ -8,6 +8,7 @@ grippers on it, 1 mm depth noise and 1 % dropped depth pixels. ``--scene NAME`` 
 measured on the simulator's own camera (``InsertionEnv.render()``) over short episodes.
 """
 from dataclasses import replace
+import subprocess
 import time
 
 import numpy as np
@@ -143,10 +144,14 @@ def mls_rows(config):
         if not pcl_reference.available():
             row['pcl'] = f'{pcl_reference.TOOL} not found (apt-get install pcl-tools); PCL columns left out'
         else:
-            reference, compute_ms, wall_ms = pcl_reference.pcl_mls(points, radius, 2)
-            row |= {'pcl_compute_ms': compute_ms, 'pcl_wall_ms_incl_io': wall_ms, 'pcl_points': len(reference),
-                    'rms_pcl_mm': _rms_mm(truth_distance(reference)),
-                    'mean_displacement_ours_vs_pcl_mm': _mean_displacement_mm(ours, reference)}
+            try:
+                reference, compute_ms, wall_ms = pcl_reference.pcl_mls(points, radius, 2)
+            except (OSError, subprocess.SubprocessError, ValueError) as error:
+                row['pcl'] = f'{pcl_reference.TOOL} failed: {error}'
+            else:
+                row |= {'pcl_compute_ms': compute_ms, 'pcl_wall_ms_incl_io': wall_ms, 'pcl_points': len(reference),
+                        'rms_pcl_mm': _rms_mm(truth_distance(reference)),
+                        'mean_displacement_ours_vs_pcl_mm': _mean_displacement_mm(ours, reference)}
         rows.append(row)
     return rows
 
