@@ -59,7 +59,7 @@ def curve_error_mm(points, band):
 
 def frame_rows(config, frame_count):
     rows = []
-    bands = synthetic_bands(10)
+    bands = synthetic_bands(min(10, frame_count))   # distinct frames, cycled
     for width, height in RESOLUTIONS:
         frames = [synthetic_frame(band, width, height, seed) for seed, band in enumerate(bands)]
         for contour in ('midline', 'inner'):
