@@ -68,6 +68,14 @@ def test_fake_robot_node_end_to_end(robot_process, ros_node):
     def verdicts_since(count):
         return [json.loads(m.data) for m in verdicts.messages[count:]]
 
+    def positions_at_rest():
+        """The tool positions once the joints report zero velocity (and a few ee poses later, since the
+        ee poses of a tick arrive after its joint state)."""
+        wait_until(lambda: not any(joints.last().velocity), 10.0, message='joints at rest')
+        count = ee.count()
+        wait_until(lambda: ee.count() >= count + 3, 10.0, message='ee poses after the joints came to rest')
+        return positions(ee.last())
+
     # --- sensors and state --------------------------------------------------------------------------
     wait_until(lambda: all(c.count() for c in (ee, left, joints, colour, depth, info, camera_pose, opening, body,
                                                status)), START_TIMEOUT_S, message='every fake robot topic')
@@ -98,12 +106,12 @@ def test_fake_robot_node_end_to_end(robot_process, ros_node):
     wait_until(lambda: np.abs(positions(ee.last()) - target).max() < 0.003, MOTION_TIMEOUT_S,
                message='ee poses converging on the target')
     assert any(v['accepted'] for v in verdicts_since(seen))
-    wait_until(lambda: not any(joints.last().velocity), 10.0, message='joints at rest at the target')
+    positions_at_rest()
     wait_until(lambda: latest_status().get('commands_accepted') == 1 and latest_status().get('sim_steps', 0) > 0,
                10.0, message='status counting the command')
 
     # --- refusals: unreachable, wrong frame, wrong length, NaN; nothing moves -------------------------
-    here = positions(ee.last())
+    here = positions_at_rest()
     bad = [(pose_array([[1.8, 0.4, 0.2], here[1]]), 'cannot reach'),
            (pose_array(here + 0.01, frame_id='world'), "frame 'world'"),
            (pose_array(here[:1]), 'holds 1 poses'),
@@ -135,9 +143,8 @@ def test_fake_robot_node_end_to_end(robot_process, ros_node):
     left_target_pub.publish(arm_target)
     wait_until(lambda: np.abs(positions(ee.last())[0] - (here[0] + [0.0, 0.01, -0.01])).max() < 0.003,
                MOTION_TIMEOUT_S, message='left arm reaching its own target')
-    wait_until(lambda: not any(joints.last().velocity), 10.0, message='joints at rest')
-    np.testing.assert_allclose(positions(ee.last())[1], here[1], atol=0.002)
-    here = positions(ee.last())
+    np.testing.assert_allclose(positions_at_rest()[1], here[1], atol=0.002)
+    here = positions_at_rest()
 
     # --- pause and resume ------------------------------------------------------------------------------
     assert call_service(node, SetBool, '/sim/set_running', SetBool.Request(data=False)).success
