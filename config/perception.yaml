@@ -11,6 +11,7 @@ garment:
     - [[18, 120, 40], [35, 255, 255]]
   depth_range_m: [0.05, 5.0]
   closing_px: 3             # closing of the garment mask itself (single-pixel noise)
+  roi_margin_px: 40         # the opening is searched in the garment's bounding box grown by this (grippers, gaps)
 opening:
   num_points: 32            # N_o, the sim ring's column count
   # midline: mean of the ordered hole contour and outer contour = the middle of the cloth band, which is

@@ -8,6 +8,7 @@ grippers on it, 1 mm depth noise and 1 % dropped depth pixels. ``--scene NAME`` 
 measured on the simulator's own camera (``InsertionEnv.render()``) over short episodes.
 """
 from dataclasses import replace
+import os
 import subprocess
 import time
 
@@ -66,15 +67,16 @@ def frame_rows(config, frame_count):
             cfg = PerceptionConfig.from_dict({}, {'garment': vars(config.garment), 'body': vars(config.body),
                                                   'opening': vars(config.opening) | {'contour': contour}})
             pipeline = PerceptionPipeline(cfg)
-            errors, totals, stages, sources = [], [], {}, set()
+            errors, totals, cpu_totals, stages, sources = [], [], [], {}, set()
             for index in range(frame_count + 3):
                 frame = frames[index % len(frames)]
-                start = time.perf_counter()
+                start, cpu_start = time.perf_counter(), time.process_time()
                 result = pipeline.process(frame.rgb, frame.depth, frame.intrinsics)
                 elapsed = (time.perf_counter() - start) * 1e3
                 if index < 3:   # warm-up: first calls pay for imports and allocations
                     continue
                 totals.append(elapsed)
+                cpu_totals.append((time.process_time() - cpu_start) * 1e3)
                 for stage, value in result.timings_ms.items():
                     stages.setdefault(stage, []).append(value)
                 errors.append(curve_error_mm(result.opening, bands[index % len(frames)]))
@@ -84,6 +86,8 @@ def frame_rows(config, frame_count):
                 'bench': 'frame', 'resolution': f'{width}x{height}', 'contour': contour,
                 'frames': len(totals), 'median_ms': float(np.median(totals)),
                 'p95_ms': float(np.percentile(totals, 95)), 'min_ms': float(np.min(totals)),
+                # CPU time of this process (all its threads): less sensitive to other load on a shared machine.
+                'cpu_median_ms': float(np.median(cpu_totals)), 'load_average_1min': os.getloadavg()[0],
                 'stage_median_ms': {stage: float(np.median(v)) for stage, v in stages.items() if stage != 'total'},
                 'goal_ms': GOAL_MS if (width, height) == (320, 240) else None,
                 'opening_radius_m': OPENING_RADIUS,

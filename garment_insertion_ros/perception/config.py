@@ -34,6 +34,7 @@ class GarmentConfig:
     occluder_hsv_ranges: tuple = (((18, 120, 40), (35, 255, 255)),)   # ((lower, upper), ...): grippers
     depth_range_m: tuple = (0.05, 5.0)
     closing_px: int = 3
+    roi_margin_px: int = 40               # opening search window: garment bounding box + this margin
 
     @property
     def colour(self):

@@ -45,6 +45,12 @@ class Intrinsics:
         return cls(fx, fy, cx, cy, width, height)
 
 
+def cropped(intrinsics, left, top, width, height):
+    """Intrinsics of the image window starting at column ``left``, row ``top``: same rays, principal
+    point shifted, so back-projecting window pixels gives the same points as the full image."""
+    return Intrinsics(intrinsics.fx, intrinsics.fy, intrinsics.cx - left, intrinsics.cy - top, width, height)
+
+
 def back_project(u, v, z, intrinsics):
     """Pixels (column u, row v, OpenCV convention: integer index = pixel centre) at depth z -> (N,3)."""
     u = np.asarray(u, dtype=np.float64)

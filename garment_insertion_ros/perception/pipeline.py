@@ -20,9 +20,9 @@ from .body import extract_body
 from .config import PerceptionConfig
 from .errors import InputError
 from .inputs import validate_depth, validate_frame
-from .geometry import Intrinsics
+from .geometry import Intrinsics, cropped
 from .opening import extract_opening
-from .segmentation import colour_mask, garment_mask, to_hsv, with_touching_occluders
+from .segmentation import bounding_window, colour_mask, garment_mask, to_hsv, with_touching_occluders
 
 
 class OpeningTracker:
@@ -92,6 +92,11 @@ class PerceptionPipeline:
         garment = self.config.garment
         hsv = to_hsv(rgb)
         mask = garment_mask(hsv, depth, garment.colour, garment.depth_range_m, garment.closing_px)
+        window = bounding_window(mask, garment.roi_margin_px)
+        if window is not None:   # the rest only looks at the garment's surroundings
+            top, bottom, left, right = window
+            hsv, depth, mask = hsv[top:bottom, left:right], depth[top:bottom, left:right], mask[top:bottom, left:right]
+            intrinsics = cropped(intrinsics, left, top, right - left, bottom - top)
         topology = with_touching_occluders(mask, colour_mask(hsv, garment.occluders))
         timings['segmentation'] = _elapsed_ms(start)
         opening, source = extract_opening(depth, mask, intrinsics, self.config.opening,

@@ -31,6 +31,18 @@ class HsvRange:
         return hit > 0
 
 
+def bounding_window(mask, margin_px):
+    """(top, bottom, left, right) of the mask's bounding box grown by ``margin_px``, clipped to the image;
+    None for an empty mask."""
+    rows = np.flatnonzero(mask.any(axis=1))
+    if not len(rows):
+        return None
+    cols = np.flatnonzero(mask.any(axis=0))
+    height, width = mask.shape
+    return (max(rows[0] - margin_px, 0), min(rows[-1] + margin_px + 1, height),
+            max(cols[0] - margin_px, 0), min(cols[-1] + margin_px + 1, width))
+
+
 def depth_range_mask(depth, depth_range):
     near, far = depth_range
     valid = valid_depth_mask(depth)
