@@ -196,3 +196,12 @@ def test_any_shuffled_noisy_copy_of_the_previous_opening_comes_back_in_its_order
     ordered = ordered_opening(cloud, 32, previous)
     spacing = np.linalg.norm(np.roll(previous, -1, axis=0) - previous, axis=1).min()
     assert np.linalg.norm(ordered - previous, axis=1).max() < 0.5 * spacing
+
+
+def test_searching_only_the_garment_window_gives_the_same_opening():
+    band = Band(centre=(0.03, 0.02, 0.55), axis=(0.2, 0.1, 1.0), semi_axes=(0.1, 0.08), height=BAND_HEIGHT)
+    frame = band_scene(band, depth_noise_std=0.001, dropout=0.01)
+    whole = PerceptionConfig.from_yaml(overrides={'garment': {'roi_margin_px': 10_000}})
+    full = PerceptionPipeline(whole).process(frame.rgb, frame.depth, frame.intrinsics).opening
+    windowed = PerceptionPipeline(config()).process(frame.rgb, frame.depth, frame.intrinsics).opening
+    assert np.allclose(full, windowed, atol=1e-9)
