@@ -4,7 +4,7 @@ The body is segmented by depth range (garment and gripper pixels excluded, then 
 where they cross the silhouette); the outer contour of its silhouette is back-projected and
 extended along the camera's z axis by ``depth_extent_m`` (the unseen far side is assumed to continue
 straight away from the camera, e.g. a head seen from above or a hand seen from the front), then
-downsampled to N_b points of roughly uniform density (voxel grid, then farthest-point sampling).
+downsampled to N_b points of roughly uniform density by farthest-point sampling (Open3D).
 Points are in the camera optical frame; ``geometry.transform_points(points, base_T_camera)`` moves
 them to a base frame.
 """

@@ -5,9 +5,10 @@ from .inputs import valid_depth_mask
 
 
 def contour_depths(depth, depth_mask, pixels, half_window):
-    """Depth per contour pixel: the median of the valid garment depths within ``half_window`` pixels
-    along the contour (not across it: across a band seen at a slant the depth changes quickly).
-    NaN where none of them has depth, e.g. where the contour crosses a gripper or a bridged gap."""
+    """Depth per contour pixel: the median of the valid depths of ``depth_mask`` pixels (the object's
+    own, e.g. the garment's) within ``half_window`` pixels along the contour (not across it: across a
+    band seen at a slant the depth changes quickly). NaN where none of them has depth, e.g. where the
+    contour crosses a gripper or a bridged gap."""
     z = depth[pixels[:, 1], pixels[:, 0]].astype(np.float64)
     z[~(depth_mask[pixels[:, 1], pixels[:, 0]] & valid_depth_mask(z))] = np.nan
     if half_window <= 0:
