@@ -25,9 +25,12 @@ Publishes:
   /sim/opening_points       sensor_msgs/PointCloud2 ground-truth ordered opening (x, y, z float32), frame base,
                             stamped like the camera frame it goes with
   /sim/body_points          sensor_msgs/PointCloud2 ground-truth body surface, frame base (latched + periodic)
-  /sim/task_status          std_msgs/String JSON: seed, ready, moving, commands_accepted/refused, sim_steps,
-                            depth_m, depth_quantile_m, target_depth_m, coverage, depth_reached, success,
-                            touching, blowup, sim_steps_per_s, tick_ms_*, real_time_factor, running, error
+  /sim/task_status          std_msgs/String JSON at status_rate_hz: seed, step (commands executed), ready,
+                            moving, settling, commands_accepted, commands_refused, last_refusal, sim_steps,
+                            robot_time_s, blowup (sticky per episode), depth_m (mean opening depth along the
+                            task axis), depth_quantile_m, target_depth_m, coverage, depth_reached, success,
+                            touching (control/success.py's rule), sim_steps_per_s, tick_ms_median,
+                            tick_ms_max, real_time_factor, running, error (only when not ready)
   /robot/command_status     std_msgs/String JSON per command: accepted, reason, source, ik_ms, duration_s
 Services (std_srvs):
   /sim/reset        Trigger: rebuild the scene at parameter ``seed`` (the seeded initial state)
