@@ -123,3 +123,15 @@ def test_scene_files_reject_unknown_keys_and_non_unit_radius():
         scene_from_dict({**base, 'grippers': {'centre': [0, 0, 2], 'typo': 1}})
     with pytest.raises(ValueError, match='radius'):
         scene_from_dict({**base, 'opening': {'radius': 2.0}})
+
+
+def test_head_scene_camera_above_sees_the_gown_and_the_head():
+    with InsertionEnv('gown_head') as env:
+        first = env.reset(seed=0)
+        assert len(env.forces) >= 4, 'the rest of the gown acts through injected forces'
+        assert first['opening'][:, 2].min() > first['body'][:, 2].max(), 'the gown starts above the head'
+        frame = env.render()
+        counts = np.bincount(frame.segmentation.ravel(), minlength=4)
+        assert counts[SEG_GARMENT] > 300 and counts[SEG_BODY] > 300
+        valid = frame.depth[frame.depth > 0]
+        assert 0.25 < valid.min() and valid.max() < 1.5, 'L515-like working range, metres'
