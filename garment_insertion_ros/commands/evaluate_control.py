@@ -11,7 +11,8 @@ DESCRIPTION = ('Run seeded closed-loop trials (same varied start per trial for e
 
 def add_arguments(parser):
     parser.add_argument('--scenarios', default='all',
-                        help='"all" (every config/scenes/*.yaml) or a comma list of scene names')
+                        help='"all" (the paper\'s four: gown_head, scarf_head, sleeve_hand, jacket_hand) or a comma '
+                             'list of scene names from config/scenes')
     parser.add_argument('--scene', default=None, metavar='FILE', help='evaluate this scene YAML instead')
     parser.add_argument('--controllers', default='mpc,mpc_centroid,visual_feedback')
     parser.add_argument('--trials', type=int, default=10, help='trials per scenario and controller')

@@ -39,15 +39,19 @@ def trial_seed(base_seed, scenario, trial):
     return int(np.random.SeedSequence(entropy).generate_state(1)[0])
 
 
+# Table I order: the paper's four scenarios (other scenes, e.g. train_cylinder, are evaluated by name).
+PAPER_SCENARIOS = ('gown_head', 'scarf_head', 'sleeve_hand', 'jacket_hand')
+
+
 def resolve_scenarios(scenarios, scene_file=None):
-    """[(label, scene name or path)] for ``all`` (every scene in config/scenes), a comma list, or --scene."""
+    """[(label, scene name or path)] for ``all`` (the paper's four scenarios), a comma list, or --scene."""
     if scene_file:
         return [(os.path.splitext(os.path.basename(scene_file))[0], scene_file)]
     if scenarios in (None, '', 'all'):
         from garment_insertion_ros.sim.scene import available_scenes
-        names = available_scenes()
+        names = [name for name in PAPER_SCENARIOS if name in available_scenes()]
         if not names:
-            raise FileNotFoundError('no scene files found (config/scenes/*.yaml)')
+            raise FileNotFoundError(f'none of the scenario scenes {PAPER_SCENARIOS} found in config/scenes')
         return [(name, name) for name in names]
     return [(name.strip(), name.strip()) for name in scenarios.split(',') if name.strip()]
 
