@@ -21,6 +21,7 @@ fake_robot_node:
     ik_position_tolerance: 0.002   # m: FK of the IK solution must land this close, else unreachable
     ik_orientation_tolerance: 0.05 # rad, only with track_orientation
     track_orientation: false       # the cloth grippers are points: position-only IK by default
-    settle_chunk_steps: 20         # cloth settling steps per control period after a motion
+    settle_chunk_steps: 20         # cloth settling steps per control period after a motion: 20 x 1 ms = the
+                                   # 20 ms period, so the cloth settles in real time (when the CPU keeps up)
     settle_max_steps: 1500         # ... and at most this many in all (the simulator's own settle cap)
     log_period_s: 2.0
