@@ -135,3 +135,15 @@ def test_head_scene_camera_above_sees_the_gown_and_the_head():
         assert counts[SEG_GARMENT] > 300 and counts[SEG_BODY] > 300
         valid = frame.depth[frame.depth > 0]
         assert 0.25 < valid.min() and valid.max() < 1.5, 'L515-like working range, metres'
+
+
+def test_user_mesh_scene_resolves_paths_next_to_the_scene_file(tmp_path):
+    from garment_insertion_ros.sim import meshio
+    vertices = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], float)
+    meshio.write_obj(tmp_path / 'tetra.obj', vertices, np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]]))
+    scene_file = tmp_path / 'my_scene.yaml'
+    scene_file.write_text('scale: 0.1\nbody: {kind: mesh, path: tetra.obj, mesh_scale: 2.0, position: [0, 0, 1]}\n')
+    scene = load_scene(str(scene_file))
+    assert scene.name == 'my_scene' and scene.body.mesh_path == str(tmp_path / 'tetra.obj')
+    points = bodies.surface_points(scene.body, 50)
+    assert points[:, 2].min() >= 1.0 - 1e-6 and points[:, 2].max() <= 3.0 + 1e-6
