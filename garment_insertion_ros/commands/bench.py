@@ -9,7 +9,7 @@ import json
 import platform
 import os
 
-HELP = 'run a benchmark (sim, dynamics, mpc, perception, conversions, pipeline) and print its figures'
+HELP = 'run a benchmark (sim, dynamics, mpc, perception, conversions, pipeline, robot) and print its figures'
 
 TARGETS = {
     'conversions': 'garment_insertion_ros.ros.bench',
@@ -18,6 +18,7 @@ TARGETS = {
     'mpc': 'garment_insertion_ros.control.bench',
     'perception': 'garment_insertion_ros.perception.bench',
     'pipeline': 'garment_insertion_ros.nodes.bench_pipeline',
+    'robot': 'garment_insertion_ros.robot.bench',
 }
 
 
