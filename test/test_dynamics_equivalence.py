@@ -4,7 +4,7 @@ import pytest
 import torch
 
 from garment_insertion_ros.dynamics.argcn import ARGCN
-from garment_insertion_ros.dynamics.attention import attention_weights, edge_attention_weights
+from garment_insertion_ros.dynamics.attention import attention_aggregate, edge_attention_weights
 from garment_insertion_ros.dynamics.graph import build_graph, radius_pairs
 from garment_insertion_ros.dynamics.graph_dataset import batch_to, collate_graphs
 from garment_insertion_ros.dynamics.predictor import Predictor
@@ -51,6 +51,13 @@ def test_training_module_equals_reference_fp64():
     assert np.abs(opening[None] + displacement - reference).max() < 1e-5
 
 
+def _weights(receiver_term, sender_term, adjacency, epsilon=1e-3):
+    """The attention weights a_ij (B, K, N, S), read out by aggregating one-hot values."""
+    n_send = sender_term.shape[-1]
+    one_hot = torch.eye(n_send, dtype=sender_term.dtype).expand(sender_term.shape[0], sender_term.shape[1], -1, -1)
+    return attention_aggregate(receiver_term, sender_term, one_hot, adjacency, epsilon)
+
+
 def _zero_scores_model(model):
     """alpha = 0 makes every attention score exactly zero: the all-zero case everywhere."""
     with torch.no_grad():
@@ -60,12 +67,11 @@ def _zero_scores_model(model):
 
 
 def test_all_zero_scores_give_uniform_weights_and_paths_agree():
-    scores = torch.zeros(1, 3, 4, 2)
     adjacency = torch.tensor([[[1., 1., 0., 0.], [1., 1., 1., 1.], [0., 0., 0., 0.]]])
-    weights = attention_weights(scores, adjacency, 1e-3)
-    assert torch.allclose(weights[0, 0, :, 0], torch.tensor([0.5, 0.5, 0., 0.]))
-    assert torch.allclose(weights[0, 1, :, 1], torch.full((4,), 0.25))
-    assert torch.equal(weights[0, 2], torch.zeros(4, 2))  # no neighbours: no message, no NaN
+    weights = _weights(torch.zeros(1, 2, 3), torch.full((1, 2, 4), -5.0), adjacency)  # relu(0 - 5) = 0
+    assert torch.allclose(weights[0, 0, 0], torch.tensor([0.5, 0.5, 0., 0.]))
+    assert torch.allclose(weights[0, 1, 1], torch.full((4,), 0.25))
+    assert torch.equal(weights[0, :, 2], torch.zeros(2, 4))  # no neighbours: no message, no NaN
     edge = edge_attention_weights(torch.zeros(3, 1), torch.tensor([0, 0, 1]), 2, 1e-3)
     assert torch.allclose(edge[:, 0], torch.tensor([0.5, 0.5, 1.0]))
 
@@ -81,10 +87,11 @@ def test_attention_is_continuous_near_all_zero_scores():
     """A receiver whose scores go from all-zero to one tiny positive score changes its weights by a tiny
     amount (a hard 0/0 -> uniform switch would jump to weight 1 on that neighbour)."""
     adjacency = torch.ones(1, 1, 4, dtype=torch.float64)
-    zero = attention_weights(torch.zeros(1, 1, 4, 1, dtype=torch.float64), adjacency, 1e-3)
-    tiny = torch.zeros(1, 1, 4, 1, dtype=torch.float64)
-    tiny[0, 0, 0, 0] = 1e-7
-    assert (attention_weights(tiny, adjacency, 1e-3) - zero).abs().max() < 1e-4
+    receiver = torch.zeros(1, 1, 1, dtype=torch.float64)
+    zero = _weights(receiver, torch.zeros(1, 1, 4, dtype=torch.float64), adjacency)
+    tiny = torch.zeros(1, 1, 4, dtype=torch.float64)
+    tiny[0, 0, 0] = 1e-7
+    assert (_weights(receiver, tiny, adjacency) - zero).abs().max() < 1e-4
 
 
 def test_float32_fast_path_matches_float64_reference():

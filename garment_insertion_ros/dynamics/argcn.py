@@ -23,7 +23,7 @@ import math
 import torch
 from torch import nn
 
-from garment_insertion_ros.dynamics.attention import attention_weights
+from garment_insertion_ros.dynamics.attention import attention_aggregate
 
 
 def _normal(shape, std):
@@ -44,19 +44,22 @@ class AttentionRelationalLayer(nn.Module):
         self.alpha = _normal((relations, heads, 2 * self.head_dim), 1.0 / math.sqrt(2 * self.head_dim))
         self.w_heads = _normal((relations, latent, latent), gain)                        # W_b_r
 
+    def score_projections(self, r):
+        """(D, K) each: alpha^T [W^k h_i || W^k h_j] = h_i . P_recv[:, k] + h_j . P_send[:, k]."""
+        w = self.w_relation[r].view(self.latent, self.heads, self.head_dim)
+        d_k = self.head_dim
+        return (torch.einsum('dkj,kj->dk', w, self.alpha[r, :, :d_k]),
+                torch.einsum('dkj,kj->dk', w, self.alpha[r, :, d_k:]))
+
     def relation_message(self, r, h_receivers, h_senders, adjacency):
         """sum_j x_ij,r for every receiver: (B, N, D)."""
         batch, n_recv, _ = h_receivers.shape
-        heads, head_dim = self.heads, self.head_dim
-        w = self.w_relation[r]
-        receiver_proj = (h_receivers @ w).view(batch, n_recv, heads, head_dim)
-        sender_proj = (h_senders @ w).view(batch, -1, heads, head_dim)
-        receiver_term = (receiver_proj * self.alpha[r, :, :head_dim]).sum(-1)   # (B, N, K)
-        sender_term = (sender_proj * self.alpha[r, :, head_dim:]).sum(-1)       # (B, S, K)
-        scores = torch.relu(receiver_term[:, :, None, :] + sender_term[:, None, :, :])
-        weights = attention_weights(scores, adjacency, self.epsilon)          # (B, N, S, K)
-        aggregated = torch.einsum('bnsk,bskd->bnkd', weights, sender_proj).reshape(batch, n_recv, -1)
-        return aggregated @ self.w_heads[r]
+        project_receiver, project_sender = self.score_projections(r)
+        receiver_term = (h_receivers @ project_receiver).transpose(1, 2)              # (B, K, N)
+        sender_term = (h_senders @ project_sender).transpose(1, 2)                    # (B, K, S)
+        values = (h_senders @ self.w_relation[r]).view(batch, -1, self.heads, self.head_dim).transpose(1, 2)
+        aggregated = attention_aggregate(receiver_term, sender_term, values, adjacency, self.epsilon)
+        return aggregated.transpose(1, 2).reshape(batch, n_recv, -1) @ self.w_heads[r]
 
     def forward(self, h_opening, sender_sets, relation_inputs):
         """relation_inputs: per relation (index of the sender set, adjacency (B, N_o, S))."""

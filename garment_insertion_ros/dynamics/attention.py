@@ -17,15 +17,19 @@ be exactly zero (all pre-activations negative); eq. 4 is then 0/0. We add a smal
 import torch
 
 
-def attention_weights(scores, adjacency, epsilon):
-    """scores: (..., N_recv, N_send, K) ReLU outputs; adjacency: (..., N_recv, N_send) 0/1.
+def attention_aggregate(receiver_term, sender_term, values, adjacency, epsilon):
+    """Dense masked attention of one relation, head-major layout.
 
-    Returns weights of the same shape as ``scores``, summing to 1 over the senders of every receiver
-    that has at least one neighbour.
+    receiver_term (B, K, N) and sender_term (B, K, S): the two halves of alpha^T [W h_i || W h_j];
+    values (B, K, S, d_k): W^k h_j; adjacency (B or 1, N, S) 0/1. Returns sum_j a_ij W^k h_j as
+    (B, K, N, d_k). The weights are applied unnormalised and the per-receiver total divided out of
+    the (small) aggregated result: the same numbers as normalising every edge first, at a fraction of
+    the cost (forward and backward). A receiver without neighbours gets 0.
     """
-    mass = (scores + epsilon) * adjacency[..., None]
-    total = mass.sum(dim=-2, keepdim=True)
-    return mass / total.clamp_min(torch.finfo(mass.dtype).tiny)  # total == 0 only with no neighbours
+    scores = torch.relu(receiver_term[..., :, None] + sender_term[..., None, :])    # (B, K, N, S)
+    mass = (scores + epsilon) * adjacency[:, None]
+    total = mass.sum(-1, keepdim=True)
+    return (mass @ values) / total.clamp_min(torch.finfo(mass.dtype).tiny)
 
 
 def edge_attention_weights(scores, receivers, n_receivers, epsilon):

@@ -5,6 +5,7 @@ contact, see synthetic.contact_scene) and B random candidate actions of size del
 Predictor.predict (fast.py); ``reference`` is the literal per-edge eqs. 1-4 on B graph copies
 (reference.py). Weights are random (speed does not depend on their values); fp32 unless --fp64.
 """
+import os
 import time
 
 import numpy as np
@@ -52,7 +53,7 @@ def run(args):
     predictor = Predictor(model, 'argcn', config['graph'], dtype=dtype)
     rows = []
     print(f'{"impl":<10} {"N_o x N_b":>10} {"M":>4} {"B":>5} {"ms/call":>9} {"candidates/s":>13}  '
-          f'(torch threads {torch.get_num_threads()}, {dtype})')
+          f'(torch threads {torch.get_num_threads()}, {dtype}, load average {os.getloadavg()[0]:.1f})')
     for size in args.sizes:
         n_opening, n_body = (int(v) for v in size.lower().split('x'))
         opening, body, grippers, rng = contact_scene(n_opening, n_body)
@@ -69,7 +70,8 @@ def run(args):
                 row = {'impl': impl, 'n_opening': n_opening, 'n_body': n_body, 'batch': batch,
                        'candidates_per_s': batch / seconds, 'ms_per_call': 1000 * seconds,
                        'connected_body_points': connected, 'dtype': str(dtype).replace('torch.', ''),
-                       'threads': torch.get_num_threads()}
+                       'threads': torch.get_num_threads(),
+                       'load_average_1min': os.getloadavg()[0]}  # the 2 cores are shared: say how busy
                 rows.append(row)
                 print(f'{impl:<10} {size:>10} {connected:>4} {batch:>5} {1000 * seconds:>9.1f} '
                       f'{batch / seconds:>13.0f}', flush=True)

@@ -14,7 +14,7 @@ import torch
 from garment_insertion_ros.dynamics.checkpoint import load_model
 from garment_insertion_ros.dynamics.graph_dataset import GraphDataset, collate_pairs
 from garment_insertion_ros.dynamics.models import DISPLAY_NAMES
-from garment_insertion_ros.dynamics.shards import load_tuples, shard_paths
+from garment_insertion_ros.dynamics.shards import file_sha256, load_tuples, shard_paths
 
 STATIC = 'static'  # reference row: predict that the opening does not move
 
@@ -45,6 +45,8 @@ def evaluate(data_dirs, checkpoints, scale_m, include_static=True):
     models = []
     for path in checkpoints:
         model, payload = load_model(path)
+        payload = {'config': payload['config'], 'model': payload['model'], 'epoch': payload.get('epoch'),
+                   'sha256': file_sha256(path)}
         models.append((DISPLAY_NAMES.get(payload['model'], payload['model']), path, model, payload))
     rows, errors_by_key, datasets = [], {}, []
     for directory in data_dirs:
@@ -53,14 +55,14 @@ def evaluate(data_dirs, checkpoints, scale_m, include_static=True):
         name = os.path.basename(os.path.normpath(directory))
         datasets.append({'name': name, 'path': os.path.abspath(directory), 'tuples': len(arrays['opening_before']),
                          'shards': manifest})
-        entries = [(label, path, model, payload['config']['graph']) for label, path, model, payload in models]
-        if include_static:
-            entries.append((STATIC, None, None, None))
-        for label, path, model, graph in entries:
-            errors = point_errors(model, graph, arrays)
+        entries = list(models) + ([(STATIC, None, None, None)] if include_static else [])
+        for label, path, model, payload in entries:
+            errors = point_errors(model, payload and payload['config']['graph'], arrays)
             errors_by_key[(name, label)] = errors
             rows.append(dict(summarise(errors, scale_m), dataset=name, model=label,
-                             checkpoint=os.path.abspath(path) if path else None))
+                             checkpoint=os.path.abspath(path) if path else None,
+                             checkpoint_sha256=payload and payload['sha256'],
+                             checkpoint_epoch=payload and payload['epoch']))
     return {'scale_m': scale_m, 'datasets': datasets, 'rows': rows}, errors_by_key
 
 

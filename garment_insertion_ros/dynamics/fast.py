@@ -26,7 +26,6 @@ class FastARGCN:
         if model.action_as_relation:
             raise ValueError('the fast path implements ARGCN with the action in the node features')
         self.dtype, self.chunk_size = dtype, chunk_size
-        self._buffers = {}
         self.layers = []
         with torch.no_grad():
             w_enc = model.encoder.weight.T.to(torch.float64)  # (16, D): pos 0:3, before 3:9, after 9:15, flag 15
@@ -86,13 +85,6 @@ class FastARGCN:
                 outputs.append(self._chunk(action, first_opening, first_body, structure))
         return torch.cat(outputs).to(torch.float64).numpy()
 
-    def _buffer(self, name, shape):
-        """Reused scratch tensors: fresh multi-MB temporaries each layer cost page faults."""
-        key = (name, shape)
-        if key not in self._buffers:
-            self._buffers[key] = torch.empty(shape, dtype=self.dtype)
-        return self._buffers[key]
-
     def _attend(self, receiver_term, sender_term, messages, adjacency):
         """Dense masked attention of one relation -> (C, N, D) aggregated messages (before W_b).
 
@@ -106,8 +98,7 @@ class FastARGCN:
         # head-major contiguous copies first: broadcasting strided views is several times slower
         receiver_term = (receiver_term + eps).transpose(1, 2).contiguous().unsqueeze(-1)
         sender_term = sender_term.transpose(1, 2).contiguous().unsqueeze(-2)
-        mass = self._buffer('mass', (c, k, receiver_term.shape[2], n_send))
-        torch.add(receiver_term, sender_term, out=mass)
+        mass = receiver_term + sender_term
         mass.clamp_min_(eps).mul_(adjacency)                                      # (C, K, N, S)
         values = torch.cat([messages.view(c, n_send, k, d_k).transpose(1, 2),
                             messages.new_ones(c, k, n_send, 1)], dim=-1)          # (C, K, S, d_k + 1)

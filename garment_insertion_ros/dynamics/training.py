@@ -59,11 +59,22 @@ def split_rollouts(rollout_keys, validation_fraction, seed):
     return np.flatnonzero(~is_validation), np.flatnonzero(is_validation)
 
 
-def _epoch_order(n, epoch, seed, distributed):
-    """This process's share of one epoch's shuffled tuple order (equal share sizes across ranks)."""
-    order = np.random.default_rng([seed, epoch]).permutation(n)
-    per_rank = n // distributed.world_size if distributed.world_size > 1 else n
-    return order[distributed.rank * per_rank:(distributed.rank + 1) * per_rank]
+def _epoch_batches(sizes, batch_size, epoch, seed, distributed, pool_batches=16):
+    """This process's batches for one epoch: a seeded shuffle, then, within pools of ``pool_batches``
+    batches, tuples sorted by graph size (connected body points) so that padding stays small; the
+    batch order is shuffled again. Every rank gets the same number of equally sized batches."""
+    rng = np.random.default_rng([seed, epoch])
+    order = rng.permutation(len(sizes))
+    if distributed.world_size > 1:
+        per_rank = len(order) // distributed.world_size
+        order = order[distributed.rank * per_rank:(distributed.rank + 1) * per_rank]
+    batches = []
+    pool = batch_size * pool_batches
+    for start in range(0, len(order), pool):
+        members = order[start:start + pool]
+        members = members[np.argsort(sizes[members], kind='stable')]
+        batches += [members[i:i + batch_size] for i in range(0, len(members), batch_size)]
+    return [batches[i] for i in rng.permutation(len(batches))]
 
 
 class ProgressLine:
@@ -165,12 +176,13 @@ def _train(model_name, data_dirs, out, model_config, training_config, log, comma
         network = torch.nn.parallel.DistributedDataParallel(model)
     progress = ProgressLine(distributed.main)
     batch_size = int(t['batch_size'])
+    sizes = np.array([len(graph.body) for graph in train_set.graphs])
     for epoch in range(payload['epoch'] + 1, epochs + 1):
         epoch_start = time.time()
-        order = _epoch_order(len(train_set), epoch, t['seed'], distributed)
         running, seen = 0.0, 0
         network.train()
-        for batch in _batches(train_set, order, batch_size):
+        for members in _epoch_batches(sizes, batch_size, epoch, t['seed'], distributed):
+            batch = collate_pairs([train_set[i] for i in members])
             optimiser.zero_grad(set_to_none=True)
             loss = torch.nn.functional.mse_loss(network(batch), batch['target'])
             loss.backward()
