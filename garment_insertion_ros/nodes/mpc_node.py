@@ -11,7 +11,8 @@ resumes).
 Subscribes: /perception/opening_points, /perception/body_points (latched) (or /sim/opening_points,
 /sim/body_points with observation_source=ground_truth), /ee_poses (geometry_msgs/PoseArray [left, right]),
 /emergency_stop (std_msgs/Bool, True stops), /dynamics/reply.
-Publishes: /bimanual_target (geometry_msgs/PoseArray [left, right], frame base), /dynamics/request,
+Publishes: /bimanual_target (geometry_msgs/PoseArray [left, right], frame base, stamped with the camera
+frame the target was planned from), /dynamics/request,
 /mpc/markers (visualization_msgs/MarkerArray), /mpc/status (std_msgs/String JSON).
 Services: /mpc/emergency_stop, /mpc/restart (std_srvs/Trigger).
 """
@@ -25,6 +26,7 @@ from geometry_msgs.msg import Pose, PoseArray
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
+from rclpy.time import Time
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Bool, String
 from std_srvs.srv import Trigger
@@ -353,10 +355,13 @@ class MpcNode(Node):
         if not verdict.ok:
             self.counts['guard_rejections'] += 1
             return self._controller_hold('guard refused the target: ' + '; '.join(verdict.reasons), assessment)
-        if not self._publish_target(decision.targets, orientations, now):
+        if not self._publish_target(decision.targets, orientations, now, source_stamp=stamp):
             return self._publish_status('estopped', self.estop_reason)
         self.consecutive_controller_holds = 0
-        self.status.update(cost=decision.info.get('cost'), frame_to_target_ms=round((self._now_s() - stamp) * 1e3, 2))
+        timings = {k: round(v, 2) for k, v in decision.info.get('timings', {}).items()}
+        self.status.update(cost=decision.info.get('cost'), frame_to_target_ms=round((self._now_s() - stamp) * 1e3, 2),
+                           controller_ms=timings, dynamics_round_trip_ms=getattr(self.predictor.predictor,
+                                                                                 'last_round_trip_ms', None))
         self._publish_markers(decision)
         self._publish_status('moving', None)
 
@@ -379,20 +384,25 @@ class MpcNode(Node):
                                f'{assessment.coverage:.2f})')
         self._publish_status('done', None)
 
-    def _publish_target(self, targets, orientations, now):
+    def _publish_target(self, targets, orientations, now, source_stamp):
         with self._publish_lock:
             if self.estopped:
                 return False
-            self.target_pub.publish(self._pose_array(targets, orientations))
+            self.target_pub.publish(self._pose_array(targets, orientations, source_stamp))
             self.gate.commanded(targets, now)
             self.episode['step'] += 1
             self.counts['published'] += 1
         return True
 
-    def _pose_array(self, positions, orientations):
+    def _pose_array(self, positions, orientations, source_stamp=None):
+        """PoseArray [left, right]; stamped with the camera frame it was planned from (so anyone can
+        measure frame-to-command latency), or now for a stop-in-place."""
         msg = PoseArray()
         msg.header.frame_id = self.params['base_frame']
-        msg.header.stamp = self.get_clock().now().to_msg()
+        if source_stamp is None:
+            msg.header.stamp = self.get_clock().now().to_msg()
+        else:
+            msg.header.stamp = Time(nanoseconds=int(round(source_stamp * 1e9))).to_msg()
         for position, orientation in zip(positions, orientations or [None, None]):
             pose = Pose()
             pose.position.x, pose.position.y, pose.position.z = (float(v) for v in position)
