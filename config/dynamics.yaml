@@ -39,11 +39,15 @@ models:
     head_channels: [128, 64]
 
 training:
-  batch_size: 32          # fits in cache with 40 x ~100 padded neighbours; more gave no speed-up on 2 cores
-  learning_rate: 1.0e-3   # Adam default; the overfit test converges with it for all four models
+  # 32 tuples, batched by similar graph size (connected body points): padding halves the cost compared
+  # with random batches (427 vs 224 tuples/s for ARGCN on one core)
+  batch_size: 32
+  # Adam; on 1000 training tuples, 12 epochs, ARGCN validation MSE 8.2e-3 with 1e-3 vs 9.1e-3 with 3e-3
+  # (the no-motion prediction scores 2.3e-2)
+  learning_rate: 1.0e-3
   lr_decay_final: 0.1     # cosine decay of the learning rate to 10 % over the run
   weight_decay: 0.0
-  epochs: 60
+  epochs: 40              # what fits the time on 2 shared cores; the validation loss is still falling
   validation_fraction: 0.1  # whole rollouts are held out, so no state leaks from train to validation
   seed: 0
-  grad_clip: 1.0          # 8 ReLU layers without normalisation occasionally spike early in training
+  grad_clip: 1.0          # safety net, not tuned: 8 ReLU layers without normalisation or residuals
