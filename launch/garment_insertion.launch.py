@@ -1,0 +1,46 @@
+"""ros2 launch garment_insertion_ros garment_insertion.launch.py [scenario:=scarf_head] [controller:=mpc]
+[use_fake_robot:=true] [observation_source:=perception]
+
+For a real ROS 2 Jazzy install (colcon build). UNTESTED in this repository: `launch`/`launch_ros` are not on
+PyPI, so the tested way to start the same four processes is `garment-insertion demo` (commands/demo.py).
+Each node loads config/<node>.yaml from the package share directory; the arguments override a few values.
+With use_fake_robot:=false the real robot driver and camera must provide the same topics (README).
+"""
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument
+from launch.conditions import IfCondition
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+PACKAGE = 'garment_insertion_ros'
+
+
+def _config(name):
+    return os.path.join(get_package_share_directory(PACKAGE), 'config', f'{name}.yaml')
+
+
+def generate_launch_description():
+    scenario = LaunchConfiguration('scenario')
+    controller = LaunchConfiguration('controller')
+    observation = LaunchConfiguration('observation_source')
+    return LaunchDescription([
+        DeclareLaunchArgument('scenario', default_value='scarf_head', description='config/scenes/<name>.yaml'),
+        DeclareLaunchArgument('controller', default_value='mpc', description='mpc | mpc_centroid | visual_feedback'),
+        DeclareLaunchArgument('observation_source', default_value='perception',
+                              description='perception | ground_truth (ground truth needs the fake robot)'),
+        DeclareLaunchArgument('use_fake_robot', default_value='true',
+                              description='start the simulated robot and camera (fake_robot_node)'),
+        Node(package=PACKAGE, executable='fake_robot_node', name='fake_robot_node', output='screen',
+             parameters=[_config('fake_robot_node'), {'scene': scenario}],
+             condition=IfCondition(LaunchConfiguration('use_fake_robot'))),
+        Node(package=PACKAGE, executable='perception_node', name='perception_node', output='screen',
+             parameters=[_config('perception_node')]),
+        Node(package=PACKAGE, executable='dynamics_node', name='dynamics_node', output='screen',
+             parameters=[_config('dynamics_node')]),
+        Node(package=PACKAGE, executable='mpc_node', name='mpc_node', output='screen',
+             parameters=[_config('mpc_node'), {'scenario': scenario, 'controller': controller,
+                                                'observation_source': observation}]),
+    ])
