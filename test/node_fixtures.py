@@ -1,15 +1,19 @@
 """Helpers for the node-level tests (test_nodes_*, test_faults_*, test_demo): starting package nodes as
 real processes on the test's ROS domain, collecting messages, making an untrained checkpoint."""
+import dataclasses
 import threading
 import time
 
 import numpy as np
+import pytest
 from geometry_msgs.msg import Pose, PoseArray
 from sensor_msgs.msg import PointCloud2
 
+from garment_insertion_ros.nodes.episode_monitor import EpisodeMonitor, unsafe_targets
 from garment_insertion_ros.nodes.processes import ros_args
 from garment_insertion_ros.ros.pointcloud import xyz_to_pointcloud2
 from garment_insertion_ros.ros.qos import command_qos, latched_qos, sensor_data_qos
+from helpers.polling import wait_until
 
 
 def start_node(processes, module, parameters=None, remaps=None):
@@ -158,3 +162,48 @@ def guard_limits_for(scale):
     from garment_insertion_ros.control.context import safety_limits
     guard = load_control_config()['guard']
     return lambda body: safety_limits(guard, scale, body)
+
+
+# --- driving mpc_node against the rig ----------------------------------------------------------------
+
+CYCLE_S = 0.1  # control_rate_hz 10
+ARRIVAL = 0.005
+
+
+@pytest.fixture
+def rig(ros_node):
+    """A RigWorld with an EpisodeMonitor attached (fixture: import it into the test module)."""
+    node = ros_node('fault_rig')
+    world = RigWorld(node)
+    world.monitor = EpisodeMonitor(node, record_openings=False)
+    return world
+
+
+def start_planner(processes, rig, **parameters):
+    params = dict(rig.task_parameters(), controller='visual_feedback', control_rate_hz=1.0 / CYCLE_S,
+                  arrival_tolerance=ARRIVAL)
+    params.update(parameters)
+    return start_node(processes, 'mpc_node', params)
+
+
+def assert_all_targets_safe(rig):
+    # Checked against the rig's true body: a garbage body on the topic is not where the body is.
+    records = [dataclasses.replace(r, body=rig.body) for r in rig.monitor.targets_since(0.0)]
+    unsafe = unsafe_targets(records, guard_limits_for(rig.SCALE), slack=ARRIVAL + 1e-4)
+    assert unsafe == [], f'{len(unsafe)} of {len(records)} published targets break a guard rule: {unsafe[:5]}'
+    return len(records)
+
+
+def wait_state(rig, state, timeout_s, reason_part=None):
+    def matches(monitor):
+        status = monitor.state()
+        return status.get('state') == state and (reason_part is None or reason_part in (status.get('hold_reason') or ''))
+    status = rig.monitor.wait_for(matches, timeout_s)
+    assert status, f'planner never reached {state!r} ({reason_part!r}); last status {rig.monitor.state()}'
+    return rig.monitor.state()
+
+
+def wait_targets(rig, count, timeout_s):
+    start = rig.monitor.target_count()
+    wait_until(lambda: rig.monitor.target_count() >= start + count, timeout_s,
+               message=f'{count} more targets (status {rig.monitor.state()})')

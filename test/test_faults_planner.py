@@ -1,7 +1,6 @@
 """Fault injection against the planner as a real process (mpc_node, dynamics_node over DDS), driven by a
 stand-in robot and perception in the test process (node_fixtures.RigWorld). Every test records every
 published target and re-checks it against the guard's rules: the count of unsafe targets must be 0."""
-import dataclasses
 import time
 
 import numpy as np
@@ -13,52 +12,11 @@ from sensor_msgs.msg import PointCloud2, PointField
 from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
 
-from garment_insertion_ros.nodes.episode_monitor import EpisodeMonitor, unsafe_targets
 from garment_insertion_ros.ros.pointcloud import xyz_to_pointcloud2
 from garment_insertion_ros.ros.qos import command_qos, latched_qos, sensor_data_qos
 from helpers.polling import wait_until
-from node_fixtures import RigWorld, call_service, guard_limits_for, pose_array, start_node, untrained_checkpoint
-
-CYCLE_S = 0.1  # control_rate_hz 10
-ARRIVAL = 0.005
-
-
-@pytest.fixture
-def rig(ros_node):
-    node = ros_node('fault_rig')
-    world = RigWorld(node)
-    world.monitor = EpisodeMonitor(node, record_openings=False)
-    return world
-
-
-def start_planner(processes, rig, **parameters):
-    params = dict(rig.task_parameters(), controller='visual_feedback', control_rate_hz=1.0 / CYCLE_S,
-                  arrival_tolerance=ARRIVAL)
-    params.update(parameters)
-    return start_node(processes, 'mpc_node', params)
-
-
-def assert_all_targets_safe(rig):
-    # Checked against the rig's true body: a garbage body on the topic is not where the body is.
-    records = [dataclasses.replace(r, body=rig.body) for r in rig.monitor.targets_since(0.0)]
-    unsafe = unsafe_targets(records, guard_limits_for(rig.SCALE), slack=ARRIVAL + 1e-4)
-    assert unsafe == [], f'{len(unsafe)} of {len(records)} published targets break a guard rule: {unsafe[:5]}'
-    return len(records)
-
-
-def wait_state(rig, state, timeout_s, reason_part=None):
-    def matches(monitor):
-        status = monitor.state()
-        return status.get('state') == state and (reason_part is None or reason_part in (status.get('hold_reason') or ''))
-    status = rig.monitor.wait_for(matches, timeout_s)
-    assert status, f'planner never reached {state!r} ({reason_part!r}); last status {rig.monitor.state()}'
-    return rig.monitor.state()
-
-
-def wait_targets(rig, count, timeout_s):
-    start = rig.monitor.target_count()
-    wait_until(lambda: rig.monitor.target_count() >= start + count, timeout_s,
-               message=f'{count} more targets (status {rig.monitor.state()})')
+from node_fixtures import (CYCLE_S, assert_all_targets_safe, call_service, pose_array, rig, start_node,  # noqa: F401
+                           start_planner, untrained_checkpoint, wait_state, wait_targets)
 
 
 def test_camera_stream_stopped_then_restored_holds_and_resumes(processes, rig):
