@@ -28,6 +28,8 @@ def add_arguments(parser):
     parser.add_argument('--duration', type=float, default=0.0,
                         help='soak: run this many seconds instead (memory and latency sampled)')
     parser.add_argument('--sample-period', type=float, default=10.0, help='soak sampling period (s)')
+    parser.add_argument('--warmup', type=float, default=60.0,
+                        help='soak: first memory sample after this many seconds (imports and caches settle)')
     parser.add_argument('--domain-id', type=int, default=57)
     parser.add_argument('--logs', default='', help='folder for node logs (default: a temporary one)')
 
@@ -155,7 +157,7 @@ class Bench:
                 for name in NODES:
                     self.processes.start(name, parameters=self.parameters[name])
                 start = time.monotonic()
-                next_sample = start
+                next_sample = start + min(self.args.warmup, self.args.duration / 2)
                 while not self._finished(start):
                     dead = [name for name in NODES if not self.processes.alive(name)]
                     if dead:
