@@ -40,6 +40,15 @@ def summarise(errors, scale_m):
             'median_mm': float(np.median(errors) * mm), 'p90_mm': float(np.percentile(errors, 90) * mm)}
 
 
+def _by_body_kind(errors, body_kind, names, scale_m):
+    per_tuple = errors.reshape(len(body_kind), -1)
+    out = {}
+    for code in np.unique(body_kind):
+        name = names[code] if names and 0 <= code < len(names) else str(int(code))
+        out[name] = summarise(per_tuple[body_kind == code].reshape(-1), scale_m)
+    return out
+
+
 def evaluate(data_dirs, checkpoints, scale_m, include_static=True):
     """Returns (results dict for JSON, {(dataset, model label): errors})."""
     models = []
@@ -59,7 +68,8 @@ def evaluate(data_dirs, checkpoints, scale_m, include_static=True):
         for label, path, model, payload in entries:
             errors = point_errors(model, payload and payload['config']['graph'], arrays)
             errors_by_key[(name, label)] = errors
-            rows.append(dict(summarise(errors, scale_m), dataset=name, model=label,
+            by_kind = _by_body_kind(errors, arrays['body_kind'], manifest[0].get('body_kinds'), scale_m)
+            rows.append(dict(summarise(errors, scale_m), dataset=name, model=label, by_body_kind=by_kind,
                              checkpoint=os.path.abspath(path) if path else None,
                              checkpoint_sha256=payload and payload['sha256'],
                              checkpoint_epoch=payload and payload['epoch']))

@@ -83,7 +83,10 @@ def load_tuples(paths):
         part['rollout_key'] = shard_index * 1_000_000 + rollout
         part['body_kind'] = np.asarray(data.get('body_kind', np.full(count, -1)), np.int64)
         parts.append(part)
-        manifest.append({'file': os.path.abspath(path), 'sha256': file_sha256(path), 'tuples': int(count)})
+        metadata = data.get('metadata')
+        kinds = metadata.get('body_kinds') if isinstance(metadata, dict) else None
+        manifest.append({'file': os.path.abspath(path), 'sha256': file_sha256(path), 'tuples': int(count),
+                         'body_kinds': kinds})
     n_opening = {p['opening_before'].shape[1] for p in parts}
     if len(n_opening) > 1:
         raise ShardError(paths[0], f'shards disagree on the number of opening points: {sorted(n_opening)}')
