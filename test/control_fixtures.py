@@ -83,23 +83,24 @@ def run_fake_episode(controller, body, task, success_rule, offset=(0.8, 0.3), se
 
 
 class FakeStep:
-    def __init__(self, blowup=False):
-        self.blowup, self.sim_steps = blowup, 1
+    def __init__(self, blowup=False, strain=0.0):
+        self.blowup, self.sim_steps, self.max_strain = blowup, 1, strain
 
 
 class FakeRingEnv:
     """InsertionEnv stand-in over the fake world: seeded start offset above a cylinder."""
 
-    def __init__(self, body=None, blowup_after=None):
+    def __init__(self, body=None, blowup_after=None, strain=float('inf')):
         self.body = cylinder_cloud(radius=0.5) if body is None else body
-        self.blowup_after = blowup_after
+        self.blowup_after, self.strain = blowup_after, strain
+        self.start_offset, self.start_height = None, 0.8
         self.grippers = None
         self.moves = 0
 
     def reset(self, seed):
         rng = np.random.default_rng(seed)
-        offset = rng.uniform(-0.8, 0.8, 2)
-        self.grippers = start_observation(self.body, offset).grippers
+        offset = rng.uniform(-0.8, 0.8, 2) if self.start_offset is None else self.start_offset
+        self.grippers = start_observation(self.body, offset, self.start_height).grippers
         self.moves = 0
 
     def opening_points(self):
@@ -114,4 +115,5 @@ class FakeRingEnv:
     def move_grippers(self, targets):
         self.grippers = np.asarray(targets, dtype=np.float64).copy()
         self.moves += 1
-        return FakeStep(blowup=self.blowup_after is not None and self.moves >= self.blowup_after)
+        return FakeStep(blowup=self.blowup_after is not None and self.moves >= self.blowup_after,
+                        strain=self.strain)

@@ -45,6 +45,19 @@ def test_blowup_ends_the_episode(config):
     assert not result.success and result.failure == 'blowup' and result.moves == 2
 
 
+@pytest.mark.parametrize('strain, near_body, failure', [(0.2, True, 'caught_on_body'), (0.2, False, 'overstretched'),
+                                                        (5.0, True, 'blowup')])
+def test_strain_limit_failures_are_told_apart(config, strain, near_body, failure):
+    task = head_task()
+    env = FakeRingEnv(blowup_after=1, strain=strain)
+    if near_body:   # start with the ring resting against the cylinder's side
+        env.start_offset = (1.3, 0.0)
+        env.start_height = -0.5
+    controller = make_controller('mpc', task, config, RingPredictor())
+    result = run_episode(env, controller, task, config, seed=3)
+    assert result.failure == failure, result.detail
+
+
 def test_unsafe_target_is_not_executed(config):
     task = head_task()
 

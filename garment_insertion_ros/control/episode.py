@@ -29,6 +29,21 @@ class EpisodeResult:
     grippers: list = field(default_factory=list)   # (2, 3) per step, when recorded
 
 
+# Above this strain (relative stretch) the simulator has exploded; below it the cloth was really
+# over-stretched (the env flags both as ``blowup`` once the scene's strain limit is passed).
+EXPLOSION_STRAIN = 1.0
+
+
+def _classify_strain_failure(step, assessment):
+    """(failure, detail) for a move the simulator flagged: over-stretched while caught, or a blow-up."""
+    strain = float(getattr(step, 'max_strain', float('inf')))
+    if not np.isfinite(strain) or strain >= EXPLOSION_STRAIN:
+        return 'blowup', f'simulator blow-up (strain {strain:.3g})'
+    if assessment.touching:
+        return 'caught_on_body', f'garment caught on the body and over-stretched (strain {strain:.3f})'
+    return 'overstretched', f'garment over-stretched away from the body (strain {strain:.3f})'
+
+
 def _observe(env):
     return Observation(env.opening_points(), env.body_points(), env.gripper_positions())
 
@@ -78,8 +93,10 @@ def run_episode(env, controller, task, config, seed, record=False):
         result.moves += 1
         obs = _observe(env)
         remember(obs)
-        if getattr(step, 'blowup', False) or not np.all(np.isfinite(obs.opening)):
-            return finish('blowup', 'simulator blow-up')
+        if not np.all(np.isfinite(obs.opening)):
+            return finish('blowup', 'non-finite opening')
+        if getattr(step, 'blowup', False):
+            return finish(*_classify_strain_failure(step, rule.assess(obs.opening)))
         assessment = rule.assess(obs.opening)
         if assessment.success:
             result.success = True

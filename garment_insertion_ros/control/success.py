@@ -9,7 +9,9 @@ Success, checked after every executed command within the step budget - both must
    target_depth - depth_tolerance (nearly all of the opening has come down to the target, not one edge).
 
 Failure reasons, first that applies:
-- ``blowup``: the simulator reported a blow-up or the observed opening is not finite;
+- ``blowup``: the simulator exploded (non-finite opening, or strain >= 100 %);
+- ``caught_on_body`` / ``overstretched``: the simulator flagged a move because the cloth passed the scene's
+  strain limit - while touching the body (caught and pulled), or away from it (pulled apart);
 - ``unsafe``: the command guard rejected a controller's target (it was not executed; the trial ends);
 - ``caught_on_body``: out of steps (or holding) with part of the opening touching the body
   (within ``contact_distance``) while the opening has not come down to the target depth;
@@ -22,7 +24,7 @@ import numpy as np
 from garment_insertion_ros.control.costs import coverage_fraction
 from garment_insertion_ros.control.cross_section import body_cross_section
 
-FAILURE_REASONS = ('blowup', 'unsafe', 'caught_on_body', 'step_budget')
+FAILURE_REASONS = ('blowup', 'unsafe', 'caught_on_body', 'overstretched', 'step_budget')
 
 
 @dataclass(frozen=True)
