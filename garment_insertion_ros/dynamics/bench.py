@@ -4,6 +4,8 @@ One state (a ring of N_o points lowered over a sphere of N_b surface points so t
 contact, see synthetic.contact_scene) and B random candidate actions of size delta = 0.3. ``fast`` is
 Predictor.predict (fast.py); ``reference`` is the literal per-edge eqs. 1-4 on B graph copies
 (reference.py). Weights are random (speed does not depend on their values); fp32 unless --fp64.
+Each row is the fastest repeat in wall-clock time, plus candidates per CPU-second of that same call and
+the 1-minute load average, because the cores are shared with other jobs.
 """
 import os
 import time
@@ -25,15 +27,18 @@ def add_arguments(parser):
 
 
 def _time(call, repeats, min_seconds):
+    """(fastest wall-clock seconds, CPU seconds of that same call) over the repeats."""
     call()  # warm-up (allocations, lazy init)
-    best, started = float('inf'), time.perf_counter()
+    best, best_cpu, started = float('inf'), float('inf'), time.perf_counter()
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         call()
-        best = min(best, time.perf_counter() - t0)
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        if wall < best:
+            best, best_cpu = wall, cpu
         if time.perf_counter() - started > min_seconds:
             break
-    return best
+    return best, best_cpu
 
 
 def run(args):
@@ -52,7 +57,7 @@ def run(args):
     model = build_model('argcn', config['models']['argcn']).eval()
     predictor = Predictor(model, 'argcn', config['graph'], dtype=dtype)
     rows = []
-    print(f'{"impl":<10} {"N_o x N_b":>10} {"M":>4} {"B":>5} {"ms/call":>9} {"candidates/s":>13}  '
+    print(f'{"impl":<10} {"N_o x N_b":>10} {"M":>4} {"B":>5} {"ms/call":>9} {"candidates/s":>13} {"per CPU-s":>10}  '
           f'(torch threads {torch.get_num_threads()}, {dtype}, load average {os.getloadavg()[0]:.1f})')
     for size in args.sizes:
         n_opening, n_body = (int(v) for v in size.lower().split('x'))
@@ -66,13 +71,15 @@ def run(args):
                 else:
                     call = lambda: reference_predict(model, opening, body, grippers, targets,  # noqa: E731
                                                      config['graph'], dtype=dtype)
-                seconds = _time(call, args.repeats if impl == 'fast' else 1, args.min_seconds)
+                seconds, cpu_seconds = _time(call, args.repeats if impl == 'fast' else 1, args.min_seconds)
                 row = {'impl': impl, 'n_opening': n_opening, 'n_body': n_body, 'batch': batch,
                        'candidates_per_s': batch / seconds, 'ms_per_call': 1000 * seconds,
+                       # per CPU-second (all threads): less sensitive to other jobs on the shared cores
+                       'candidates_per_cpu_s': batch / max(cpu_seconds, 1e-9),
                        'connected_body_points': connected, 'dtype': str(dtype).replace('torch.', ''),
                        'threads': torch.get_num_threads(),
                        'load_average_1min': os.getloadavg()[0]}  # the 2 cores are shared: say how busy
                 rows.append(row)
                 print(f'{impl:<10} {size:>10} {connected:>4} {batch:>5} {1000 * seconds:>9.1f} '
-                      f'{batch / seconds:>13.0f}', flush=True)
+                      f'{batch / seconds:>13.0f} {row["candidates_per_cpu_s"]:>10.0f}', flush=True)
     return rows
