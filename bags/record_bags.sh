@@ -4,7 +4,7 @@
 # Usage: bags/record_bags.sh [SECONDS]   (run from anywhere, after `make setup`)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-seconds=${1:-5}
+seconds=${1:-6}
 bin=.venv/bin
 export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-91} ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 topics=(/camera/color/image_raw /camera/aligned_depth_to_color/image_raw /camera/color/camera_info /camera/pose
