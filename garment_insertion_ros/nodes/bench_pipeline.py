@@ -4,7 +4,8 @@ Starts fake_robot_node, perception_node, dynamics_node and mpc_node as processes
 default) and measures, for every /bimanual_target, its arrival time minus its header stamp, which the
 planner sets to the stamp of the camera frame the target was planned from: segmentation, opening
 extraction, the request to the dynamics_node and back, the cost and the guard, and both DDS hops.
-Episodes that end are restarted (/sim/reset + /mpc/restart) until enough targets were measured. With
+Episodes that end, or hold for longer than ``--max-hold``, are restarted (/sim/reset + /mpc/restart) until
+enough targets were measured. With
 ``--duration`` it is a soak: the resident memory of every process is sampled, and its growth reported.
 """
 import json
@@ -30,6 +31,8 @@ def add_arguments(parser):
     parser.add_argument('--sample-period', type=float, default=10.0, help='soak sampling period (s)')
     parser.add_argument('--warmup', type=float, default=60.0,
                         help='soak: first memory sample after this many seconds (imports and caches settle)')
+    parser.add_argument('--max-hold', type=float, default=15.0,
+                        help='start a new episode when the planner has been holding this many seconds')
     parser.add_argument('--domain-id', type=int, default=57)
     parser.add_argument('--logs', default='', help='folder for node logs (default: a temporary one)')
 
@@ -154,17 +157,24 @@ class Bench:
                                          lambda m: self.stages.setdefault('perception_ms', []).append(m.data), 10)
                 reset = node.create_client(Trigger, '/sim/reset')
                 restart = node.create_client(Trigger, '/mpc/restart')
+                recapture = node.create_client(Trigger, '/perception/capture_body')
                 for name in NODES:
                     self.processes.start(name, parameters=self.parameters[name])
                 start = time.monotonic()
                 next_sample = start + min(self.args.warmup, self.args.duration / 2)
+                held_since = None
                 while not self._finished(start):
                     dead = [name for name in NODES if not self.processes.alive(name)]
                     if dead:
                         raise SystemExit(f'{", ".join(dead)} exited during the benchmark; logs in '
                                          f'{self.processes.log_dir}')
-                    if '"state": "done"' in planner.get('last', ''):
-                        self._new_episode(node, reset, restart, planner)
+                    state = json.loads(planner['last']).get('state') if 'last' in planner else None
+                    held_since = (held_since or time.monotonic()) if state == 'holding' else None
+                    # An episode that ended, or that holds for good (e.g. the garment pushed out of the
+                    # camera's view by an untrained model), is replaced by a fresh one.
+                    if state == 'done' or (held_since and time.monotonic() - held_since > self.args.max_hold):
+                        self._new_episode((reset, recapture, restart), planner)
+                        held_since = None
                         episodes += 1
                     if self.args.duration and time.monotonic() >= next_sample:
                         memory.append({name: resident_mb(self.processes.processes[name].pid) for name in NODES})
@@ -181,10 +191,11 @@ class Bench:
                 'memory': memory, 'p95_per_period': p95_per_period}
 
     @staticmethod
-    def _new_episode(node, reset, restart, planner):
-        """Reset the scene to its seeded start, restart the planner, wait until it plans again."""
+    def _new_episode(clients, planner):
+        """Reset the scene to its seeded start, re-capture the body (and restart the opening ordering),
+        restart the planner, and wait until it reports again."""
         from std_srvs.srv import Trigger
-        for client in (reset, restart):
+        for client in clients:
             if not client.wait_for_service(timeout_sec=10.0):
                 raise SystemExit(f'service {client.srv_name} is not available')
             future = client.call_async(Trigger.Request())

@@ -145,6 +145,7 @@ class MpcNode(Node):
         self.estop_reason = None
         self.episode = {'step': 0, 'done': False, 'result': None}
         self.status = {}
+        self._status_lock = threading.Lock()
         self.counts = {'published': 0, 'guard_rejections': 0, 'holds': 0}
         self.consecutive_controller_holds = 0
         self.max_consecutive_holds = int(self.config['evaluation']['max_consecutive_holds'])
@@ -340,7 +341,8 @@ class MpcNode(Node):
         if not self.gate.ready(grippers, stamp, now):
             return self._publish_status('moving', None)
         assessment = self._success_rule(body).assess(opening)
-        self.status.update(coverage=round(assessment.coverage, 4), depth=round(assessment.depth_quantile, 4))
+        with self._status_lock:
+            self.status.update(coverage=round(assessment.coverage, 4), depth=round(assessment.depth_quantile, 4))
         if assessment.success or self._out_of_steps():
             return self._finish(assessment)
         try:
@@ -359,9 +361,10 @@ class MpcNode(Node):
             return self._publish_status('estopped', self.estop_reason)
         self.consecutive_controller_holds = 0
         timings = {k: round(v, 2) for k, v in decision.info.get('timings', {}).items()}
-        self.status.update(cost=decision.info.get('cost'), frame_to_target_ms=round((self._now_s() - stamp) * 1e3, 2),
-                           controller_ms=timings, dynamics_round_trip_ms=getattr(self.predictor.predictor,
-                                                                                 'last_round_trip_ms', None))
+        with self._status_lock:
+            self.status.update(cost=decision.info.get('cost'),
+                               frame_to_target_ms=round((self._now_s() - stamp) * 1e3, 2), controller_ms=timings,
+                               dynamics_round_trip_ms=getattr(self.predictor.predictor, 'last_round_trip_ms', None))
         self._publish_markers(decision)
         self._publish_status('moving', None)
 
@@ -442,11 +445,13 @@ class MpcNode(Node):
             chosen_prediction=decision.info.get('predicted_opening')))
 
     def _publish_status(self, state, reason):
-        self.status.update(state=state, hold_reason=reason, step=self.episode['step'],
-                           result=self.episode['result'], controller=self.params['controller'],
-                           dynamics=self.params['dynamics'], scenario=self.params['scenario'],
-                           estop=self.estopped, **self.counts)
-        self.status_pub.publish(String(data=json.dumps(self.status, default=float)))
+        with self._status_lock:  # the planner thread and the e-stop callbacks both report
+            self.status.update(state=state, hold_reason=reason, step=self.episode['step'],
+                               result=self.episode['result'], controller=self.params['controller'],
+                               dynamics=self.params['dynamics'], scenario=self.params['scenario'],
+                               estop=self.estopped, **self.counts)
+            text = json.dumps(self.status, default=float)
+        self.status_pub.publish(String(data=text))
 
 
 def main(args=None):
