@@ -10,7 +10,7 @@ def add_arguments(parser):
     parser.add_argument('--data', required=True, nargs='+', metavar='DIR', help='test set folder(s) of shards')
     parser.add_argument('--models', required=True, nargs='+', metavar='CKPT', help='checkpoint file(s)')
     parser.add_argument('--scale', type=float, default=0.1,
-                        help='real opening radius in metres used for the mm columns (0.1 m: a gown neck opening)')
+                        help='real opening radius in metres for the mm columns (0.1 m: middle of the scenes, 0.075-0.13 m)')
     parser.add_argument('--json', metavar='PATH', help='write all figures as JSON')
     parser.add_argument('--markdown', metavar='PATH', help='write the table as Markdown')
     parser.add_argument('--plot', metavar='PNG', help='write a box plot like the paper\'s Fig. 5')
