@@ -19,11 +19,15 @@ mpc_centroid:             # Sec. VII-B baseline: coverage term replaced by the c
 
 visual_feedback:          # Sec. VII-B baseline after [12]: align, then a straight line to the goal depth
   delta: 0.3              # step length per decision
-  gain: 1.0               # in-plane step = gain * (mean of uncovered body points - opening centroid), capped at delta
+  gain: 2.0               # in-plane step = gain * (1 - coverage) * (mean of uncovered body points - opening centroid), <= delta
   depth_overshoot: 0.2    # grippers go this far past the target depth
   cross_section_samples: 300
   coverage_threshold:     # per task (the paper tuned it per scenario); `default` for other scenes
     default: 0.9
+    gown_head: 0.85
+    scarf_head: 0.6       # the scarf is smaller than the head: full coverage is out of reach
+    sleeve_hand: 0.75
+    jacket_hand: 0.9
 
 guard:                    # issue 7 command guard; the MPC's candidate filter applies the same rules
   delta_max: 0.35         # max motion of each gripper per command (>= every controller's delta)

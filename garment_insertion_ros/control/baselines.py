@@ -4,7 +4,9 @@
 Two phases:
 1. align: project the body's cross-section samples and the observed opening on the plane perpendicular to
    the axis; the feedback is the mean of the samples outside the opening polygon. Both grippers translate
-   in that plane by gain * (feedback - opening centroid), at most delta per decision.
+   in that plane by gain * (1 - coverage) * (feedback - opening centroid), at most delta per decision. The
+   (1 - coverage) factor makes it a proportional controller: the mean of the outside points sits at the
+   body's edge however few they are, so without it the opening overshoots back and forth.
 2. once the coverage (share of samples inside the opening) reaches the task's threshold: a straight line
    along the axis to the goal depth (target depth + an overshoot, measured at the grippers' mean depth),
    delta per decision; the controller never returns to phase 1 (as described in the paper).
@@ -55,7 +57,7 @@ class VisualFeedbackController(Controller):
         if self.phase == ALIGN:
             feedback = cross_section.samples[~inside].mean(axis=0)
             error = feedback - polygon[0].mean(axis=0)
-            step = self.gain * error
+            step = self.gain * (1.0 - coverage) * error
             length = np.linalg.norm(step)
             if length > self.delta:
                 step *= self.delta / length
