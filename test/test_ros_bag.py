@@ -190,6 +190,28 @@ def test_in_process_recorder_with_compression(tmp_path, ros_node, storage):
     assert storage_file(tmp_path / 'bag').stat().st_size < 100_000  # 500 kB of repetitive text, compressed
 
 
+def test_drain_on_a_continuous_stream_stops_soon_after_the_stop_request(tmp_path, ros_node):
+    node = ros_node('draining_recorder')
+    publisher = node.create_publisher(String, '/stream', command_qos())
+    recorder = BagRecorder(node, tmp_path / 'bag', ['/stream'], 'mcap', on_event=lambda _: None)
+    streaming = threading.Event()
+
+    def stream():
+        while not streaming.wait(0.02):
+            publisher.publish(String(data='frame'))
+    thread = threading.Thread(target=stream)
+    thread.start()
+    try:
+        wait_until(lambda: recorder.counts.get('/stream', 0) > 3, 30, message='the stream to be recorded')
+        start = time.monotonic()
+        recorder.drain(time.time_ns(), quiet_s=0.5, max_s=5.0)
+        assert time.monotonic() - start < 2.5  # a message received after the stop ends it, not max_s
+    finally:
+        streaming.set()
+        thread.join()
+    recorder.close()
+
+
 def test_recorder_skips_topics_whose_type_it_cannot_store(tmp_path, ros_node):
     node = ros_node('recorder_host')
     events = []

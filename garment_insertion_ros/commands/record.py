@@ -3,8 +3,6 @@ import sys
 import threading
 import time
 
-DRAIN_S = 0.3  # after the stop request, keep taking messages that already arrived for this long
-
 HELP = 'record topics to a rosbag2 bag (mcap or sqlite3) until Ctrl-C or --duration'
 DESCRIPTION = (HELP + '. Topics may appear after recording starts; each is recorded with its publishers\' '
                'type and QoS (a latched topic stays latched on replay).')
@@ -44,7 +42,7 @@ def run(args):
         deadline = None if args.duration is None else time.monotonic() + args.duration
         while not stop.is_set() and (deadline is None or time.monotonic() < deadline):
             stop.wait(0.05 if deadline is None else max(0.0, min(0.05, deadline - time.monotonic())))
-        time.sleep(DRAIN_S)  # messages DDS already holds still reach their callbacks
+        recorder.drain(time.time_ns())  # messages DDS received before the stop still get written
         session.stop_spinning()  # no callback may write while the bag is being closed
         recorder.close()
     counts = ', '.join(f'{topic}: {n}' for topic, n in recorder.counts.items()) or 'no topic appeared'

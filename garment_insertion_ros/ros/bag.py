@@ -151,6 +151,8 @@ class BagRecorder:
         self._pending = list(dict.fromkeys(absolute_topic(t) for t in topics))
         self._typestore = get_typestore(Stores.ROS2_JAZZY)
         self._writer = _WriterThread(self.path, storage, self._typestore, compress)
+        self._last_message_time = time.monotonic()  # when the latest callback ran (or recording began)
+        self._last_received_ns = 0  # system-clock reception time of the latest message written
         self._closed = False
         self._subscriptions = []
         self._timer = node.create_timer(graph_poll_s, self.poll_graph)
@@ -185,13 +187,24 @@ class BagRecorder:
         self._writer.add_connection(topic, type_name, offered)
         self.counts[topic] = 0
 
-        def write(raw, topic=topic):
+        def write(raw, info, topic=topic):
             if not self._closed:
                 self._writer.write(topic, self.node.get_clock().now().nanoseconds, raw)
                 self.counts[topic] += 1
+                self._last_received_ns = info['received_timestamp']
+                self._last_message_time = time.monotonic()
         self._subscriptions.append(self.node.create_subscription(
             cls, topic, write, adapted_qos(offered, depth=RECORD_QUEUE_DEPTH), raw=True))
         self._on_event(f'recording {topic} [{type_name}]')
+
+    def drain(self, stop_requested_ns, quiet_s=0.5, max_s=5.0):
+        """Let the callbacks catch up with what DDS already received before ``stop_requested_ns`` (system
+        clock): wait, while the node keeps spinning, until a message received after the stop has been
+        written or none arrived for ``quiet_s``; at most ``max_s``."""
+        deadline = time.monotonic() + max_s
+        while (time.monotonic() < deadline and self._last_received_ns < stop_requested_ns
+               and time.monotonic() - self._last_message_time < quiet_s):
+            time.sleep(0.02)
 
     def close(self):
         """Stop recording and write the bag's metadata. Safe to call twice."""
