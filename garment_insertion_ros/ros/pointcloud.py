@@ -11,7 +11,7 @@ from sensor_msgs.msg import PointCloud2, PointField
 from garment_insertion_ros.ros.buffers import as_uint8_ndarray, to_uint8_array
 from garment_insertion_ros.ros.header import make_header
 
-# PointField.datatype code -> numpy scalar type (REP-free but fixed by sensor_msgs/PointField.msg).
+# PointField.datatype code (the constants of sensor_msgs/PointField) -> numpy scalar type.
 DATATYPE_TO_NUMPY = {
     PointField.INT8: np.int8, PointField.UINT8: np.uint8,
     PointField.INT16: np.int16, PointField.UINT16: np.uint16,
