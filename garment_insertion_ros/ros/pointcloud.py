@@ -141,11 +141,13 @@ def _wire_dtype(dtype, point_step, bigendian):
                      'offsets': [dtype.fields[name][1] for name in dtype.names], 'itemsize': point_step})
 
 
-def structured_to_pointcloud2(cloud, frame_id='', stamp=None, *, point_step=None, bigendian=False):
+def structured_to_pointcloud2(cloud, frame_id='', stamp=None, *, point_step=None, bigendian=False,
+                              is_dense=None):
     """A PointCloud2 holding every field of the structured array ``cloud`` ((N,) or (height, width)).
 
     ``point_step`` pads each point to that many bytes (at least the dtype's itemsize); ``bigendian``
-    writes big-endian data, as some sensors do. ``is_dense`` is False when any x/y/z is not finite.
+    writes big-endian data, as some sensors do. ``is_dense`` (computed when None) is False when any
+    x/y/z is not finite.
     """
     cloud = np.asarray(cloud)
     if cloud.dtype.names is None:
@@ -165,7 +167,8 @@ def structured_to_pointcloud2(cloud, frame_id='', stamp=None, *, point_step=None
         packed = np.zeros(cloud.shape, dtype=wire)  # zeros: deterministic padding bytes
         for name in cloud.dtype.names:
             packed[name] = cloud[name]
-    is_dense = not all(axis in cloud.dtype.names for axis in XYZ) or bool(_finite_xyz_mask(cloud).all())
+    if is_dense is None:
+        is_dense = not all(axis in cloud.dtype.names for axis in XYZ) or bool(_finite_xyz_mask(cloud).all())
     return PointCloud2(header=make_header(frame_id, stamp), height=height, width=width, fields=fields,
                        is_bigendian=bool(bigendian), point_step=point_step, row_step=point_step * width,
                        data=to_uint8_array(packed), is_dense=is_dense)
@@ -208,7 +211,9 @@ def xyz_to_pointcloud2(points, frame_id='', stamp=None, *, extra_fields=None, po
             cloud[axis] = points[..., column]
         for name, values in extra_fields.items():
             cloud[name] = values
-    return structured_to_pointcloud2(cloud, frame_id, stamp, point_step=point_step, bigendian=bigendian)
+    # is_dense from the contiguous input: cheaper than from the strided fields of the cloud.
+    return structured_to_pointcloud2(cloud, frame_id, stamp, point_step=point_step, bigendian=bigendian,
+                                     is_dense=bool(np.isfinite(points).all()))
 
 
 # --- colour packing (PCL convention: 0x00RRGGBB stored in the bits of a float32 'rgb' field) ---------
