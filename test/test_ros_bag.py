@@ -212,6 +212,42 @@ def test_drain_on_a_continuous_stream_stops_soon_after_the_stop_request(tmp_path
     recorder.close()
 
 
+def test_a_graph_poll_during_another_takes_each_topic_once(tmp_path, ros_node):
+    """The recorder's timer polls on the executor thread while the constructor (or a caller) polls on
+    another. Here a second poll runs in the middle of the first one's work on its first topic."""
+    node = ros_node('polling_recorder')
+    topics = ['/polled_a', '/polled_b', '/polled_c']
+    for topic in topics:
+        node.create_publisher(String, topic, command_qos())
+    wait_until(lambda: set(topics) <= {name for name, _ in node.get_topic_names_and_types()}, 30,
+               message='the topics to be on the graph')
+    recorder = BagRecorder(node, tmp_path / 'bag', ['/absent'], 'mcap', graph_poll_s=3600.0, on_event=lambda _: None)
+    errors, start_recording = [], recorder._start_recording
+
+    def poll_in_another_thread():
+        try:
+            recorder.poll_graph()
+        except Exception as exc:
+            errors.append(exc)
+
+    def start_recording_with_a_concurrent_poll(topic, type_names):
+        if not errors and topic == topics[0]:
+            other = threading.Thread(target=poll_in_another_thread)
+            other.start()
+            other.join(0.5)  # finishes unless poll_graph excludes concurrent polls
+        start_recording(topic, type_names)
+    recorder._start_recording = start_recording_with_a_concurrent_poll
+    recorder._pending.extend(topics)
+    try:
+        recorder.poll_graph()
+    except Exception as exc:
+        errors.append(exc)
+    wait_until(lambda: recorder.waiting_for == ['/absent'], 30, message='every topic to be taken')
+    subscriptions = len(recorder._subscriptions)
+    recorder.close()
+    assert errors == [] and subscriptions == len(topics)
+
+
 def test_recorder_skips_topics_whose_type_it_cannot_store(tmp_path, ros_node):
     node = ros_node('recorder_host')
     events = []

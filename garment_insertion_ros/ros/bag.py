@@ -155,21 +155,25 @@ class BagRecorder:
         self._last_received_ns = 0  # system-clock reception time of the latest message written
         self._closed = False
         self._subscriptions = []
-        self._timer = node.create_timer(graph_poll_s, self.poll_graph)
+        # The timer fires on the executor's thread while callers may poll from theirs.
+        self._graph_lock = threading.Lock()
         self.poll_graph()
+        self._timer = node.create_timer(graph_poll_s, self.poll_graph)
 
     @property
     def waiting_for(self):
         return list(self._pending)
 
     def poll_graph(self):
-        if not self._pending or self._closed:
-            return
-        types_by_topic = dict(self.node.get_topic_names_and_types())
-        for topic in list(self._pending):
-            if types_by_topic.get(topic):
-                self._pending.remove(topic)
-                self._start_recording(topic, types_by_topic[topic])
+        """Start recording each awaited topic that now has a publisher."""
+        with self._graph_lock:
+            if not self._pending or self._closed:
+                return
+            types_by_topic = dict(self.node.get_topic_names_and_types())
+            for topic in list(self._pending):
+                if types_by_topic.get(topic):
+                    self._pending.remove(topic)
+                    self._start_recording(topic, types_by_topic[topic])
 
     def _start_recording(self, topic, type_names):
         type_name = type_names[0]
@@ -208,9 +212,10 @@ class BagRecorder:
 
     def close(self):
         """Stop recording and write the bag's metadata. Safe to call twice."""
-        if self._closed:
-            return
-        self._closed = True
+        with self._graph_lock:
+            if self._closed:
+                return
+            self._closed = True
         self.node.destroy_timer(self._timer)
         for subscription in self._subscriptions:
             self.node.destroy_subscription(subscription)
