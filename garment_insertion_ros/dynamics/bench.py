@@ -28,7 +28,8 @@ def add_arguments(parser):
 
 def _time(call, repeats, min_seconds):
     """(fastest wall-clock seconds, CPU seconds of that same call) over the repeats."""
-    call()  # warm-up (allocations, lazy init)
+    if repeats > 1:
+        call()  # warm-up (allocations, lazy init); a single slow reference call needs none
     best, best_cpu, started = float('inf'), float('inf'), time.perf_counter()
     for _ in range(repeats):
         t0, c0 = time.perf_counter(), time.process_time()
