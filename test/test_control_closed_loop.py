@@ -30,7 +30,7 @@ pytestmark = pytest.mark.skipif(_missing() is not None, reason=str(_missing()))
 def _successes(checkpoint):
     from garment_insertion_ros.control.config import load_control_config
     from garment_insertion_ros.control.evaluate import build_specs, run_trials
-    config = load_control_config(overrides={'mpc': {'n_candidates': 128}})
+    config = load_control_config(overrides={'mpc': {'n_candidates': 64}})
     specs = build_specs([(SCENARIO, SCENARIO)], ['mpc'], len(SEEDS), seed=0, checkpoint=checkpoint, config=config,
                         record_trials=0)
     rows = run_trials(specs, workers=1, stream=open(os.devnull, 'w'))
