@@ -4,7 +4,9 @@ prediction (one batched ARGCN call), cost (eqs. 5-7) and argmin, for several can
 The state is synthetic but representative: the simulator's sizes (32 opening points, 512 body points)
 with the opening hooked half over a cylinder, so the contact edges are active. Without a trained
 checkpoint an untrained ARGCN of the configured architecture is timed (the cost of a forward pass does not
-depend on the weights); the row says which model was used.
+depend on the weights); the row says which model was used. Besides wall time, each row gives the median
+process CPU time per decision: with one torch thread it is what a decision costs on a free core, which on
+a shared, overloaded machine the wall time is not.
 """
 import os
 import time
@@ -56,29 +58,33 @@ def run(args):
     task, obs = bench_state()
     rows = []
     print(f'model: {model_label}; torch threads {torch.get_num_threads()}; '
-          f'{len(obs.opening)} opening / {len(obs.body)} body points')
-    print(f'{"N":>5} {"median ms":>10} {"p95 ms":>8}  ' + ' '.join(f'{s[:-3]:>10}' for s in STAGES) + '  safe')
+          f'{len(obs.opening)} opening / {len(obs.body)} body points; load average {os.getloadavg()[0]:.1f} '
+          f'on {os.cpu_count()} CPUs (wall times grow with the load; cpu ms is this process\'s CPU time)')
+    print(f'{"N":>5} {"median ms":>10} {"p95 ms":>8} {"cpu ms":>7}  ' + ' '.join(f'{s[:-3]:>10}' for s in STAGES)
+          + '  safe')
     for n in [int(v) for v in args.candidates.split(',')]:
         config = load_control_config(overrides={'mpc': {'n_candidates': n}})
         controller = make_controller('mpc', task, config, predictor)
         controller.reset(0)
         controller.act(obs)   # builds the body's cross-section once (not part of a decision)
-        totals, stages, safe = [], {s: [] for s in STAGES}, []
+        totals, cpu, stages, safe = [], [], {s: [] for s in STAGES}, []
         for i in range(3 + args.repeats):
-            start = time.perf_counter()
+            start, start_cpu = time.perf_counter(), time.process_time()
             decision = controller.act(obs)
             elapsed = (time.perf_counter() - start) * 1e3
             if i >= 3:
                 totals.append(elapsed)
+                cpu.append((time.process_time() - start_cpu) * 1e3)
                 safe.append(decision.info['n_safe'])
                 for s in STAGES:
                     stages[s].append(decision.info['timings'].get(s, 0.0))
         row = {'n_candidates': n, 'median_ms': float(np.median(totals)), 'p95_ms': float(np.percentile(totals, 95)),
                **{s.replace('_ms', '_median_ms'): float(np.median(v)) for s, v in stages.items()},
-               'median_safe_candidates': float(np.median(safe)), 'model': model_label,
+               'median_cpu_ms': float(np.median(cpu)), 'median_safe_candidates': float(np.median(safe)),
+               'model': model_label, 'load_average_1min': os.getloadavg()[0],
                'torch_threads': torch.get_num_threads()}
         rows.append(row)
-        print(f'{n:>5} {row["median_ms"]:>10.1f} {row["p95_ms"]:>8.1f}  '
+        print(f'{n:>5} {row["median_ms"]:>10.1f} {row["p95_ms"]:>8.1f} {row["median_cpu_ms"]:>7.1f}  '
               + ' '.join(f'{row[s.replace("_ms", "_median_ms")]:>10.2f}' for s in STAGES)
               + f'  {row["median_safe_candidates"]:.0f}')
     return rows
