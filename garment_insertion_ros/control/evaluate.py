@@ -216,16 +216,52 @@ def write_outputs(rows, summary, controllers, out_dir, json_path=None, command=N
     return figures
 
 
+def _snapshot(checkpoint):
+    """A private copy of the checkpoint, so every worker loads the same weights even while training is
+    still rewriting the file."""
+    if checkpoint == 'zero':
+        return checkpoint
+    import shutil
+    import tempfile
+    from garment_insertion_ros.control.predictors import SHIPPED_CHECKPOINT
+    copy = os.path.join(tempfile.mkdtemp(prefix='evaluate-control-'), 'checkpoint.pt')
+    shutil.copyfile(checkpoint or SHIPPED_CHECKPOINT, copy)
+    return copy
+
+
+def describe_model(checkpoint, shown_as=None):
+    """Which dynamics model a table was made with: path, sha256 prefix and training epoch."""
+    if checkpoint == 'zero':
+        return 'zero-displacement ablation (the opening never moves)'
+    import hashlib
+    from garment_insertion_ros.control.predictors import SHIPPED_CHECKPOINT
+    path = checkpoint or SHIPPED_CHECKPOINT
+    shown = shown_as or SHIPPED_CHECKPOINT
+    with open(path, 'rb') as f:
+        digest = hashlib.sha256(f.read()).hexdigest()[:12]
+    try:
+        import torch
+        payload = torch.load(path, map_location='cpu', weights_only=True)
+        extra = (f', {payload.get("model")} epoch {payload.get("epoch")}, best validation loss '
+                 f'{payload.get("best_validation", float("nan")):.4g}, {sum(d.get("tuples", 0) for d in payload.get("data", []))} '
+                 'training tuples')
+    except Exception as exc:  # noqa: BLE001 - the description is informative only
+        extra = f' (metadata unreadable: {exc})'
+    return f'{os.path.relpath(shown)} (sha256 {digest}{extra})'
+
+
 def evaluate(scenarios, controllers, trials, seed, checkpoint=None, config=None, workers=1, out_dir=None,
              json_path=None, command=None, stream=sys.stderr):
     config = config or load_control_config()
+    snapshot = _snapshot(checkpoint)
+    model = describe_model(snapshot, shown_as=checkpoint)
+    checkpoint = snapshot
     specs = build_specs(scenarios, controllers, trials, seed, checkpoint, config)
     started = time.time()
     rows = run_trials(specs, workers, stream)
     wall_s = time.time() - started
     summary = summarise(rows)
     if out_dir:
-        model = 'zero-displacement ablation' if checkpoint == 'zero' else (checkpoint or 'shipped checkpoint')
         write_outputs(rows, summary, controllers, out_dir, json_path, command, wall_s, model)
     return rows, summary, wall_s
 
