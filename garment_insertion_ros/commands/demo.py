@@ -24,6 +24,8 @@ def add_arguments(parser):
                         help='plan from the perception pipeline or from the simulator ground truth')
     parser.add_argument('--seed', type=int, default=0, help='initial state of the scene')
     parser.add_argument('--timeout', type=float, default=600.0, help='give up after this many seconds')
+    parser.add_argument('--max-hold', type=float, default=60.0,
+                        help='stop without a result when the planner has been holding this long')
     parser.add_argument('--output', default='demo-output', help='folder for the figure and the node logs')
     parser.add_argument('--domain-id', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', '42')),
                         help='ROS_DOMAIN_ID of all the processes (default: $ROS_DOMAIN_ID or 42)')
@@ -86,7 +88,7 @@ class Demo:
 
     def _follow(self, monitor):
         """Print progress until the planner ends the episode; the verdict comes from the simulator."""
-        start, last_line = time.monotonic(), None
+        start, last_line, held_since = time.monotonic(), None, None
         while time.monotonic() - start < self.args.timeout:
             dead = [name for name in NODES if not self.processes.alive(name)]
             if dead:
@@ -101,6 +103,13 @@ class Demo:
             if planner.get('state') == 'done' and sim:
                 time.sleep(1.0)  # one more status from the simulator after the last motion settled
                 return verdict(planner, monitor.sim())
+            if sim.get('blowup'):
+                return {'code': 1, 'line': f"result: FAILURE after {planner.get('step', 0)} steps: the cloth "
+                                           f'simulation blew up (ground truth: coverage {sim.get("coverage", 0):.2f})'}
+            held_since = (held_since or time.monotonic()) if planner.get('state') == 'holding' else None
+            if held_since and time.monotonic() - held_since > self.args.max_hold:
+                return {'code': 1, 'line': f"no result: the planner has been holding for {self.args.max_hold:.0f} s "
+                                           f"at step {planner.get('step', 0)}: {planner.get('hold_reason')}"}
             time.sleep(0.2)
         return {'code': 1, 'line': f'no result: the episode did not end within {self.args.timeout:.0f} s '
                                    f'(last planner status: {monitor.state()})'}
