@@ -4,14 +4,28 @@ pipeline benchmark and the integration tests.
 Every node runs ``sys.executable -m garment_insertion_ros.nodes.<name>`` (the venv's python, whose ROS
 wheels set up their libraries at start-up) in its own process group, with ROS_DOMAIN_ID set, its output
 in ``<log_dir>/<name>.log``. ``stop`` asks politely (SIGINT, like Ctrl-C), then insists (SIGTERM, SIGKILL);
-``kill`` is the fault injection (SIGKILL, no clean-up).
+``kill`` is the fault injection (SIGKILL, no clean-up). Children also get SIGTERM when this process dies
+for any reason (Linux parent-death signal), so a demo or benchmark killed by ``timeout`` or a crash never
+leaves orphan nodes commanding the robot.
 """
+import ctypes
 import os
 import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
+
+
+_PR_SET_PDEATHSIG = 1
+
+
+def _terminate_with_parent():
+    """preexec_fn: ask the kernel to send SIGTERM to the child when its parent dies (Linux only)."""
+    try:
+        ctypes.CDLL('libc.so.6', use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+    except OSError:
+        pass  # not Linux: the parent's own stop_all is the only clean-up
 
 
 def ros_args(parameters=None, remaps=None):
@@ -46,7 +60,8 @@ class NodeProcesses:
         log.flush()
         self._logs[name] = log
         self.processes[name] = subprocess.Popen(command, env=self.env, stdout=log, stderr=subprocess.STDOUT,
-                                                stdin=subprocess.DEVNULL, start_new_session=True)
+                                                stdin=subprocess.DEVNULL, start_new_session=True,
+                                                preexec_fn=_terminate_with_parent)
         return self.processes[name]
 
     def alive(self, name):

@@ -1,0 +1,38 @@
+"""Node processes never outlive the demo/benchmark that started them, even when it is SIGKILLed."""
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+
+def _alive(pid):
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    with open(f'/proc/{pid}/stat') as f:  # a zombie waiting for its reaper counts as gone
+        return f.read().split(')')[-1].split()[0] != 'Z'
+
+
+def test_children_die_when_the_parent_is_killed(tmp_path, ros_domain_id):
+    parent_code = textwrap.dedent(f'''
+        import sys, time
+        from garment_insertion_ros.nodes.processes import NodeProcesses
+        procs = NodeProcesses({ros_domain_id}, {str(tmp_path)!r})
+        child = procs.start('perception_node')
+        print(child.pid, flush=True)
+        time.sleep(120)
+    ''')
+    parent = subprocess.Popen([sys.executable, '-c', parent_code], stdout=subprocess.PIPE, text=True)
+    child_pid = int(parent.stdout.readline())
+    assert _alive(child_pid)
+    parent.send_signal(signal.SIGKILL)  # no clean-up code can run in the parent
+    parent.wait(timeout=10)
+    deadline = time.monotonic() + 30
+    while _alive(child_pid) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    if _alive(child_pid):
+        os.kill(child_pid, signal.SIGKILL)
+        raise AssertionError('node process outlived its killed parent')
