@@ -13,7 +13,8 @@ Exact rewrites of eqs. 1-4 (each checked against reference.py in fp64 by the tes
    h @ [W_0 | W_oo | score projections] (and h_body @ [W_0 | W_bo | score projection]); the two
    relations' W_b are one (2D x D) matmul; the last layer skips the body self-update (unused).
 6. Aggregation is a dense masked attention matrix (K heads x N_o x senders) times the messages
-   (batched matmul), and candidates are processed in chunks (default 64) to stay in cache.
+   (batched matmul), candidates in chunks (default 256: at 40x200 on 2 idle cores, 64 -> 3,600,
+   128 -> 5,800, 256 -> 6,000 candidates/s; fewer, larger ops also scale better over 2 threads).
 """
 import numpy as np
 import torch
@@ -22,7 +23,7 @@ import torch
 class FastARGCN:
     """Holds the fused weights of a trained 2-relation ARGCN in one dtype."""
 
-    def __init__(self, model, dtype=torch.float32, chunk_size=64):
+    def __init__(self, model, dtype=torch.float32, chunk_size=256):
         if model.action_as_relation:
             raise ValueError('the fast path implements ARGCN with the action in the node features')
         self.dtype, self.chunk_size = dtype, chunk_size

@@ -17,7 +17,7 @@ from garment_insertion_ros.dynamics.graph_dataset import batch_to, collate_graph
 
 
 class Predictor:
-    def __init__(self, model, model_name, graph_config, scale=1.0, dtype=torch.float32, chunk_size=64):
+    def __init__(self, model, model_name, graph_config, scale=1.0, dtype=torch.float32, chunk_size=256):
         if not scale > 0:
             raise ValueError(f'scale (real opening radius in metres) must be > 0, got {scale}')
         self.model, self.model_name, self.graph_config = model, model_name, dict(graph_config)
@@ -26,7 +26,7 @@ class Predictor:
         self.model.to(dtype)
 
     @classmethod
-    def from_checkpoint(cls, path, scale=1.0, dtype=torch.float32, chunk_size=64):
+    def from_checkpoint(cls, path, scale=1.0, dtype=torch.float32, chunk_size=256):
         model, payload = load_model(path)
         return cls(model, payload['model'], payload['config']['graph'], scale, dtype, chunk_size)
 
