@@ -104,8 +104,12 @@ class FastARGCN:
         values = torch.cat([messages.view(c, n_send, k, d_k).transpose(1, 2),
                             messages.new_ones(c, k, n_send, 1)], dim=-1)          # (C, K, S, d_k + 1)
         summed = mass @ values
-        aggregated = summed[..., :d_k] / summed[..., d_k:].clamp_min(torch.finfo(mass.dtype).tiny)
-        return aggregated.transpose(1, 2).reshape(c, -1, self.latent)
+        n_recv = summed.shape[2]
+        # divide and transpose back to node-major in one pass: write into a (C, N, K, d_k) tensor's view
+        aggregated = summed.new_empty(c, n_recv, k, d_k)
+        torch.div(summed[..., :d_k], summed[..., d_k:].clamp_min(torch.finfo(mass.dtype).tiny),
+                  out=aggregated.transpose(1, 2))
+        return aggregated.view(c, n_recv, self.latent)
 
     def _chunk(self, action, first_opening, first_body, structure):
         d, k = self.latent, self.heads
