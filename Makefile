@@ -3,7 +3,9 @@
 VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.setup-stamp
-SCENARIO ?= scarf_head
+# gown_head: the scenario the shipped model inserts reliably in simulation (see results/control/results.md);
+# `make demo SCENARIO=scarf_head` runs another one.
+SCENARIO ?= gown_head
 
 .PHONY: setup demo test bench clean-venv
 
