@@ -53,7 +53,8 @@ from std_srvs.srv import SetBool, Trigger
 
 from garment_insertion_ros.nodes.watchdog import RateLimitedLogger
 from garment_insertion_ros.robot.fake_robot import FakeRobot, FakeRobotConfig
-from garment_insertion_ros.robot.frames import matrix_to_quaternion, scene_frame_for
+from garment_insertion_ros.robot.frames import scene_frame_for
+from garment_insertion_ros.sim.geometry import matrix_to_quat
 from garment_insertion_ros.robot.runner import RobotRunner
 from garment_insertion_ros.ros.camera_info import Intrinsics, intrinsics_to_camera_info
 from garment_insertion_ros.ros.header import make_header
@@ -268,7 +269,7 @@ class FakeRobotNode(Node):
         key = np.round(base_T_camera, 9).tobytes()
         if key == self._camera_pose_sent:
             return
-        pose = _pose(base_T_camera[:3, 3], matrix_to_quaternion(base_T_camera[:3, :3]))
+        pose = _pose(base_T_camera[:3, 3], matrix_to_quat(base_T_camera[:3, :3]))
         self.camera_pose_pub.publish(PoseStamped(header=make_header(self._base, stamp), pose=pose))
         self._camera_pose_sent = key
 
