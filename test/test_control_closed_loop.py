@@ -1,11 +1,7 @@
 """Closed loop in the simulator with the shipped ARGCN checkpoint (issue 5): the MPC inserts the jacket's
 armhole (the widest opening) and the same trials with the zero-displacement model do worse, so the
-learned model is what makes it work. Skipped, with the reason, while the simulator environment or the
-shipped checkpoint is missing."""
-import importlib.util
+learned model is what makes it work."""
 import os
-
-import pytest
 
 from garment_insertion_ros.control.predictors import SHIPPED_CHECKPOINT
 
@@ -13,18 +9,8 @@ SCENARIO = 'jacket_hand'
 SEEDS = (0, 1)
 
 
-def _missing():
-    if importlib.util.find_spec('garment_insertion_ros.sim.env') is None:
-        return 'garment_insertion_ros.sim.env (InsertionEnv) does not exist yet'
-    if not os.path.exists(SHIPPED_CHECKPOINT):
-        return f'no shipped checkpoint at {SHIPPED_CHECKPOINT}'
-    from garment_insertion_ros.sim.scene import available_scenes
-    if SCENARIO not in available_scenes():
-        return f'scene {SCENARIO} missing'
-    return None
-
-
-pytestmark = pytest.mark.skipif(_missing() is not None, reason=str(_missing()))
+def test_the_shipped_checkpoint_exists():
+    assert os.path.isfile(SHIPPED_CHECKPOINT), f'the shipped checkpoint {SHIPPED_CHECKPOINT} is missing'
 
 
 def _successes(checkpoint):

@@ -80,7 +80,6 @@ def test_controller_by_parameter_and_emergency_stop_mid_motion_on_the_full_stack
 # the shipped checkpoint catches them on the body (results/control/results.md, 0/10 each). The hand runs
 # on the simulator's ground-truth clouds: with perception in the loop (whole-ring fallback on the hand,
 # 11-13 mm per-point error) the jacket catches on the hand at step 12 (measured 08:40, seed 0).
-@pytest.mark.skipif(not SHIPPED_CHECKPOINT.is_file(), reason=f'needs the trained checkpoint {SHIPPED_CHECKPOINT}')
 @pytest.mark.parametrize('scenario, observation_source', [('gown_head', 'perception'), ('jacket_hand', 'ground_truth')])
 def test_full_episode_reaches_success(processes, ros_node, scenario, observation_source):
     _stack(processes, scenario, SHIPPED_CHECKPOINT)
