@@ -49,11 +49,15 @@ def test_emergency_stop_topic_and_service_stop_within_a_cycle_and_restart_is_del
     wait_targets(rig, 1, 60)
     wait_until(lambda: np.linalg.norm(rig.goal - rig.grippers) > 0.005, 10, message='arms moving')
 
+    before = rig.monitor.target_count()
     estop_pub.publish(Bool(data=True))
     sent = time.monotonic()
+    # The planner's part: a stop-in-place target within one cycle (plus transport and scheduling slack on a
+    # loaded 2-core machine). How fast the stand-in arms then settle on it is the test rig's business.
+    wait_until(lambda: rig.monitor.target_count() > before, 5, interval_s=0.005, message='the stop-in-place target')
+    assert time.monotonic() - sent < CYCLE_S + 1.0
     wait_until(lambda: np.linalg.norm(rig.goal - rig.grippers) < 1e-6, 5, interval_s=0.01,
                message='arms stopped by a stop-in-place target')
-    assert time.monotonic() - sent < CYCLE_S + 1.0
     status = wait_state(rig, 'estopped', 5)
     assert 'emergency_stop' in status['hold_reason']
     count = rig.monitor.target_count()
@@ -130,9 +134,12 @@ def test_garbage_clouds_and_poses_at_full_rate_neither_crash_nor_move_unsafely(p
     # rate-limited: about one line per kind per error_log_period_s, not one per message (sent ~ x1000)
     assert len(rejections) < 40, f'{len(rejections)} log lines for {sent} rounds of garbage'
     assert any('NaN/inf' in line for line in rejections) and any("frame 'camera" in line for line in rejections)
-    # The far-away body cloud (finite, so not rejected as malformed) made it hold: a body far from the
-    # expected place is never planned around. Perception re-captures the body; the planner goes on.
+    # A far-away body cloud (finite, so not rejected as malformed) makes it hold: a body far from the
+    # expected place is never planned around. Sent once more on its own, because in the burst above the
+    # subscriber's queue may have kept only the malformed clouds that followed it.
+    body_pub.publish(garbage[4])
     wait_state(rig, 'holding', 10, reason_part='from the expected body axis')
+    # Perception re-captures the body; the planner goes on.
     rig.body_pub.publish(xyz_to_pointcloud2(rig.body.astype(np.float32), 'base'))
     wait_targets(rig, 1, 30)
     assert_all_targets_safe(rig)
