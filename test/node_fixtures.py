@@ -6,12 +6,13 @@ import time
 
 import numpy as np
 import pytest
-from geometry_msgs.msg import Pose, PoseArray
+from geometry_msgs.msg import PoseArray
 from sensor_msgs.msg import PointCloud2
 
 from garment_insertion_ros.nodes.episode_monitor import EpisodeMonitor, unsafe_targets
 from garment_insertion_ros.nodes.processes import ros_args
 from garment_insertion_ros.ros.pointcloud import xyz_to_pointcloud2
+from garment_insertion_ros.ros.poses import positions_to_pose_array
 from garment_insertion_ros.ros.qos import command_qos, latched_qos, sensor_data_qos
 from helpers.polling import wait_until
 
@@ -146,14 +147,7 @@ class RigWorld:
 
 
 def pose_array(positions, frame_id='base'):
-    msg = PoseArray()
-    msg.header.frame_id = frame_id
-    for x, y, z in positions:
-        pose = Pose()
-        pose.position.x, pose.position.y, pose.position.z = float(x), float(y), float(z)
-        pose.orientation.w = 1.0
-        msg.poses.append(pose)
-    return msg
+    return positions_to_pose_array(positions, frame_id)
 
 
 def guard_limits_for(scale):

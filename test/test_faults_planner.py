@@ -129,11 +129,20 @@ def test_garbage_clouds_and_poses_at_full_rate_neither_crash_nor_move_unsafely(p
         sent += 1
         time.sleep(0.005)
     assert planner.popen.poll() is None, f'mpc_node died under garbage input:\n{planner.output}'
-    rejections = [line for line in planner.lines if 'rejected' in line]
-    assert rejections, 'garbage was not reported'
+    # The burst may reach the planner's keep-last queues only in part; each kind once more, spaced out, so
+    # that every kind is certainly seen (and reported, one line per kind per error_log_period_s).
+    for cloud in garbage:
+        opening_pub.publish(cloud)
+        time.sleep(0.3)
+
+    def rejections():
+        return [line for line in planner.lines if 'rejected' in line]
+    wait_until(lambda: any('NaN/inf' in line for line in rejections()) and
+               any("frame 'camera" in line for line in rejections()), 10,
+               message=f'NaN/inf and wrong-frame clouds reported (rejections so far: {rejections()[-5:]})')
     # rate-limited: about one line per kind per error_log_period_s, not one per message (sent ~ x1000)
-    assert len(rejections) < 40, f'{len(rejections)} log lines for {sent} rounds of garbage'
-    assert any('NaN/inf' in line for line in rejections) and any("frame 'camera" in line for line in rejections)
+    assert len(rejections()) < 40, f'{len(rejections())} log lines for {sent} rounds of garbage'
+    assert planner.popen.poll() is None, f'mpc_node died under garbage input:\n{planner.output}'
     # A far-away body cloud (finite, so not rejected as malformed) makes it hold: a body far from the
     # expected place is never planned around. Sent once more on its own, because in the burst above the
     # subscriber's queue may have kept only the malformed clouds that followed it.

@@ -4,7 +4,7 @@ import json
 
 import numpy as np
 import pytest
-from geometry_msgs.msg import Pose, PoseArray
+from geometry_msgs.msg import PoseArray
 from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import PointCloud2
@@ -12,6 +12,7 @@ from std_msgs.msg import Float32, Float32MultiArray, String
 
 from garment_insertion_ros.ros import prediction_msgs as pm
 from garment_insertion_ros.ros.pointcloud import pointcloud2_to_xyz, xyz_to_pointcloud2
+from garment_insertion_ros.ros.poses import positions_to_pose_array
 from garment_insertion_ros.ros.qos import command_qos, latched_qos, sensor_data_qos
 from helpers.polling import wait_until
 from node_fixtures import Collector, call_service, start_node, untrained_checkpoint
@@ -31,14 +32,7 @@ def _body(n=200):
 
 
 def _poses(positions):
-    msg = PoseArray()
-    msg.header.frame_id = 'base'
-    for x, y, z in positions:
-        pose = Pose()
-        pose.position.x, pose.position.y, pose.position.z = float(x), float(y), float(z)
-        pose.orientation.w = 1.0
-        msg.poses.append(pose)
-    return msg
+    return positions_to_pose_array(positions, 'base')
 
 
 def _set_parameter(node, name, value):

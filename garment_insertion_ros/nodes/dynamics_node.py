@@ -36,6 +36,7 @@ from garment_insertion_ros.nodes.node_main import run_node
 from garment_insertion_ros.ros.params import ParamSpec, declare_parameters
 from garment_insertion_ros.ros.pointcloud import pointcloud2_to_xyz, xyz_to_pointcloud2
 from garment_insertion_ros.ros.qos import command_qos, latched_qos, sensor_data_qos
+from garment_insertion_ros.ros.poses import pose_array_positions
 
 NODE_NAME = 'dynamics_node'
 SHIPPED_CHECKPOINT = Path(garment_insertion_ros.__file__).parent / 'data' / 'checkpoints' / 'argcn.pt'
@@ -55,16 +56,6 @@ PARAMETERS = (
 
 def checkpoint_path(value):
     return Path(value) if value else SHIPPED_CHECKPOINT
-
-
-def pose_array_positions(msg, count=2):
-    """(count, 3) positions of a PoseArray; ValueError when it has another length or NaN/inf."""
-    if len(msg.poses) != count:
-        raise ValueError(f'expected a PoseArray of {count} poses [left, right], got {len(msg.poses)}')
-    points = np.array([[p.position.x, p.position.y, p.position.z] for p in msg.poses])
-    if not np.isfinite(points).all():
-        raise ValueError('PoseArray holds NaN/inf positions')
-    return points
 
 
 class DynamicsNode(Node):

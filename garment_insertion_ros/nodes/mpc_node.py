@@ -48,6 +48,7 @@ from garment_insertion_ros.nodes.node_main import run_node
 from garment_insertion_ros.ros.params import ParamSpec, declare_parameters
 from garment_insertion_ros.ros.pointcloud import pointcloud2_to_xyz
 from garment_insertion_ros.ros.qos import command_qos, latched_qos, sensor_data_qos
+from garment_insertion_ros.ros.poses import pose_array_positions
 
 NODE_NAME = 'mpc_node'
 PARAMETERS = (
@@ -90,15 +91,6 @@ PARAMETERS = (
 # Parameters that the running planner picks up when set; the others shape the planner at start-up.
 LIVE_PARAMETERS = ('control_rate_hz', 'perception_max_age_s', 'dynamics_timeout_s', 'motion_timeout_s',
                    'tracking_tolerance', 'arrival_tolerance', 'settle_time_s', 'body_max_offset', 'error_log_period_s')
-
-
-def pose_array_positions(msg):
-    if len(msg.poses) != 2:
-        raise ValueError(f'expected a PoseArray of 2 poses [left, right], got {len(msg.poses)}')
-    points = np.array([[p.position.x, p.position.y, p.position.z] for p in msg.poses])
-    if not np.isfinite(points).all():
-        raise ValueError('PoseArray holds NaN/inf positions')
-    return points
 
 
 def axis_offset(points, task):
