@@ -80,13 +80,22 @@ def test_bad_camera_input_is_reported_rate_limited_without_crash_or_publication(
         rounds += 1
         time.sleep(0.01)
     assert perception.popen.poll() is None, f'perception_node died:\n{perception.output}'
+    # The burst may reach the node's keep-last queues only in part: each kind once more, spaced out.
+    for kind in range(5):
+        bad_colour, bad_depth = bad_pairs(clock.now().to_msg())[kind]
+        colour_pub.publish(bad_colour)
+        depth_pub.publish(bad_depth)
+        time.sleep(0.3)
+    expected_kinds = ("encoding 'mono8'", "'rgb8' is not a REP 118 depth encoding", 'sizes differ',
+                      'bytes, expected', 'opening not found')
+
+    def errors():
+        return [line for line in perception.lines if '[ERROR]' in line]
+    wait_until(lambda: all(expected in ' '.join(errors()) for expected in expected_kinds), 10,
+               message=f'an error line for each bad kind {expected_kinds} (errors so far: {errors()[-6:]})')
     assert opening.count() == 0, 'published an opening from bad input'
-    errors = [line for line in perception.lines if '[ERROR]' in line]
-    kinds = ' '.join(errors)
-    for expected in ("encoding 'mono8'", "'rgb8' is not a REP 118 depth encoding", 'sizes differ',
-                     'bytes, expected', 'opening not found'):
-        assert expected in kinds, f'no error saying {expected!r}; errors: {errors}'
-    assert len(errors) < 60, f'{len(errors)} error lines for {rounds} rounds of 5 bad frames: not rate-limited'
+    assert len(errors()) < 60, f'{len(errors())} error lines for {rounds} rounds of 5 bad frames: not rate-limited'
+    assert perception.popen.poll() is None, f'perception_node died:\n{perception.output}'
 
     # 3. a good frame is processed again
     def good():
