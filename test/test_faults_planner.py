@@ -129,11 +129,12 @@ def test_garbage_clouds_and_poses_at_full_rate_neither_crash_nor_move_unsafely(p
         sent += 1
         time.sleep(0.005)
     assert planner.popen.poll() is None, f'mpc_node died under garbage input:\n{planner.output}'
-    # The burst may reach the planner's keep-last queues only in part; each kind once more, spaced out, so
-    # that every kind is certainly seen (and reported, one line per kind per error_log_period_s).
-    for cloud in garbage:
-        opening_pub.publish(cloud)
-        time.sleep(0.3)
+    # The burst may reach the planner's keep-last queues only in part, and the log is rate-limited per
+    # topic (one line per error_log_period_s = 1 s): after a quiet period longer than that, a NaN pose
+    # and a wrong-frame cloud once each, so that both are certainly seen and reported.
+    time.sleep(1.5)
+    ee_pub.publish(bad_poses[0])
+    opening_pub.publish(garbage[5])
 
     def rejections():
         return [line for line in planner.lines if 'rejected' in line]
