@@ -129,3 +129,20 @@ def test_train_command_runs_data_parallel_with_two_processes(tiny_data, tmp_path
     payload = read_checkpoint(out)
     assert [h['processes'] for h in payload['history']] == [2, 2]
     assert result.stdout.count('validation loss') == 1  # only rank 0 reports
+
+
+def test_init_starts_a_new_run_from_another_checkpoints_weights(trained_checkpoint, tiny_data, tmp_path):
+    trained_checkpoint, _ = trained_checkpoint
+    parent = read_checkpoint(trained_checkpoint)
+    out = str(tmp_path / 'finetuned.pt')
+    payload = train('argcn', [tiny_data], out, model_config(load_config(), 'argcn'), _training(epochs=1, learning_rate=0.0),
+                    log=lambda *a: None, init=trained_checkpoint)
+    assert [h['epoch'] for h in payload['history']] == [1]       # a new run, not a resume
+    assert payload['initialised_from']['epoch'] == parent['epoch']
+    assert payload['initialised_from']['data'] == parent['data']
+    start = parent['best_state_dict'] or parent['state_dict']
+    for name, value in payload['state_dict'].items():            # lr 0: the weights are the parent's
+        assert torch.equal(value, start[name]), name
+    with pytest.raises(CheckpointError, match='cannot start from it'):
+        train('lgdec', [tiny_data], str(tmp_path / 'other.pt'), model_config(load_config(), 'lgdec'),
+              _training(epochs=1), log=lambda *a: None, init=trained_checkpoint)

@@ -110,3 +110,27 @@ def test_progress_line_reports_count_rate_eta_and_rejections():
     bar.update(10)
     bar.finish()
     assert stream.getvalue().count('20/20') == 1
+
+
+def test_scene_tilt_turns_body_ring_and_actions_together():
+    """A tilted rollout is the untilted scene turned as a whole: in the untilted frame the ring starts
+    above the body's top and the grippers keep their distance; with tilt 0 nothing is drawn or turned."""
+    from garment_insertion_ros.sim.generator import GeneratorConfig, RolloutGenerator, scene_tilt
+    rng = np.random.default_rng(0)
+    assert np.array_equal(scene_tilt(rng, 0.0), np.eye(3))
+    assert rng.random() == np.random.default_rng(0).random()     # no draw at tilt 0
+    config = GeneratorConfig.from_dict(dict(SMALL, scene_tilt_max=1.5))
+    assert config.hash() != GeneratorConfig.from_dict(SMALL).hash()
+    generator = RolloutGenerator(config, seed=5)
+    tilts = []
+    for index in range(3):
+        tuples, info = generator.rollout(0, index, 2)
+        rotation = np.array(info['scene_rotation'])
+        assert np.allclose(rotation @ rotation.T, np.eye(3), atol=1e-9)
+        tilts.append(np.degrees(np.arccos(np.clip(rotation[2, 2], -1, 1))))
+        for t in tuples[:1]:
+            upright_ring, upright_body = t['opening_before'] @ rotation, t['body_points'] @ rotation
+            assert upright_ring[:, 2].mean() > upright_body[:, 2].max()
+            assert np.linalg.norm(t['grippers_after'] - t['grippers_before'], axis=1) == pytest.approx(
+                [config.delta] * 2, abs=0.02)
+    assert max(tilts) > 5.0

@@ -16,6 +16,9 @@ def add_arguments(parser):
     parser.add_argument('--lr', type=float, help='learning rate (overrides the config)')
     parser.add_argument('--batch-size', type=int, help='tuples per batch and process (overrides the config)')
     parser.add_argument('--max-tuples', type=int, help='use only the first N tuples (quick runs)')
+    parser.add_argument('--init', metavar='CKPT',
+                        help='start from the (best) weights of this checkpoint, e.g. to fine-tune a shipped model on '
+                             'more data; recorded in the new checkpoint (ignored when --out exists: that resumes)')
     parser.add_argument('--threads', type=int, default=0, help='torch threads per process (0: torch default)')
 
 
@@ -42,7 +45,7 @@ def run(args):
     command = 'garment-insertion ' + ' '.join(shlex.quote(a) for a in sys.argv[1:])
     try:
         payload = train(args.model, args.data, args.out, model_config(config, args.model), training,
-                        command=command)
+                        command=command, init=args.init)
     except (CheckpointError, ShardError, FileNotFoundError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2

@@ -5,6 +5,7 @@ Under ``torchrun --nproc_per_node N`` every process builds the graphs once (chea
 takes its 1/N of every epoch's shuffled training tuples, and DDP averages the gradients; validation
 losses are summed across processes; only rank 0 prints and writes the checkpoint.
 """
+import hashlib
 import math
 import os
 import sys
@@ -117,16 +118,32 @@ def _same_config(saved, current):
            {k: current.get(k) for k in ('model', 'graph', 'architecture')}
 
 
-def train(model_name, data_dirs, out, model_config, training_config, log=print, command=None):
-    """Train (or resume) one model; returns the final checkpoint payload."""
+def train(model_name, data_dirs, out, model_config, training_config, log=print, command=None, init=None):
+    """Train (or resume) one model; returns the final checkpoint payload. ``init``: a checkpoint whose
+    (best) weights start a new run (fine-tuning on other data); ignored when ``out`` exists (resume)."""
     distributed = Distributed()
     try:
-        return _train(model_name, data_dirs, out, model_config, training_config, log, command, distributed)
+        return _train(model_name, data_dirs, out, model_config, training_config, log, command, distributed, init)
     finally:
         distributed.close()
 
 
-def _train(model_name, data_dirs, out, model_config, training_config, log, command, distributed):
+def _initial_weights(path, model, model_name, model_config):
+    """(state_dict, provenance) of the checkpoint a fine-tuning run starts from."""
+    saved = read_checkpoint(path)
+    if not _same_config(saved['config'] | {'model': saved['model']}, dict(model_config, model=model_name)):
+        raise CheckpointError(path, f'cannot start from it: it holds {saved["model"]} with graph '
+                              f'{saved["config"].get("graph")} / architecture {saved["config"].get("architecture")}, '
+                              f'the run asks for {model_name} with {model_config["graph"]} / {model_config["architecture"]}')
+    with open(path, 'rb') as handle:
+        digest = hashlib.sha256(handle.read()).hexdigest()
+    provenance = {'path': str(path), 'sha256': digest, 'epoch': saved['epoch'],
+                  'best_validation': saved['best_validation'], 'data': saved['data'],
+                  'commands': saved.get('commands', []), 'initialised_from': saved.get('initialised_from')}
+    return saved.get('best_state_dict') or saved['state_dict'], provenance
+
+
+def _train(model_name, data_dirs, out, model_config, training_config, log, command, distributed, init=None):
     log = log if distributed.main else (lambda *a, **k: None)
     t = dict(training_config)
     torch.manual_seed(t['seed'])
@@ -167,9 +184,15 @@ def _train(model_name, data_dirs, out, model_config, training_config, log, comma
         optimiser.load_state_dict(saved['optimizer'])
         schedule.load_state_dict(saved['scheduler'])
         payload.update({k: saved[k] for k in ('history', 'epoch', 'best_validation', 'train_seconds', 'commands')})
+        if saved.get('initialised_from'):
+            payload['initialised_from'] = saved['initialised_from']
         payload['best_state_dict'] = saved.get('best_state_dict')
         payload['config']['training'] = dict(saved['config']['training'], epochs=epochs)
         log(f'resuming {out} after epoch {saved["epoch"]}')
+    elif init:
+        state, payload['initialised_from'] = _initial_weights(init, model, model_name, model_config)
+        model.load_state_dict(state)
+        log(f'starting from the weights of {init} (epoch {payload["initialised_from"]["epoch"]})')
     payload['commands'] = list(payload['commands']) + [command or ' '.join(sys.argv)]
     network = model
     if distributed.world_size > 1:

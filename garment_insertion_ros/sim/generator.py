@@ -13,7 +13,7 @@ import time
 import numpy as np
 
 from garment_insertion_ros import __version__
-from garment_insertion_ros.sim import bodies, dataset
+from garment_insertion_ros.sim import bodies, dataset, geometry
 from garment_insertion_ros.sim.ring import RingParams, opposite_column
 from garment_insertion_ros.sim.world import (ClothWorld, InjectedForce, SimParams, hanging_template,
                                              place_template)
@@ -47,9 +47,23 @@ class GeneratorConfig:
     initial_settle_steps: int = 400
     initial_settle_min_steps: int = 150      # let the injected forces deform the ring before the first tuple
     tuples_per_shard: int = 250
+    # Scene tilt (radians, up to pi/2): per rollout the whole scene (body, ring, actions) is turned by a
+    # random angle in [0, scene_tilt_max] about a random horizontal axis, gravity staying vertical. The
+    # paper randomises the opening's orientation; without the tilt the ring always faces up, and the model
+    # never sees gravity across the opening, as in the hand scenes (ring upright, arm horizontal).
+    scene_tilt_max: float = 0.0
 
     def to_dict(self):
         return dataclasses.asdict(self)
+
+    def hash_dict(self):
+        """to_dict without the fields added after data version 2 that keep their default, so data sets made
+        before those fields existed keep their hash (and stay resumable)."""
+        values = self.to_dict()
+        for name, default in _LATER_FIELDS.items():
+            if values.get(name) == default:
+                values.pop(name)
+        return values
 
     @classmethod
     def from_dict(cls, values):
@@ -64,12 +78,32 @@ class GeneratorConfig:
         return cls(ring=ring, sim=sim, **values)
 
     def hash(self):
-        text = json.dumps({'config': self.to_dict(), 'data_version': DATA_VERSION}, sort_keys=True)
+        text = json.dumps({'config': self.hash_dict(), 'data_version': DATA_VERSION}, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+_LATER_FIELDS = {'scene_tilt_max': 0.0}
 
 
 def _unit(v):
     return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def scene_tilt(rng, tilt_max):
+    """Rotation (3x3) by a random angle in [0, tilt_max] about a random horizontal axis; the identity,
+    drawing nothing from ``rng``, when tilt_max is 0 (so untilted data sets stay bit-identical)."""
+    if tilt_max <= 0:
+        return np.eye(3)
+    heading = rng.uniform(0, 2 * np.pi)
+    axis = (np.cos(heading), np.sin(heading), 0.0)
+    return geometry.quat_to_matrix(geometry.quat_from_axis_angle(axis, rng.uniform(0, tilt_max)))
+
+
+def tilted_body(body, rotation):
+    """The body turned by ``rotation`` about the world origin."""
+    q = tuple(geometry.matrix_to_quat(rotation))
+    return dataclasses.replace(body, position=tuple(rotation @ np.asarray(body.position, float)),
+                               orientation=tuple(geometry.quat_multiply(q, body.orientation)))
 
 
 class RolloutGenerator:
@@ -106,10 +140,12 @@ class RolloutGenerator:
                   for _ in range(count)]
         return nodes, position, orientation, column, forces
 
-    def _sample_action(self, rng, grippers, body, axis_xy, bias_down):
+    def _sample_action(self, rng, grippers, body, axis_xy, bias_down, rotation=np.eye(3)):
         """Targets (2, 3) one random delta-step away, keeping the grippers off the body and the ring
-        neither slack-folded nor over-stretched; None when no such action was found."""
+        neither slack-folded nor over-stretched; None when no such action was found. The bias ("down",
+        towards the axis) is drawn in the untilted scene frame; ``rotation`` turns it into the world."""
         cfg = self.config
+        grippers = grippers @ rotation          # world -> untilted frame (rotation is orthonormal)
         for _ in range(50):
             direction = rng.normal(size=(2, 3))
             direction[:, 2] -= bias_down
@@ -120,10 +156,10 @@ class RolloutGenerator:
             separation = np.linalg.norm(targets[0] - targets[1])
             if not cfg.gripper_separation[0] <= separation <= cfg.gripper_separation[1]:
                 continue
-            path = np.concatenate([targets, grippers + 0.5 * step])
+            path = np.concatenate([targets, grippers + 0.5 * step]) @ rotation.T
             if body.within(path, cfg.gripper_body_margin).any():
                 continue
-            return targets
+            return targets @ rotation.T
         return None
 
     def rollout(self, shard_index, rollout_index, max_tuples):
@@ -136,9 +172,15 @@ class RolloutGenerator:
         nodes, position, orientation, column, forces = self._start(rng, body, points)
         bias_down = rng.uniform(*cfg.downward_bias)
         axis_xy = np.asarray(body.position[:2], float)
+        body_bottom = points[:, 2].min()        # untilted frame, like axis_xy and the action bias
+        rotation = scene_tilt(rng, cfg.scene_tilt_max)
+        body, points = tilted_body(body, rotation), (points @ rotation.T).astype(points.dtype)
+        nodes, position = nodes @ rotation.T, tuple(rotation @ np.asarray(position, float))
+        orientation = tuple(geometry.quat_multiply(geometry.matrix_to_quat(rotation), orientation))
         rollout_id = shard_index * 10000 + rollout_index
         info = {'rollout_id': rollout_id, 'body': body.to_dict(), 'gripper_column': column,
-                'forces': [dataclasses.asdict(f) for f in forces], 'downward_bias': bias_down, 'end': 'steps'}
+                'forces': [dataclasses.asdict(f) for f in forces], 'downward_bias': bias_down, 'end': 'steps',
+                'scene_rotation': rotation.tolist()}
         tuples = []
         world = ClothWorld(cfg.ring, cfg.sim, body, position, orientation, column, nodes, forces)
         try:
@@ -149,9 +191,8 @@ class RolloutGenerator:
                 return tuples, info
             indices = np.array([column, opposite_column(cfg.ring, column)], np.int32)
             opening, grippers = world.opening_points(), world.gripper_positions()
-            body_bottom = points[:, 2].min()
             for step in range(max_tuples):
-                targets = self._sample_action(rng, grippers, body, axis_xy, bias_down)
+                targets = self._sample_action(rng, grippers, body, axis_xy, bias_down, rotation)
                 if targets is None:
                     info['end'] = 'no_action'
                     break
@@ -172,7 +213,7 @@ class RolloutGenerator:
                     'contacts': result.contacts, 'settled': result.settled,
                 })
                 opening, grippers = after, grippers_after
-                if after[:, 2].max() < body_bottom - 0.2:
+                if (after @ rotation)[:, 2].max() < body_bottom - 0.2:
                     info['end'] = 'passed_body'     # the ring left the body below: no more interaction
                     break
         finally:
