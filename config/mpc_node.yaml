@@ -20,8 +20,9 @@ mpc_node:
     dynamics_timeout_s: 1.0         # 256 candidates take ~0.1 s on one core; 10x margin for a loaded machine
     motion_timeout_s: 5.0           # a 0.3-radius step (~2.5 cm) takes < 1 s at the fake robot's 0.1 m/s
     tracking_tolerance: 0.02        # m
-    arrival_tolerance: 0.005        # m; the fake robot's IK lands within 2 mm
-    settle_time_s: 0.2              # the fake robot settles the cloth for <= 0.5 s sim time (~0.1 s wall) after a move
+    wait_for_robot_settled: true    # lock-step on /robot/motion_status (fake_robot_node); false on a robot without it
+    arrival_tolerance: 0.005        # m; the fake robot's IK lands within 2 mm (used without wait_for_robot_settled)
+    settle_time_s: 0.2              # used without wait_for_robot_settled: wait this long after arrival
     body_max_offset: 0.15           # m from the task axis; a head or a hand is well within this
     seed: 0
     error_log_period_s: 2.0

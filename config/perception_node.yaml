@@ -5,5 +5,6 @@ perception_node:
     output_frame: base                # base (the planner's frame, through /camera/pose) or camera
     base_frame: base
     perception_config: ''             # empty: config/perception.yaml
+    anchor_grippers: true             # pin the grasped points of the ordering to /ee_poses (frame-history independent)
     sync_tolerance_s: 0.02            # the simulated camera stamps colour and depth identically
     error_log_period_s: 2.0

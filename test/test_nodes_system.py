@@ -1,6 +1,5 @@
 """The whole system as real processes over DDS: fake_robot_node, perception_node, dynamics_node and
 mpc_node. Every published target is recorded and re-checked against the guard's rules (0 unsafe)."""
-import os
 import time
 
 import numpy as np
@@ -81,23 +80,36 @@ def test_controller_by_parameter_and_emergency_stop_mid_motion_on_the_full_stack
 # the shipped checkpoint catches them on the body (results/control/results.md, 0/10 each). The hand runs
 # on the simulator's ground-truth clouds: with perception in the loop (whole-ring fallback on the hand,
 # 11-13 mm per-point error) the jacket catches on the hand at step 12 (measured 08:40, seed 0).
-# Not in the default run yet: both passed here several times, but in a clean-clone CI run (09:32) the
-# gown episode published its first targets before the monitor had a gripper pose and the jacket caught on
-# the hand at step 11. Run with GARMENT_SUCCESS_EPISODES=1 until both are deterministic.
-@pytest.mark.skipif(os.environ.get('GARMENT_SUCCESS_EPISODES') != '1',
-                    reason='full-episode success over DDS is timing-dependent (see comment); GARMENT_SUCCESS_EPISODES=1 runs it')
+# Deterministic: the planner plans in lock-step with the fake robot (only from clouds and gripper poses
+# stamped after /robot/motion_status reported the robot settled after the previous target, and only with
+# every input present); a decision that misses its dynamics reply keeps the MPC's random state; the monitor
+# has the gripper pose and body cloud and sees the planner before the dynamics_node (without which the
+# planner cannot decide) starts, so it records and re-checks every target.
+# With seed 0, the same observations give the same targets however the processes are scheduled.
 @pytest.mark.parametrize('scenario, observation_source', [('gown_head', 'perception'), ('jacket_hand', 'ground_truth')])
 def test_full_episode_reaches_success(processes, ros_node, scenario, observation_source):
-    _stack(processes, scenario, SHIPPED_CHECKPOINT)
     # Targets are re-checked against the body cloud the planner itself used.
     body_topic = '/perception/body_points' if observation_source == 'perception' else '/sim/body_points'
-    monitor = EpisodeMonitor(ros_node('episode_check'), body_topic=body_topic)
+    node = ros_node('episode_check')
+    monitor = EpisodeMonitor(node, body_topic=body_topic)
+    start_node(processes, 'fake_robot_node', {'scene': scenario})
+    start_node(processes, 'perception_node')
+    wait_until(lambda: monitor.grippers is not None and monitor.body is not None and monitor.sim(), 120,
+               message='gripper poses, body cloud and simulator status at the monitor')
+    # The planner cannot decide before the dynamics_node answers: the monitor sees it before its first target.
     _planner(processes, scenario, controller='mpc', dynamics='remote', observation_source=observation_source)
-    ended = wait_until(lambda: monitor.state().get('state') == 'done' or monitor.sim().get('blowup'), 420,
+    wait_until(lambda: monitor.state() and node.count_publishers('/bimanual_target') >= 1, 60,
+               message='the planner, seen by the monitor')
+    start_node(processes, 'dynamics_node', {'checkpoint': str(SHIPPED_CHECKPOINT)})
+    ended = wait_until(lambda: monitor.state().get('state') == 'done' or monitor.sim().get('failure'), 240,
                        interval_s=0.2, message='the end of the episode')
-    assert not monitor.sim().get('blowup'), f'the cloth simulation blew up: {monitor.sim()}'
+    sim = monitor.sim()
+    assert not sim.get('failure'), f"the cloth passed its strain limit ({sim.get('failure')}): {sim}"
     assert ended
-    time.sleep(1.0)  # the simulator's next status after the last motion
+    # The simulator's status after the last motion settled.
+    wait_until(lambda: monitor.sim().get('phase') == 'idle' and monitor.sim().get('step') == monitor.state().get('step'),
+               30, interval_s=0.1, message='the simulator at rest after the last target')
+    time.sleep(0.6)  # one more status period (2 Hz), taken at rest
     sim = monitor.sim()
     assert sim.get('success'), f'episode ended without success: planner {monitor.state()}, simulator {sim}'
     _assert_safe(monitor, scenario_task(scenario).scale)

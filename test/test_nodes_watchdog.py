@@ -56,6 +56,24 @@ def test_step_gate_lets_the_cloth_settle_after_arrival():
     assert gate.ready(target, observation_stamp_s=1.31, now_s=1.31)
 
 
+def test_settled_gate_plans_only_from_observations_after_the_robot_settled_on_the_last_command():
+    gate = watchdog.SettledGate()
+    assert gate.waiting_for(None, 10, 10) == 'the robot motion status'
+    idle = {'phase': 'idle', 'settled': True, 'stamp_ns': 100, 'last_command_stamp_ns': None}
+    assert 'after the robot settled' in gate.waiting_for(idle, 99, 150)    # frame from before the rest
+    assert 'gripper poses' in gate.waiting_for(idle, 150, 99)
+    assert gate.waiting_for(idle, 100, 100) is None                        # first decision: at rest
+    gate.commanded(150)                                                     # planned from the frame at 150
+    assert 'execute' in gate.waiting_for(idle, 300, 300)                    # the robot's old rest
+    moving = {'phase': 'moving', 'settled': False, 'stamp_ns': 200, 'last_command_stamp_ns': 150}
+    assert 'settle (moving)' in gate.waiting_for(moving, 300, 300)
+    settled = {'phase': 'idle', 'settled': True, 'stamp_ns': 400, 'last_command_stamp_ns': 150}
+    assert gate.waiting_for(settled, 390, 420) is not None                  # a frame of the cloth still settling
+    assert gate.waiting_for(settled, 400, 420) is None
+    gate.clear()
+    assert gate.waiting_for(idle, 100, 100) is None
+
+
 def test_reply_deadline_fails_then_recovers():
     deadline = watchdog.ReplyDeadline('dynamics', 0.5)
     assert deadline.reason() is None

@@ -127,10 +127,56 @@ def test_per_arm_command_keeps_the_other_arm(robot):
 
 def test_task_status_reports_depth_and_success_fields(robot):
     status = robot.task_status()
-    for key in ('depth_m', 'coverage', 'success', 'depth_reached', 'blowup', 'target_depth_m', 'sim_steps'):
+    for key in ('depth_m', 'coverage', 'success', 'depth_reached', 'blowup', 'failure', 'phase', 'target_depth_m',
+                'sim_steps'):
         assert key in status
-    assert status['ready'] and not status['success'] and not status['blowup']
+    assert status['ready'] and not status['success'] and not status['blowup'] and status['failure'] is None
     assert status['target_depth_m'] == pytest.approx(robot.env.scene.task.target_depth * robot.frame.scale)
+
+
+@pytest.mark.parametrize('strain, touching, failure', [(0.2, False, 'overstretched'), (0.2, True, 'caught_on_body'),
+                                                      (1.0, False, 'blowup'), (float('nan'), True, 'blowup')])
+def test_strain_limit_is_reported_like_the_closed_loop_evaluation(robot, monkeypatch, strain, touching, failure):
+    """Past the scene's strain limit: blowup only for a real explosion (control/episode.py's rule and
+    EXPLOSION_STRAIN), otherwise caught_on_body or overstretched; sticky until the reset."""
+    if touching:  # the opening's points on the body's surface
+        monkeypatch.setattr(robot.env, 'opening_points', lambda: robot.env.body_points()[:32].copy())
+    monkeypatch.setattr(robot.cloth, 'follow', lambda targets: (1, True, strain))
+    assert robot.task_status()['failure'] is None
+    assert robot.command(list(robot.tool_positions() + [0.0, 0.0, -0.01])).accepted
+    robot.tick()
+    status = robot.task_status()
+    assert status['failure'] == failure and status['blowup'] == (failure == 'blowup')
+    assert status['failure_detail'] and status['failure_strain'] == (None if np.isnan(strain) else strain)
+    monkeypatch.undo()
+    assert robot.reset(0).accepted and robot.task_status()['failure'] is None
+
+
+def test_a_later_explosion_replaces_an_overstretch_but_not_the_other_way(robot, monkeypatch):
+    strains = iter([0.2, 5.0, 0.2])
+    monkeypatch.setattr(robot.cloth, 'follow', lambda targets: (1, True, next(strains)))
+    assert robot.command(list(robot.tool_positions() + [0.0, 0.0, -0.02])).accepted
+    seen = []
+    for _ in range(3):
+        robot.tick()
+        seen.append(robot.task_status()['failure'])
+    assert seen == ['overstretched', 'blowup', 'blowup']
+
+
+def test_frames_at_rest_are_identical_and_phase_says_when(robot):
+    """The depth noise follows the simulator state, not the number of frames rendered: at rest every
+    frame is the same, so the planner's observation after a motion does not depend on when it looks."""
+    assert robot.phase == 'idle'
+    first, second = robot.render(), robot.render()
+    np.testing.assert_array_equal(first.depth, second.depth)
+    assert robot.command(list(robot.tool_positions() + [0.0, 0.0, -0.01])).accepted
+    robot.tick()
+    assert robot.phase == 'moving'
+    moving = robot.render()
+    assert not np.array_equal(moving.depth, first.depth)
+    run_until_still(robot)
+    assert robot.phase == 'idle' and robot.task_status()['phase'] == 'idle'
+    np.testing.assert_array_equal(robot.render().depth, robot.render().depth)
 
 
 def test_reset_with_the_same_seed_gives_the_same_start(robot):

@@ -103,9 +103,11 @@ class Demo:
             if planner.get('state') == 'done' and sim:
                 time.sleep(1.0)  # one more status from the simulator after the last motion settled
                 return verdict(planner, monitor.sim())
-            if sim.get('blowup'):
-                return {'code': 1, 'line': f"result: FAILURE after {planner.get('step', 0)} steps: the cloth "
-                                           f'simulation blew up (ground truth: coverage {sim.get("coverage", 0):.2f})'}
+            if sim.get('failure') or sim.get('blowup'):
+                what = 'the cloth simulation blew up' if sim.get('blowup') else \
+                    f"{sim['failure']}: {sim.get('failure_detail') or 'strain limit passed'}"
+                return {'code': 1, 'line': f"result: FAILURE after {planner.get('step', 0)} steps: {what} "
+                                           f'(ground truth: coverage {sim.get("coverage", 0):.2f})'}
             held_since = (held_since or time.monotonic()) if planner.get('state') == 'holding' else None
             if held_since and time.monotonic() - held_since > self.args.max_hold:
                 return {'code': 1, 'line': f"no result: the planner has been holding for {self.args.max_hold:.0f} s "

@@ -34,14 +34,21 @@ class EpisodeResult:
 EXPLOSION_STRAIN = 1.0
 
 
-def _classify_strain_failure(step, assessment):
-    """(failure, detail) for a move the simulator flagged: over-stretched while caught, or a blow-up."""
-    strain = float(getattr(step, 'max_strain', float('inf')))
+def classify_strain_failure(max_strain, touching):
+    """(failure, detail) for a move the simulator flagged (strain past the scene's limit): ``blowup`` for a
+    real explosion (non-finite or >= EXPLOSION_STRAIN), else ``caught_on_body`` while ``touching`` the body
+    or ``overstretched`` away from it. The fake robot reports its cloth the same way."""
+    strain = float(max_strain)
     if not np.isfinite(strain) or strain >= EXPLOSION_STRAIN:
         return 'blowup', f'simulator blow-up (strain {strain:.3g})'
-    if assessment.touching:
+    if touching:
         return 'caught_on_body', f'garment caught on the body and over-stretched (strain {strain:.3f})'
     return 'overstretched', f'garment over-stretched away from the body (strain {strain:.3f})'
+
+
+def _classify_strain_failure(step, assessment):
+    """(failure, detail) for a move the simulator flagged: over-stretched while caught, or a blow-up."""
+    return classify_strain_failure(getattr(step, 'max_strain', float('inf')), assessment.touching)
 
 
 def _observe(env):

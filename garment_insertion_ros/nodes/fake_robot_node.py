@@ -27,11 +27,20 @@ Publishes:
   /sim/body_points          sensor_msgs/PointCloud2 ground-truth body surface, frame base (latched + periodic)
   /sim/task_status          std_msgs/String JSON at status_rate_hz: seed, step (commands executed), ready,
                             moving, settling, commands_accepted, commands_refused, last_refusal, sim_steps,
-                            robot_time_s, blowup (sticky per episode), depth_m (mean opening depth along the
-                            task axis), depth_quantile_m, target_depth_m, coverage, depth_reached, success,
-                            touching (control/success.py's rule), sim_steps_per_s, tick_ms_median,
-                            tick_ms_max, real_time_factor, running, error (only when not ready)
+                            robot_time_s, phase (moving, settling or idle), failure (sticky per episode: None,
+                            or for a move past the scene's strain limit 'blowup' = a real simulator explosion,
+                            'caught_on_body' or 'overstretched', as control/episode.py reports it),
+                            failure_detail, failure_strain, blowup (failure == 'blowup'), depth_m (mean opening
+                            depth along the task axis), depth_quantile_m, target_depth_m, coverage,
+                            depth_reached, success, touching (control/success.py's rule), sim_steps_per_s,
+                            tick_ms_median, tick_ms_max, real_time_factor, running, error (only when not ready)
   /robot/command_status     std_msgs/String JSON per command: accepted, reason, source, ik_ms, duration_s
+  /robot/motion_status      std_msgs/String JSON (latched), published when the motion phase changes: phase
+                            (moving, settling, idle), settled (phase idle: arms and cloth at rest until the next
+                            command), stamp_ns (node clock when this phase began: every /ee_poses, camera frame
+                            and cloud stamped at or after it shows that state), commands_accepted,
+                            last_command_stamp_ns (header stamp of the last accepted target; None since the
+                            reset), seed. The planner's lock-step handshake (mpc_node wait_for_robot_settled).
 Services (std_srvs):
   /sim/reset        Trigger: rebuild the scene at parameter ``seed`` (the seeded initial state)
   /sim/set_running  SetBool: true runs the simulation and the arms, false pauses both (the camera keeps
@@ -57,7 +66,7 @@ from garment_insertion_ros.robot.frames import scene_frame_for
 from garment_insertion_ros.sim.geometry import matrix_to_quat
 from garment_insertion_ros.robot.runner import RobotRunner
 from garment_insertion_ros.ros.camera_info import Intrinsics, intrinsics_to_camera_info
-from garment_insertion_ros.ros.header import make_header
+from garment_insertion_ros.ros.header import make_header, time_msg_to_ns
 from garment_insertion_ros.ros.image import metres_to_depth_image, numpy_to_image
 from garment_insertion_ros.ros.params import ParamSpec, ParameterError, declare_parameters, with_default_params
 from garment_insertion_ros.ros.pointcloud import xyz_to_pointcloud2
@@ -162,6 +171,8 @@ class FakeRobotNode(Node):
         self.body_pub = self.create_publisher(PointCloud2, '/sim/body_points', latched_qos())
         self.status_pub = self.create_publisher(String, '/sim/task_status', 10)
         self.command_status_pub = self.create_publisher(String, '/robot/command_status', 10)
+        self.motion_status_pub = self.create_publisher(String, '/robot/motion_status', latched_qos())
+        self._motion_key = None
 
         robot = build_robot(self.params)
         self.scene_frame = robot.frame
@@ -202,7 +213,7 @@ class FakeRobotNode(Node):
             return
         positions = [_position_of(pose) for pose in msg.poses]
         orientations = [_orientation_of(pose) for pose in msg.poses]
-        self.runner.submit_target(positions, orientations, 'bimanual_target')
+        self.runner.submit_target(positions, orientations, 'bimanual_target', tag=time_msg_to_ns(msg.header.stamp))
 
     def _on_arm_target(self, index, msg):
         arm = ('left', 'right')[index]
@@ -212,7 +223,8 @@ class FakeRobotNode(Node):
             return
         positions, orientations = [None, None], [None, None]
         positions[index], orientations[index] = _position_of(msg.pose), _orientation_of(msg.pose)
-        self.runner.submit_target(positions, orientations, f'{arm}_arm/target_pose')
+        self.runner.submit_target(positions, orientations, f'{arm}_arm/target_pose',
+                                  tag=time_msg_to_ns(msg.header.stamp))
 
     def _on_reset(self, request, response):
         seed = int(self.get_parameter('seed').value)
@@ -249,6 +261,19 @@ class FakeRobotNode(Node):
         for publisher, pose in zip(self.ee_pubs, poses):
             publisher.publish(PoseStamped(header=make_header(self._base, stamp), pose=pose))
         self.ee_array_pub.publish(PoseArray(header=make_header(self._base, stamp), poses=poses))
+        self._publish_motion_status(state, stamp)
+
+    def _publish_motion_status(self, state, stamp):
+        """On every change of phase or command: what the robot is doing, since ``stamp`` (the same stamp as
+        the poses just published; the camera frames of this state come later in the same thread)."""
+        key = (state.phase, state.commands_accepted, state.command_tag, self.runner.robot.seed)
+        if key == self._motion_key:
+            return
+        self._motion_key = key
+        status = {'phase': state.phase, 'settled': state.phase == 'idle', 'stamp_ns': time_msg_to_ns(stamp),
+                  'commands_accepted': state.commands_accepted, 'last_command_stamp_ns': state.command_tag,
+                  'seed': self.runner.robot.seed}
+        self.motion_status_pub.publish(String(data=json.dumps(status)))
 
     def on_camera(self, frame, opening_base, body_base):
         if not self.context.ok():  # shutting down: the simulation thread may still be finishing a tick

@@ -1,16 +1,22 @@
 """mpc_node: the insertion planner (paper Sec. VI) between perception, dynamics and the robot.
 
 Each cycle (``control_rate_hz``, and right away when a new opening arrives): check the watchdogs -> wait
-until the grippers reached the last command and a newer frame came in -> build the Observation -> ask
+until the robot has executed the last command and come to rest, and an opening and gripper poses stamped
+after that came in (``wait_for_robot_settled``: the robot's /robot/motion_status says when it settled;
+otherwise: the grippers reached the command and a frame ``settle_time_s`` later came in) -> build the
+Observation from inputs that are all present (opening, body, gripper poses) -> ask
 the controller (``mpc``, ``mpc_centroid`` or ``visual_feedback``) -> pass the target through the
 CommandGuard -> publish it on /bimanual_target only if the guard accepts. Any watchdog reason, a guard
 refusal, a missing dynamics reply or an e-stop makes it hold: it publishes no new motion and says why in
 /mpc/status; it resumes by itself once the inputs are healthy again (after an e-stop only /mpc/restart
-resumes).
+resumes). A decision that fails for want of a dynamics reply leaves the controller's random state as it
+was, so the retry samples the same candidates: with the lock-step and the controller seeded on reset, the
+same seed gives the same decisions whatever the timing of the processes.
 
 Subscribes: /perception/opening_points, /perception/body_points (latched) (or /sim/opening_points,
 /sim/body_points with observation_source=ground_truth), /ee_poses (geometry_msgs/PoseArray [left, right]),
-/emergency_stop (std_msgs/Bool, True stops), /dynamics/reply.
+/robot/motion_status (std_msgs/String JSON, latched; with wait_for_robot_settled), /emergency_stop
+(std_msgs/Bool, True stops), /dynamics/reply.
 Publishes: /bimanual_target (geometry_msgs/PoseArray [left, right], frame base, stamped with the camera
 frame the target was planned from), /dynamics/request,
 /mpc/markers (visualization_msgs/MarkerArray), /mpc/status (std_msgs/String JSON).
@@ -41,8 +47,8 @@ from garment_insertion_ros.dynamics.checkpoint import CheckpointError
 from garment_insertion_ros.nodes import mpc_markers
 from garment_insertion_ros.nodes.remote_predictor import DynamicsUnavailable, RecordingPredictor, RemotePredictor
 from garment_insertion_ros.nodes.scenario_task import TASK_PARAMETER_DOCS, task_from_parameters
-from garment_insertion_ros.nodes.watchdog import (RateLimitedLogger, StepGate, finite_reason, staleness_reason,
-                                                  tracking_reason)
+from garment_insertion_ros.nodes.watchdog import (RateLimitedLogger, SettledGate, StepGate, finite_reason,
+                                                  staleness_reason, tracking_reason)
 from garment_insertion_ros.ros.header import time_msg_to_ns
 from garment_insertion_ros.nodes.node_main import run_node
 from garment_insertion_ros.ros.params import ParamSpec, declare_parameters
@@ -78,10 +84,15 @@ PARAMETERS = (
               min=0.1, max=120.0),
     ParamSpec('tracking_tolerance', 0.02, 'hold when a gripper is further than this (m) from the last command '
               'after motion_timeout_s', min=0.001, max=0.5),
-    ParamSpec('arrival_tolerance', 0.005, 'grippers within this (m) of the command have arrived; the next '
-              'step is planned from the first frame after that', min=1e-4, max=0.1),
-    ParamSpec('settle_time_s', 0.2, 'after the grippers arrive, plan from a frame at least this much later '
-              '(the cloth settles; the dynamics model predicts the settled state)', min=0.0, max=10.0),
+    ParamSpec('wait_for_robot_settled', True, 'lock-step with the robot: plan only from an opening and gripper '
+              'poses stamped after /robot/motion_status (fake_robot_node) reports the robot settled after the '
+              'last command; false (a robot without that topic): the arrival_tolerance and settle_time_s rule',
+              read_only=True),
+    ParamSpec('arrival_tolerance', 0.005, 'grippers within this (m) of the command have arrived; without '
+              'wait_for_robot_settled the next step is planned from the first frame after that', min=1e-4, max=0.1),
+    ParamSpec('settle_time_s', 0.2, 'without wait_for_robot_settled: after the grippers arrive, plan from a '
+              'frame at least this much later (the cloth settles; the dynamics model predicts the settled state)',
+              min=0.0, max=10.0),
     ParamSpec('body_max_offset', 0.15, 'hold when the body cloud centroid is further than this (m) from the '
               "task's body axis (a body far from the expected place)", min=0.0, max=10.0),
     ParamSpec('seed', 0, 'seed of the controller sampling', min=0, max=2 ** 31 - 1),
@@ -105,9 +116,10 @@ class Inputs:
 
     def __init__(self):
         self.lock = threading.Lock()
-        self.opening = self.opening_stamp_s = self.opening_received_s = None
+        self.opening = self.opening_stamp_ns = self.opening_received_s = None
         self.body = None
-        self.grippers = self.gripper_orientations = self.grippers_received_s = None
+        self.grippers = self.gripper_orientations = self.grippers_received_s = self.grippers_stamp_ns = None
+        self.robot_motion = None   # the robot's latest /robot/motion_status (dict)
 
 
 class MpcNode(Node):
@@ -131,6 +143,7 @@ class MpcNode(Node):
 
         self.inputs = Inputs()
         self.gate = StepGate(self.params['arrival_tolerance'], self.params['settle_time_s'])
+        self.settled_gate = SettledGate() if self.params['wait_for_robot_settled'] else None
         self._publish_lock = threading.Lock()   # e-stop and publication exclude each other
         self.estopped = False
         self.estop_asserted = False
@@ -150,6 +163,8 @@ class MpcNode(Node):
         self.create_subscription(PointCloud2, f'{prefix}/body_points', self._on_body,
                                  latched_qos() if source == 'perception' else sensor_data_qos())
         self.create_subscription(PoseArray, '/ee_poses', self._on_ee_poses, sensor_data_qos())
+        if self.settled_gate is not None:
+            self.create_subscription(String, '/robot/motion_status', self._on_robot_motion, latched_qos(depth=10))
         self.create_subscription(Bool, '/emergency_stop', self._on_estop_topic, command_qos())
         self.create_service(Trigger, '/mpc/emergency_stop', self._on_estop_service)
         self.create_service(Trigger, '/mpc/restart', self._on_restart)
@@ -205,7 +220,7 @@ class MpcNode(Node):
             return
         with self.inputs.lock:
             self.inputs.opening = opening
-            self.inputs.opening_stamp_s = time_msg_to_ns(msg.header.stamp) * 1e-9
+            self.inputs.opening_stamp_ns = time_msg_to_ns(msg.header.stamp)
             self.inputs.opening_received_s = self._now_s()
         self._wake.set()
 
@@ -228,6 +243,19 @@ class MpcNode(Node):
             self.inputs.grippers = positions
             self.inputs.gripper_orientations = [p.orientation for p in msg.poses]
             self.inputs.grippers_received_s = self._now_s()
+            self.inputs.grippers_stamp_ns = time_msg_to_ns(msg.header.stamp)
+
+    def _on_robot_motion(self, msg):
+        try:
+            motion = json.loads(msg.data)
+            if not isinstance(motion, dict):
+                raise ValueError('not a JSON object')
+        except ValueError as exc:
+            self.report_error('motion_status', f'/robot/motion_status rejected: {exc}')
+            return
+        with self.inputs.lock:
+            self.inputs.robot_motion = motion
+        self._wake.set()
 
     # --- e-stop and restart -----------------------------------------------------------------------------
 
@@ -236,6 +264,8 @@ class MpcNode(Node):
             first = not self.estopped
             self.estopped, self.estop_reason = True, why
             self.gate.clear()
+            if self.settled_gate is not None:
+                self.settled_gate.clear()
             if first:
                 self._publish_stop_in_place()
         if first:
@@ -271,6 +301,8 @@ class MpcNode(Node):
         with self._publish_lock:
             self.estopped, self.estop_reason = False, None
             self.gate.clear()
+            if self.settled_gate is not None:
+                self.settled_gate.clear()
             self.controller.reset(self.params['seed'])
             self.episode = {'step': 0, 'done': False, 'result': None}
             self.consecutive_controller_holds = 0
@@ -303,14 +335,19 @@ class MpcNode(Node):
     def _snapshot(self):
         with self.inputs.lock:
             i = self.inputs
-            return (i.opening, i.opening_stamp_s, i.opening_received_s, i.body, i.grippers,
-                    i.gripper_orientations, i.grippers_received_s)
+            return (i.opening, i.opening_stamp_ns, i.opening_received_s, i.body, i.grippers,
+                    i.gripper_orientations, i.grippers_received_s, i.grippers_stamp_ns, i.robot_motion)
 
-    def _hold_reasons(self, now, opening, opening_received, body, grippers, grippers_received):
+    def _hold_reasons(self, now, opening, opening_received, body, grippers, grippers_received, motion=None):
         p = self.params
         reasons = [staleness_reason('opening', opening_received, now, p['perception_max_age_s']),
                    staleness_reason('gripper pose', grippers_received, now, p['perception_max_age_s']),
                    None if body is not None else 'no body cloud received yet']
+        if self.target_pub.get_subscription_count() == 0:  # a target now would be lost (volatile QoS)
+            reasons.append('no robot subscribed to /bimanual_target yet')
+        if self.settled_gate is not None and motion is None:
+            reasons.append('no /robot/motion_status received yet (a robot that does not publish it needs '
+                           'wait_for_robot_settled:=false)')
         if body is not None:
             offset = axis_offset(body, self.task)
             if offset > p['body_max_offset']:
@@ -326,21 +363,31 @@ class MpcNode(Node):
         if self.episode['done']:
             return self._publish_status('done', None)
         now = self._now_s()
-        opening, stamp, received, body, grippers, orientations, grippers_received = self._snapshot()
-        reasons = self._hold_reasons(now, opening, received, body, grippers, grippers_received)
+        (opening, stamp_ns, received, body, grippers, orientations, grippers_received, grippers_stamp_ns,
+         motion) = self._snapshot()
+        reasons = self._hold_reasons(now, opening, received, body, grippers, grippers_received, motion)
         if reasons:
             return self._hold('; '.join(reasons))
-        if not self.gate.ready(grippers, stamp, now):
+        stamp = stamp_ns * 1e-9
+        if self.settled_gate is not None:
+            waiting = self.settled_gate.waiting_for(motion, stamp_ns, grippers_stamp_ns)
+        else:
+            waiting = None if self.gate.ready(grippers, stamp, now) else 'the grippers to arrive and settle'
+        with self._status_lock:
+            self.status['waiting_for'] = waiting
+        if waiting:
             return self._publish_status('moving', None)
         assessment = self._success_rule(body).assess(opening)
         with self._status_lock:
             self.status.update(coverage=round(assessment.coverage, 4), depth=round(assessment.depth_quantile, 4))
         if assessment.success or self._out_of_steps():
             return self._finish(assessment)
+        rng_state = _random_state(self.controller)
         try:
             observation = Observation(opening, body, grippers)
             decision = self.controller.act(observation)
         except DynamicsUnavailable as exc:
+            _restore_random_state(self.controller, rng_state)  # the retry samples the same candidates
             return self._hold(str(exc))
         if decision.hold:
             return self._controller_hold(f"controller holds: {decision.info.get('reason', 'no reason given')}",
@@ -349,7 +396,7 @@ class MpcNode(Node):
         if not verdict.ok:
             self.counts['guard_rejections'] += 1
             return self._controller_hold('guard refused the target: ' + '; '.join(verdict.reasons), assessment)
-        if not self._publish_target(decision.targets, orientations, now, source_stamp=stamp):
+        if not self._publish_target(decision.targets, orientations, now, source_stamp_ns=stamp_ns):
             return self._publish_status('estopped', self.estop_reason)
         self.consecutive_controller_holds = 0
         timings = {k: round(v, 2) for k, v in decision.info.get('timings', {}).items()}
@@ -379,25 +426,27 @@ class MpcNode(Node):
                                f'{assessment.coverage:.2f})')
         self._publish_status('done', None)
 
-    def _publish_target(self, targets, orientations, now, source_stamp):
+    def _publish_target(self, targets, orientations, now, source_stamp_ns):
         with self._publish_lock:
             if self.estopped:
                 return False
-            self.target_pub.publish(self._pose_array(targets, orientations, source_stamp))
+            self.target_pub.publish(self._pose_array(targets, orientations, source_stamp_ns))
             self.gate.commanded(targets, now)
+            if self.settled_gate is not None:
+                self.settled_gate.commanded(source_stamp_ns)  # the robot echoes the target's stamp
             self.episode['step'] += 1
             self.counts['published'] += 1
         return True
 
-    def _pose_array(self, positions, orientations, source_stamp=None):
+    def _pose_array(self, positions, orientations, source_stamp_ns=None):
         """PoseArray [left, right]; stamped with the camera frame it was planned from (so anyone can
         measure frame-to-command latency), or now for a stop-in-place."""
         msg = PoseArray()
         msg.header.frame_id = self.params['base_frame']
-        if source_stamp is None:
+        if source_stamp_ns is None:
             msg.header.stamp = self.get_clock().now().to_msg()
         else:
-            msg.header.stamp = Time(nanoseconds=int(round(source_stamp * 1e9))).to_msg()
+            msg.header.stamp = Time(nanoseconds=int(source_stamp_ns)).to_msg()
         for position, orientation in zip(positions, orientations or [None, None]):
             pose = Pose()
             pose.position.x, pose.position.y, pose.position.z = (float(v) for v in position)
@@ -444,6 +493,17 @@ class MpcNode(Node):
                                estop=self.estopped, **self.counts)
             text = json.dumps(self.status, default=float)
         self.status_pub.publish(String(data=text))
+
+
+def _random_state(controller):
+    """The controller's numpy Generator state (the MPC's candidate sampling), or None if it has none."""
+    rng = getattr(controller, 'rng', None)
+    return rng.bit_generator.state if rng is not None and hasattr(rng, 'bit_generator') else None
+
+
+def _restore_random_state(controller, state):
+    if state is not None:
+        controller.rng.bit_generator.state = state
 
 
 def main(args=None):

@@ -5,6 +5,11 @@ Subscribes (sensor-data QoS unless said):
   /camera/aligned_depth_to_color/image_raw sensor_msgs/Image 16UC1 mm or 32FC1 m (REP 118), aligned to colour
   /camera/color/camera_info               sensor_msgs/CameraInfo
   /camera/pose                            geometry_msgs/PoseStamped base_T_camera (latched), for output_frame=base
+  /ee_poses                               geometry_msgs/PoseArray [left, right] in base, with anchor_grippers:
+                                          the grasped points of the ordering are pinned to the grippers (the
+                                          pose stamped last at or before the frame), their indices fixed on
+                                          the first frame after a body capture; so a frame's ordering depends
+                                          on that frame and the grippers, not on which earlier frames came in
 Publishes:
   /perception/body_points     sensor_msgs/PointCloud2, latched (transient local): the body, captured once from
                               the first good frame (again after /perception/capture_body)
@@ -17,12 +22,13 @@ Services: /perception/capture_body (std_srvs/Trigger): re-capture the body and r
 Bad input (wrong encodings, sizes, a missing CameraInfo or camera pose, an opening that cannot be found)
 publishes nothing for that frame and logs one clear error per kind per ``error_log_period_s``.
 """
+import collections
 import json
 import sys
 import time
 
 import numpy as np
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseArray, PoseStamped
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image, PointCloud2
 from std_msgs.msg import Float32, String
@@ -39,6 +45,7 @@ from garment_insertion_ros.ros.image import depth_to_metres, image_to_numpy
 from garment_insertion_ros.nodes.node_main import run_node
 from garment_insertion_ros.ros.params import ParamSpec, declare_parameters
 from garment_insertion_ros.ros.pointcloud import xyz_to_pointcloud2
+from garment_insertion_ros.ros.poses import pose_array_positions
 from garment_insertion_ros.ros.qos import latched_qos, sensor_data_qos
 from garment_insertion_ros.sim.geometry import quat_to_matrix
 
@@ -49,6 +56,9 @@ PARAMETERS = (
     ParamSpec('base_frame', 'base', 'frame_id written on clouds published in the base frame'),
     ParamSpec('perception_config', '', 'path of the perception algorithm YAML; empty = shipped '
               'config/perception.yaml'),
+    ParamSpec('anchor_grippers', True, 'pin the grasped points of the opening ordering to the gripper positions '
+              'on /ee_poses (base frame, through /camera/pose), so the ordering of a frame does not depend on '
+              'which earlier frames were processed; false: follow the previous frame only', read_only=True),
     ParamSpec('sync_tolerance_s', 0.02, 'colour and depth images whose stamps differ by at most this are '
               'one frame', min=0.0, max=1.0),
     ParamSpec('error_log_period_s', 2.0, 'the same kind of error is logged at most once per this period',
@@ -91,6 +101,8 @@ class PerceptionNode(Node):
         self.body_published = False
         self._colour = self._depth = None
         self.counts = {'frames': 0, 'published': 0, 'errors': 0}
+        self.grippers = collections.deque(maxlen=100)  # (stamp ns, (2, 3) base) of the latest /ee_poses
+        self.anchor_indices = None                     # opening indices of the grasped points
         self.last_error = None
 
         sensor = sensor_data_qos(depth=1)  # only the newest frame matters; older ones would add latency
@@ -98,6 +110,8 @@ class PerceptionNode(Node):
         self.create_subscription(Image, '/camera/aligned_depth_to_color/image_raw', self._on_depth, sensor)
         self.create_subscription(CameraInfo, '/camera/color/camera_info', self._on_camera_info, sensor_data_qos())
         self.create_subscription(PoseStamped, '/camera/pose', self._on_camera_pose, latched_qos())
+        if self.params['anchor_grippers']:
+            self.create_subscription(PoseArray, '/ee_poses', self._on_ee_poses, sensor_data_qos())
         self.body_pub = self.create_publisher(PointCloud2, '/perception/body_points', latched_qos())
         self.opening_pub = self.create_publisher(PointCloud2, '/perception/opening_points', sensor_data_qos())
         self.time_pub = self.create_publisher(Float32, '/perception/processing_ms', 10)
@@ -124,6 +138,44 @@ class PerceptionNode(Node):
         except ValueError as exc:
             self._error('camera_pose', f'/camera/pose rejected: {exc}')
 
+    def _on_ee_poses(self, msg):
+        if msg.header.frame_id != self.params['base_frame']:
+            return self._error('ee_poses', f"/ee_poses in frame '{msg.header.frame_id}', expected "
+                                           f"'{self.params['base_frame']}': no gripper anchors")
+        try:
+            positions = pose_array_positions(msg)
+        except ValueError as exc:
+            return self._error('ee_poses', f'/ee_poses rejected: {exc}')
+        self.grippers.append((time_msg_to_ns(msg.header.stamp), positions))
+
+    def _anchors(self, stamp_ns):
+        """(indices, positions in the camera frame) of the grasped points for a frame stamped
+        ``stamp_ns``, or None (no indices yet, no gripper pose or no camera pose)."""
+        if self.anchor_indices is None or not self.grippers or self.base_T_camera is None:
+            return None
+        grippers = self._grippers_at(stamp_ns)
+        return self.anchor_indices, transform_points(grippers, np.linalg.inv(self.base_T_camera))
+
+    def _grippers_at(self, stamp_ns):
+        """The gripper positions (base) stamped last at or before ``stamp_ns`` (else the oldest known):
+        the robot publishes its poses before the camera frame of the same state."""
+        chosen = self.grippers[0][1]
+        for stamp, positions in self.grippers:
+            if stamp > stamp_ns:
+                break
+            chosen = positions
+        return chosen
+
+    def _choose_anchor_indices(self, opening_camera, stamp_ns):
+        """On the first frame after a body capture: the indices of the points nearest the grippers."""
+        if not self.params['anchor_grippers'] or self.anchor_indices is not None or not self.grippers \
+                or self.base_T_camera is None:
+            return
+        grippers = transform_points(self._grippers_at(stamp_ns), np.linalg.inv(self.base_T_camera))
+        indices = np.linalg.norm(opening_camera[None] - grippers[:, None], axis=2).argmin(axis=1)
+        if len(set(indices.tolist())) == len(indices):
+            self.anchor_indices = indices.astype(int)
+
     def _on_colour(self, msg):
         self._colour = msg
         self._process_if_paired()
@@ -135,6 +187,7 @@ class PerceptionNode(Node):
     def _on_capture_body(self, request, response):
         self.pipeline.body = None
         self.pipeline.reset()
+        self.anchor_indices = None
         self.body_published = False
         response.success, response.message = True, 'body is captured again from the next good frame'
         return response
@@ -177,7 +230,9 @@ class PerceptionNode(Node):
         depth = depth_to_metres(depth_msg)
         if self.pipeline.body is None:
             self.pipeline.capture_body(rgb, depth, self.intrinsics)
-        result = self.pipeline.process(rgb, depth, self.intrinsics)
+        stamp_ns = time_msg_to_ns(colour_msg.header.stamp)
+        result = self.pipeline.process(rgb, depth, self.intrinsics, anchors=self._anchors(stamp_ns))
+        self._choose_anchor_indices(result.opening, stamp_ns)
         frame_id = self.params['base_frame'] if base_T_camera is not None else colour_msg.header.frame_id
         stamp = colour_msg.header.stamp
         if not self.body_published:

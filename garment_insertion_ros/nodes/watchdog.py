@@ -89,6 +89,44 @@ class StepGate:
         return observation_stamp_s is not None and observation_stamp_s > self.arrival_time_s + self.settle_time_s
 
 
+@dataclass
+class SettledGate:
+    """Lock-step with a robot that says when it is at rest (the fake robot's /robot/motion_status): a step
+    is planned only from an opening and gripper poses stamped at or after the moment the robot reported
+    itself settled (arms and cloth at rest) after executing the last command - before the first command,
+    after it reported itself settled at all. So the planner never plans from an observation that predates
+    the end of its previous motion, and the same seed gives the same observations and decisions however
+    the processes are scheduled.
+
+    ``motion`` is the robot's latest status dict: ``settled`` (bool), ``stamp_ns`` (when that state began),
+    ``last_command_stamp_ns`` (the header stamp of the last target it accepted). Stamps are integer ns."""
+
+    command_stamp_ns: int = None
+
+    def commanded(self, stamp_ns):
+        self.command_stamp_ns = int(stamp_ns)
+
+    def clear(self):
+        self.command_stamp_ns = None
+
+    def waiting_for(self, motion, opening_stamp_ns, grippers_stamp_ns):
+        """None when a step may be planned, else what the planner still waits for (a short phrase)."""
+        if motion is None:
+            return 'the robot motion status'
+        if self.command_stamp_ns is not None and motion.get('last_command_stamp_ns') != self.command_stamp_ns:
+            return 'the robot to execute the last command'
+        if not motion.get('settled'):
+            return f"the robot to settle ({motion.get('phase', 'not settled')})"
+        since = motion.get('stamp_ns')
+        if since is None:
+            return 'a robot motion status with a stamp'
+        if opening_stamp_ns is None or opening_stamp_ns < since:
+            return 'an opening observed after the robot settled'
+        if grippers_stamp_ns is None or grippers_stamp_ns < since:
+            return 'gripper poses measured after the robot settled'
+        return None
+
+
 class ReplyDeadline:
     """Tracks whether a request/reply peer (the dynamics_node) is answering within its timeout.
 

@@ -79,7 +79,8 @@ def cloth_following_figures(scene_name, descent_steps, seed=0):
         status = robot.task_status()
         return {'scene': scene_name, 'sim_steps': steps, 'sim_steps_per_s': round(steps / compute, 1) if compute else None,
                 'real_time_factor': round(robot_time / compute, 2) if compute else None,
-                'refused_commands': refused, 'final_depth_m': status.get('depth_m'), 'blowup': status['blowup']}
+                'refused_commands': refused, 'final_depth_m': status.get('depth_m'), 'blowup': status['blowup'],
+                'failure': status['failure']}
     finally:
         robot.close()
 

@@ -10,6 +10,13 @@ Time: ``tick()`` advances the robot by one control period along its trajectory a
 along; when a motion ends, the cloth is settled in bounded chunks over the following ticks, so no call
 does unbounded work. Targets are planned at once (``command``): accepted ones replace the current motion,
 refused ones leave the robot where it is and say why.
+
+``phase`` is 'moving' (along a trajectory), 'settling' (the cloth settles after a motion) or 'idle' (nothing
+changes until the next command: the robot and the cloth are at rest).
+
+A move that passes the scene's strain limit is reported like the closed-loop evaluation does
+(control/episode.py): ``failure`` 'blowup' only for a real explosion (non-finite, or strain >=
+control.episode.EXPLOSION_STRAIN), else 'caught_on_body' (the opening touches the body) or 'overstretched'.
 """
 import time
 from dataclasses import dataclass, field
@@ -19,6 +26,7 @@ import numpy as np
 from garment_insertion_ros.robot.kinematics import BimanualKinematics
 from garment_insertion_ros.robot.motion import BimanualMotionPlanner, ToolTarget
 from garment_insertion_ros.robot.sim_adapter import ClothDriver
+from garment_insertion_ros.robot.task_status import strain_failure
 from garment_insertion_ros.robot.trajectory import JointTrajectory
 from garment_insertion_ros.robot.urdf_builder import ARMS
 
@@ -51,6 +59,7 @@ class TickReport:
     sim_steps: int = 0
     blowup: bool = False
     seconds: float = 0.0
+    failure: str = None
 
 
 class FakeRobot:
@@ -78,7 +87,7 @@ class FakeRobot:
         self.commands_refused = 0
         self.last_refusal = ''
         self.sim_steps = 0
-        self.blowup = False
+        self._clear_failure()
         self.settling = False
         self._settle_steps = 0
         self.seed = None
@@ -92,7 +101,8 @@ class FakeRobot:
         """
         self.seed = int(seed)
         self.env.reset(seed=self.seed)
-        self.blowup, self.settling, self.sim_steps = False, False, 0
+        self.settling, self.sim_steps = False, 0
+        self._clear_failure()
         self.commands_accepted = self.commands_refused = 0
         self.last_refusal = ''
         grippers = self.frame.points_to_base(self.env.gripper_positions())
@@ -186,8 +196,9 @@ class FakeRobot:
         if moving:
             self.trajectory_time = min(self.trajectory_time + period, self.trajectory.duration)
             self.kinematics.set_joints(self.trajectory.position(self.trajectory_time))
-            steps, blowup = self.cloth.follow(self._gripper_targets_sim())
-            self.blowup = self.blowup or blowup
+            steps, flagged, strain = self.cloth.follow(self._gripper_targets_sim())
+            if flagged:
+                self._strain_limit_passed(strain)
             self.settling = self.trajectory.finished(self.trajectory_time)
             self._settle_steps = 0
         elif self.settling:
@@ -197,7 +208,28 @@ class FakeRobot:
             self.settling = not settled and steps > 0 and self._settle_steps < self.config.settle_max_steps
         self.sim_steps += steps
         return TickReport(moving=moving, sim_steps=steps, blowup=self.blowup,
-                          seconds=time.perf_counter() - started)
+                          seconds=time.perf_counter() - started, failure=self.failure)
+
+    # ---- strain-limit failures ---------------------------------------------------------------------
+    def _clear_failure(self):
+        self.failure = self.failure_detail = self.failure_strain = None
+
+    def _strain_limit_passed(self, strain):
+        """The cloth passed the scene's strain limit during a move: keep the episode's first failure,
+        except that a later real blow-up replaces an over-stretch."""
+        if self.failure == 'blowup':
+            return
+        opening = self.env.opening_points()
+        rule = self.task_monitor.rule if self.task_monitor is not None else None
+        failure, detail = strain_failure(strain, opening, rule)
+        if self.failure is None or failure == 'blowup':
+            self.failure, self.failure_detail = failure, detail
+            self.failure_strain = float(strain) if np.isfinite(strain) else None  # JSON has no NaN/inf
+
+    @property
+    def blowup(self):
+        """True once the simulator really exploded this episode (not for an over-stretched cloth)."""
+        return self.failure == 'blowup'
 
     def _gripper_targets_sim(self):
         tools = self.tool_positions()
@@ -222,12 +254,27 @@ class FakeRobot:
     def moving(self):
         return not self.trajectory.finished(self.trajectory_time)
 
+    @property
+    def phase(self):
+        """'moving', 'settling' or 'idle' (at rest until the next command)."""
+        if self.moving:
+            return 'moving'
+        return 'settling' if self.settling else 'idle'
+
     def tool_poses(self):
         """[(position (3,), quaternion (4,)) left, right] in metres in the base frame."""
         return self.kinematics.tool_poses()
 
     def tool_positions(self):
         return np.array([pose[0] for pose in self.tool_poses()])
+
+    def render(self):
+        """The camera frame. Its depth noise is drawn from a generator seeded by the episode seed and the
+        simulator state (commands accepted, cloth steps so far), not by how many frames came before: while
+        the robot and the cloth are at rest every frame is the same, so what the planner observes after a
+        motion does not depend on when it looks."""
+        rng = np.random.default_rng([int(self.seed or 0), int(self.commands_accepted), int(self.sim_steps)])
+        return self.cloth.render(rng)
 
     def opening_points_base(self):
         return self.frame.points_to_base(self.env.opening_points())
@@ -236,13 +283,17 @@ class FakeRobot:
         return self.frame.points_to_base(self.env.body_points())
 
     def task_status(self):
-        """JSON-ready episode status. ``step`` counts the commands executed (accepted) since the reset;
-        ``blowup`` stays true for the rest of the episode once the cloth exceeded its strain limit."""
+        """JSON-ready episode status. ``step`` counts the commands executed (accepted) since the reset.
+        ``failure`` (None, 'blowup', 'caught_on_body' or 'overstretched') stays for the rest of the episode
+        once a move passed the scene's strain limit, with ``failure_detail`` and ``failure_strain``;
+        ``blowup`` is true only for a real simulator explosion."""
         status = {'seed': self.seed, 'step': self.commands_accepted, 'ready': self.ready, 'moving': self.moving,
-                  'settling': self.settling,
+                  'settling': self.settling, 'phase': self.phase,
                   'commands_accepted': self.commands_accepted, 'commands_refused': self.commands_refused,
                   'last_refusal': self.last_refusal,
-                  'sim_steps': self.sim_steps, 'robot_time_s': round(self.robot_time, 3), 'blowup': self.blowup}
+                  'sim_steps': self.sim_steps, 'robot_time_s': round(self.robot_time, 3), 'blowup': self.blowup,
+                  'failure': self.failure, 'failure_detail': self.failure_detail,
+                  'failure_strain': self.failure_strain}
         if not self.ready:
             status['error'] = self.not_ready_reason
         if self.task_monitor is not None:

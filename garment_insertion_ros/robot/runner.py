@@ -4,7 +4,8 @@ The ROS side talks to the thread through a mailbox: the latest target (newer one
 yet planned), a reset request (the caller waits for it), and a running flag. The thread reports through
 the listener's methods, called from the thread itself:
 
-- ``on_state(state)`` after every control period (joints, tool poses),
+- ``on_state(state)`` after every control period (joints, tool poses, motion phase and the tag of the last
+  accepted command: a listener can tell from it when the robot has executed a command and come to rest),
 - ``on_camera(frame, opening_base, body_base)`` at the camera rate,
 - ``on_status(status_dict)`` at the status rate,
 - ``on_command(outcome, source)`` for every target planned (accepted or refused),
@@ -30,11 +31,14 @@ class RobotState:
     joint_velocities: np.ndarray
     tool_poses: list          # [(position (3,), quaternion xyzw (4,)) left, right], metres, base frame
     moving: bool
+    phase: str = 'idle'       # FakeRobot.phase: 'moving', 'settling' or 'idle' (at rest until the next command)
+    commands_accepted: int = 0
+    command_tag: object = None  # ``tag`` of the last accepted submit_target (None since the reset)
 
 
 class _PendingTarget:
-    def __init__(self, positions, orientations, source):
-        self.positions, self.orientations, self.source = positions, orientations, source
+    def __init__(self, positions, orientations, source, tag=None):
+        self.positions, self.orientations, self.source, self.tag = positions, orientations, source, tag
 
 
 class RobotRunner:
@@ -44,7 +48,7 @@ class RobotRunner:
         self.control_period_s = robot.config.control_period_s
         self.camera_period_s = float(camera_period_s)
         self.status_period_s = float(status_period_s)
-        self._render = render or robot.env.render
+        self._render = render or robot.render
         self._lock = threading.Lock()
         self._wake = threading.Event()
         self._stop = threading.Event()
@@ -56,6 +60,7 @@ class RobotRunner:
         self._tick_seconds = []              # recent tick durations, for the status
         self._stepping_ticks = []            # (seconds, sim steps) of recent ticks that stepped the cloth
         self._clock_window = []              # (wall time, robot time) of recent ticks
+        self.command_tag = None              # tag of the last accepted target (simulation thread only)
 
     # ---- mailbox (any thread) ----------------------------------------------------------------------
     def start(self):
@@ -67,10 +72,12 @@ class RobotRunner:
         if self._thread.is_alive():
             self._thread.join(timeout)
 
-    def submit_target(self, positions, orientations=None, source='bimanual_target'):
-        """Queue a target for the simulation thread; one still waiting there is dropped (and reported)."""
+    def submit_target(self, positions, orientations=None, source='bimanual_target', tag=None):
+        """Queue a target for the simulation thread; one still waiting there is dropped (and reported).
+        ``tag`` (e.g. the message's stamp) is reported in RobotState.command_tag once the target is accepted."""
         with self._lock:
-            superseded, self._pending_target = self._pending_target, _PendingTarget(positions, orientations, source)
+            superseded, self._pending_target = self._pending_target, _PendingTarget(positions, orientations, source,
+                                                                                    tag)
         if superseded is not None:
             self.listener.on_command(Outcome(False, 'superseded by a newer target before it was planned'),
                                      superseded.source)
@@ -149,6 +156,7 @@ class RobotRunner:
             self.listener.on_error(f'{action.__name__} failed: {exc!r}\n{traceback.format_exc(limit=4)}')
 
     def _do_reset(self, seed, done, result):
+        self.command_tag = None
         try:
             result['outcome'] = self.robot.reset(seed)
         except Exception as exc:  # noqa: BLE001
@@ -162,6 +170,8 @@ class RobotRunner:
 
     def _do_command(self, target):
         outcome = self.robot.command(target.positions, target.orientations)
+        if outcome.accepted:
+            self.command_tag = target.tag
         self.listener.on_command(outcome, target.source)
 
     def _do_tick(self):
@@ -175,7 +185,7 @@ class RobotRunner:
         robot = self.robot
         velocities = robot.joint_velocities() if self.running else np.zeros(len(robot.joint_names))  # paused: still
         self.listener.on_state(RobotState(robot.joint_names, robot.joints, velocities, robot.tool_poses(),
-                                          robot.moving))
+                                          robot.moving, robot.phase, robot.commands_accepted, self.command_tag))
 
     def _publish_camera(self):
         if not self.robot.ready:

@@ -14,13 +14,22 @@ class ClothDriver:
         self.env = env
 
     def follow(self, targets_sim):
-        """Straight-line kinematic move of both grippers to ``targets_sim`` (2, 3): (sim steps, blowup)."""
+        """Straight-line kinematic move of both grippers to ``targets_sim`` (2, 3): (sim steps, flagged,
+        max_strain). ``flagged``: the cloth passed the scene's strain limit (the env's ``blowup`` flag, which
+        covers over-stretching as well as a real explosion; FakeRobot tells them apart)."""
         result = self.env.world.move_grippers(targets_sim, settle=False)
-        return result.sim_steps, bool(result.blowup)
+        return result.sim_steps, bool(result.blowup), float(result.max_strain)
 
     def settle(self, max_steps):
         """At most ``max_steps`` steps of settling: (steps done, settled)."""
         return self.env.world.settle(max_steps=max_steps)
+
+    def render(self, rng):
+        """The scene's camera frame, its depth noise and dropout drawn from ``rng``."""
+        from garment_insertion_ros.sim import camera
+        world = self.env.world
+        return camera.render(world.client, self.env.scene.camera, self.env.scene.scale, camera.classes_for(world),
+                             rng=rng)
 
 
 def open_scene(name_or_path):
