@@ -75,6 +75,23 @@ def test_batched_requests_are_answered_by_id_and_bad_ones_get_an_error_reply(pro
     assert _ask(client, 13).error is None  # still serving after a bad request
 
 
+def test_a_request_split_over_the_predict_workers_equals_one_in_process_call(processes, client, tmp_path):
+    from garment_insertion_ros.dynamics.predictor import Predictor
+    checkpoint = untrained_checkpoint(tmp_path / 'argcn.pt')
+    start_node(processes, 'dynamics_node', {'checkpoint': str(checkpoint), 'predict_workers': 3,
+                                            'min_candidates_per_worker': 16})
+    opening, body = _ring(), _body()
+    grippers = opening[[0, 20]]
+    targets = grippers[None] + np.random.default_rng(5).normal(scale=0.01, size=(50, 2, 3))  # 3 parts: 17+16+17
+    reply = _ask(client, 21, targets=targets)
+    assert reply.error is None and reply.predictions.shape == (50, 40, 3)
+    assert reply.server_ms is not None and reply.server_ms[1] > 0  # (decode, predict, CPU) ms, for the planner
+    f32 = lambda a: np.asarray(a, np.float32).astype(np.float64)  # noqa: E731  what the request carried
+    expected = Predictor.from_checkpoint(str(checkpoint), scale=SCALE).predict(f32(opening), f32(body),
+                                                                               f32(grippers), f32(targets))
+    np.testing.assert_allclose(reply.predictions, expected, atol=1e-5)
+
+
 def test_missing_checkpoint_is_reported_in_replies_and_bad_parameter_values_are_refused(processes, client,
                                                                                          tmp_path):
     start_node(processes, 'dynamics_node', {'checkpoint': str(tmp_path / 'missing.pt')})

@@ -34,6 +34,9 @@ def test_reply_round_trip_and_error_reply():
     failed = pm.decode_reply(pm.encode_error_reply(8, 'opening has 5 points, model expects 64'))
     assert failed.request_id == 8 and failed.predictions is None
     assert failed.error == 'opening has 5 points, model expects 64'
+    timed = pm.decode_reply(pm.encode_reply(9, predictions, server_ms=(0.25, 31.5, 60.0)))
+    assert timed.server_ms == pytest.approx((0.25, 31.5, 60.0)) and reply.server_ms is None
+    np.testing.assert_allclose(timed.predictions, predictions.astype(np.float32))
 
 
 def test_malformed_messages_raise_layout_errors_that_say_what_is_wrong():

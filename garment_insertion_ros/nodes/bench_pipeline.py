@@ -7,8 +7,16 @@ extraction, the request to the dynamics_node and back, the cost and the guard, a
 Episodes that end, or hold for longer than ``--max-hold``, are restarted (/sim/reset + /mpc/restart) until
 enough targets were measured. With
 ``--duration`` it is a soak: the resident memory of every process is sampled, and its growth reported.
+
+Where the time goes: the planner's /mpc/status splits each target's latency (``stages_ms``): the frame's
+trip through the camera driver, perception and DDS to the planner, the wait for the planning cycle, the
+controller's stages, and the dynamics round trip split into encoding, the server's decode and predict
+(reported in the reply), transport (DDS both ways and executor queueing) and the planner's wake-up. The
+result has the median and p95 of every stage. The benchmark runs on a ROS domain of its own, claimed like
+the tests' (ros/domains.py), so a test or another benchmark on the same machine cannot cross-talk with it.
 """
 import json
+import os
 import statistics
 import tempfile
 import time
@@ -33,8 +41,12 @@ def add_arguments(parser):
                         help='soak: first memory sample after this many seconds (imports and caches settle)')
     parser.add_argument('--max-hold', type=float, default=15.0,
                         help='start a new episode when the planner has been holding this many seconds')
-    parser.add_argument('--domain-id', type=int, default=57)
+    parser.add_argument('--domain-id', type=int, default=None,
+                        help='ROS domain of the nodes (default: a free one, claimed like the tests claim theirs; '
+                             'a given one is used as it is)')
     parser.add_argument('--logs', default='', help='folder for node logs (default: a temporary one)')
+    parser.add_argument('--set', action='append', default=[], metavar='NODE.NAME=VALUE',
+                        help='extra node parameter, e.g. dynamics_node.predict_workers=1 (repeatable)')
 
 
 def resident_mb(pid):
@@ -65,7 +77,13 @@ def run(args):
         raise SystemExit(f'no checkpoint at {checkpoint}: give --checkpoint, or --untrained-model to measure '
                          f'latency with random weights')
     logs = Path(args.logs or tempfile.mkdtemp(prefix='bench-pipeline-logs-'))
-    samples = Bench(args, checkpoint, logs).run()
+    if args.domain_id is None:  # a domain of its own; one given is the caller's (e.g. a test's claimed one)
+        from garment_insertion_ros.ros.domains import claim_domain
+        with claim_domain() as lease:
+            args.domain_id = lease.domain_id
+            samples = Bench(args, checkpoint, logs).run()
+    else:
+        samples = Bench(args, checkpoint, logs).run()
     latencies = samples['latencies_ms']
     if not latencies:
         raise SystemExit(f'no target was published; node logs in {logs}')
@@ -73,8 +91,12 @@ def run(args):
         'scenario': args.scenario, 'controller': args.controller, 'dynamics': args.dynamics, 'model': model,
         'targets': len(latencies), 'median_ms': round(statistics.median(latencies), 2),
         'p95_ms': round(percentile(latencies, 95), 2), 'max_ms': round(max(latencies), 2),
-        'episodes': samples['episodes'], 'seconds': round(samples['seconds'], 1), 'logs': str(logs)}
+        'episodes': samples['episodes'], 'seconds': round(samples['seconds'], 1), 'logs': str(logs),
+        'parameters': list(args.set)}
     result['stage_median_ms'] = {stage: round(statistics.median(v), 2) for stage, v in samples['stages'].items() if v}
+    result['stage_p95_ms'] = {stage: round(percentile(v, 95), 2) for stage, v in samples['stages'].items() if v}
+    result['domain_id'] = args.domain_id
+    result['load_average'] = samples['load_average']
     if samples['memory']:
         first, last = samples['memory'][0], samples['memory'][-1]
         result['memory_mb_start'] = {k: round(v, 1) for k, v in first.items() if v is not None}
@@ -85,7 +107,9 @@ def run(args):
     print(f"pipeline ({args.controller}, dynamics {args.dynamics}, {model} model, {args.scenario}): "
           f"{result['targets']} targets, frame -> target median {result['median_ms']} ms, p95 {result['p95_ms']} ms, "
           f"max {result['max_ms']} ms")
-    print('stage medians (ms): ' + ', '.join(f'{k} {v}' for k, v in result['stage_median_ms'].items()))
+    print('stage median / p95 (ms): ' + ', '.join(f'{k} {v} / {result["stage_p95_ms"][k]}'
+                                                  for k, v in result['stage_median_ms'].items()))
+    print(f"load average (1, 5, 15 min) at start and end: {result['load_average']}")
     if 'memory_growth_mb' in result:
         print(f"memory growth over {result['seconds']} s (MB): {result['memory_growth_mb']}")
     return result
@@ -115,6 +139,12 @@ class Bench:
             'mpc_node': {'scenario': args.scenario, 'controller': args.controller, 'dynamics': args.dynamics,
                          'checkpoint': str(checkpoint)},
         }
+        for item in args.set:
+            target, _, value = item.partition('=')
+            node, _, name = target.partition('.')
+            if node not in self.parameters or not name or not value:
+                raise SystemExit(f"--set {item!r}: expected NODE.NAME=VALUE with NODE one of {', '.join(NODES)}")
+            self.parameters[node][name] = value
         self.latencies = []
         self.arrivals = []
         self.stages = {}   # stage -> samples (ms): where the latency goes
@@ -127,6 +157,8 @@ class Bench:
             return
         self._last_step = status.get('step')
         samples = dict(status.get('controller_ms') or {}, dynamics_round_trip_ms=status.get('dynamics_round_trip_ms'))
+        samples.update({f'stage_{k}': v for k, v in (status.get('stages_ms') or {}).items()})
+        samples['frame_to_target_ms (planner clock)'] = status.get('frame_to_target_ms')
         for stage, value in samples.items():
             if value is not None:
                 self.stages.setdefault(stage, []).append(value)
@@ -146,6 +178,7 @@ class Bench:
         from garment_insertion_ros.ros.runtime import SpinningNode
 
         episodes, memory, p95_per_period = 1, [], []
+        load_average = [[round(v, 2) for v in os.getloadavg()]]
         try:
             with SpinningNode('bench_pipeline', domain_id=self.args.domain_id) as session:
                 node = session.node
@@ -185,9 +218,11 @@ class Bench:
                         next_sample += self.args.sample_period
                     time.sleep(0.1)
                 seconds = time.monotonic() - start
+                load_average.append([round(v, 2) for v in os.getloadavg()])
         finally:
             self.processes.stop_all()
-        return {'latencies_ms': list(self.latencies), 'episodes': episodes, 'seconds': seconds, 'stages': self.stages,
+        return {'load_average': load_average, 'latencies_ms': list(self.latencies), 'episodes': episodes,
+                'seconds': seconds, 'stages': self.stages,
                 'memory': memory, 'p95_per_period': p95_per_period}
 
     @staticmethod

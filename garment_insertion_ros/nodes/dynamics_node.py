@@ -3,7 +3,9 @@ monitors how well it predicts the executed actions.
 
 Request/reply (layout in garment_insertion_ros/ros/prediction_msgs.py, matched by request id):
   /dynamics/request  std_msgs/Float32MultiArray  state + B candidate gripper targets (metres, base frame)
-  /dynamics/reply    std_msgs/Float32MultiArray  B predicted openings, or an error block saying why not
+  /dynamics/reply    std_msgs/Float32MultiArray  B predicted openings (and the decode, predict and predict
+                     CPU ms of this request), or an error block saying why not. The candidates are split over
+                     ``predict_workers`` threads.
 Monitoring of the executed action (subscribes /bimanual_target, the opening and body clouds, /ee_poses):
   /dynamics/executed_prediction  sensor_msgs/PointCloud2  the opening predicted for each published target
   /dynamics/prediction_error     std_msgs/Float32  mean distance (m) between that prediction and the first
@@ -16,6 +18,7 @@ problem (so the planner holds and says why), until the ``checkpoint`` parameter 
 import json
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -44,6 +47,12 @@ PARAMETERS = (
     ParamSpec('checkpoint', '', f'dynamics checkpoint (.pt); empty = the shipped {SHIPPED_CHECKPOINT.name}'),
     ParamSpec('torch_threads', 1, 'torch intra-op threads; 1 is fastest on a shared 2-core machine (256 '
               'candidates: ~100 ms with 1 thread, 1-2 s with the default under load)', min=1, max=256),
+    ParamSpec('predict_workers', 2, 'a request\'s candidates are split over this many threads, one torch '
+              'thread each (candidates are independent; torch releases the GIL): on 2 free cores a 210-candidate '
+              'request takes ~half the one-thread time, on busy cores no longer than one thread (no spinning, '
+              'unlike torch intra-op threads); 1: all in the executor thread', min=1, max=64, read_only=True),
+    ParamSpec('min_candidates_per_worker', 32, 'a request is split only into parts of at least this many '
+              'candidates (small batches are not worth a thread hand-over)', min=1, max=65536),
     ParamSpec('max_batch', 4096, 'largest number of candidates served in one request', min=1, max=65536),
     ParamSpec('opening_topic', '/perception/opening_points', 'observed opening, for the prediction error'),
     ParamSpec('body_topic', '/perception/body_points', 'body cloud (latched), for the executed prediction'),
@@ -63,6 +72,8 @@ class DynamicsNode(Node):
         super().__init__(NODE_NAME)
         self.params = declare_parameters(self, PARAMETERS)
         torch.set_num_threads(self.params['torch_threads'])
+        workers = self.params['predict_workers']
+        self._pool = ThreadPoolExecutor(workers - 1, thread_name_prefix='predict') if workers > 1 else None
         self.report_error = RateLimitedLogger(self.get_logger().error, self.params['error_log_period_s'])
         self.model_error = None
         self._predictors = {}   # scale -> Predictor (the model works in units of the opening radius)
@@ -134,7 +145,23 @@ class DynamicsNode(Node):
 
     # --- batched requests from the planner ------------------------------------------------------------
 
+    def _predict(self, predictor, request):
+        """All candidates of ``request``, split in contiguous parts over the worker threads (this thread
+        computes the first part); the parts are concatenated in order, so the reply is the same."""
+        batch = len(request.targets)
+        parts = 1 if self._pool is None else \
+            max(1, min(self.params['predict_workers'], batch // self.params['min_candidates_per_worker']))
+        state = (request.opening, request.body, request.grippers)
+        if parts == 1:
+            return predictor.predict(*state, request.targets)
+        bounds = np.linspace(0, batch, parts + 1).round().astype(int)
+        futures = [self._pool.submit(predictor.predict, *state, request.targets[a:b])
+                   for a, b in zip(bounds[1:-1], bounds[2:])]
+        first = predictor.predict(*state, request.targets[:bounds[1]])
+        return np.concatenate([first] + [future.result() for future in futures])
+
     def _on_request(self, msg):
+        received = time.perf_counter()
         self.counts['requests'] += 1
         request_id = prediction_msgs.request_id_of(msg)
         try:
@@ -144,13 +171,15 @@ class DynamicsNode(Node):
             if len(request.targets) > self.params['max_batch']:
                 raise ValueError(f'{len(request.targets)} candidates exceed max_batch {self.params["max_batch"]}')
             self.last_request_scale = request.scale
-            start = time.perf_counter()
-            predictions = self._predictor(request.scale).predict(request.opening, request.body,
-                                                                  request.grippers, request.targets)
-            self.last.update(predict_ms=(time.perf_counter() - start) * 1e3, batch=len(request.targets))
+            start, start_cpu = time.perf_counter(), time.process_time()
+            predictions = self._predict(self._predictor(request.scale), request)
+            predict_ms = (time.perf_counter() - start) * 1e3
+            predict_cpu_ms = (time.process_time() - start_cpu) * 1e3  # all threads: the work, whatever the load
+            self.last.update(predict_ms=predict_ms, batch=len(request.targets))
             if not np.isfinite(predictions).all():
                 raise ValueError('the model predicted NaN/inf for this state')
-            reply = prediction_msgs.encode_reply(request.request_id, predictions)
+            reply = prediction_msgs.encode_reply(request.request_id, predictions,
+                                                 server_ms=((start - received) * 1e3, predict_ms, predict_cpu_ms))
         except Exception as exc:  # a bad request (or a model failure) gets an error reply, never a crash
             self.counts['failed'] += 1
             self.report_error(f'request:{type(exc).__name__}', f'prediction request {request_id} failed: {exc}')
@@ -231,6 +260,11 @@ class DynamicsNode(Node):
                       loaded=self.model_error is None, error=self.model_error,
                       **{f'last_{k}': v for k, v in self.last.items()})
         self.status_pub.publish(String(data=json.dumps(status)))
+
+    def destroy_node(self):
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+        super().destroy_node()
 
 
 def main(args=None):

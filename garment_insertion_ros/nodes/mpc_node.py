@@ -30,7 +30,6 @@ import numpy as np
 import rclpy
 from geometry_msgs.msg import Pose, PoseArray
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.time import Time
 from sensor_msgs.msg import PointCloud2
@@ -159,7 +158,8 @@ class MpcNode(Node):
 
         source = self.params['observation_source']
         prefix = '/perception' if source == 'perception' else '/sim'
-        self.create_subscription(PointCloud2, f'{prefix}/opening_points', self._on_opening, sensor_data_qos())
+        # depth 1: only the newest opening matters; one queued behind it would only be planned from late
+        self.create_subscription(PointCloud2, f'{prefix}/opening_points', self._on_opening, sensor_data_qos(depth=1))
         self.create_subscription(PointCloud2, f'{prefix}/body_points', self._on_body,
                                  latched_qos() if source == 'perception' else sensor_data_qos())
         self.create_subscription(PoseArray, '/ee_poses', self._on_ee_poses, sensor_data_qos())
@@ -400,12 +400,25 @@ class MpcNode(Node):
             return self._publish_status('estopped', self.estop_reason)
         self.consecutive_controller_holds = 0
         timings = {k: round(v, 2) for k, v in decision.info.get('timings', {}).items()}
+        frame_to_target_ms = (self._now_s() - stamp) * 1e3
         with self._status_lock:
             self.status.update(cost=decision.info.get('cost'),
-                               frame_to_target_ms=round((self._now_s() - stamp) * 1e3, 2), controller_ms=timings,
-                               dynamics_round_trip_ms=getattr(self.predictor.predictor, 'last_round_trip_ms', None))
+                               frame_to_target_ms=round(frame_to_target_ms, 2), controller_ms=timings,
+                               dynamics_round_trip_ms=getattr(self.predictor.predictor, 'last_round_trip_ms', None),
+                               stages_ms=self._latency_stages(stamp, received, now, frame_to_target_ms, timings))
         self._publish_markers(decision)
         self._publish_status('moving', None)
+
+    def _latency_stages(self, stamp, received, cycle_start, frame_to_target_ms, timings):
+        """Where the frame -> target latency went (ms): the frame's trip through perception to this node,
+        the wait for the planning cycle, the controller's stages with the dynamics round trip split up
+        (remote), and the rest (watchdogs, success rule, guard, publication)."""
+        stages = {'frame_to_receive_ms': (received - stamp) * 1e3,
+                  'receive_to_cycle_ms': (cycle_start - received) * 1e3}
+        stages.update({f'controller_{k}': v for k, v in timings.items() if k != 'total_ms'})
+        stages.update({f'dynamics_{k}': v for k, v in getattr(self.predictor.predictor, 'last_timings_ms', {}).items()})
+        stages['other_ms'] = frame_to_target_ms - (cycle_start - stamp) * 1e3 - timings.get('total_ms', 0.0)
+        return {k: round(v, 2) for k, v in stages.items()}
 
     def _controller_hold(self, reason, assessment):
         """A hold the controller or the guard chose (not a watchdog's): the episode ends after
@@ -507,8 +520,9 @@ def _restore_random_state(controller, state):
 
 
 def main(args=None):
-    # Two threads: the planner thread blocks on dynamics replies, which the executor must keep serving.
-    return run_node(NODE_NAME, MpcNode, args, make_executor=lambda: MultiThreadedExecutor(num_threads=2),
+    # One executor thread serves every callback, the dynamics replies included, while the planner thread
+    # blocks on them; a MultiThreadedExecutor only added rclpy's thread-pool hand-over to each callback.
+    return run_node(NODE_NAME, MpcNode, args,
                     expected_errors=(CheckpointError, ValueError, FileNotFoundError))
 
 

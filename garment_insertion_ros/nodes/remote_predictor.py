@@ -4,6 +4,9 @@ both recording their last batch so the node can draw the candidates and predicti
 ``RemotePredictor.predict`` blocks the calling (planner) thread until the matching reply arrives; the reply
 callback runs on the executor thread. A missing, late or error reply raises ``DynamicsUnavailable``: the
 planner holds and reports the reason, and the next cycle simply tries again (so it resumes by itself).
+``last_timings_ms`` splits the last call: encode, round trip (publish -> reply callback), the server's
+decode, predict and predict CPU time (from the reply), transport (round trip less the server's part: DDS both ways and
+queueing in the two executors), wake-up of the planner thread after the reply callback, decode.
 """
 import itertools
 import threading
@@ -44,11 +47,13 @@ class RemotePredictor:
         self._lock = threading.Lock()
         self._waiting_id = None
         self._reply = None
+        self._reply_time = None
         self._arrived = threading.Event()
         self._publisher = node.create_publisher(Float32MultiArray, REQUEST_TOPIC, command_qos())
         node.create_subscription(Float32MultiArray, REPLY_TOPIC, self._on_reply, command_qos(),
                                  callback_group=callback_group)
         self.last_round_trip_ms = None
+        self.last_timings_ms = {}
 
     def server_count(self):
         """How many dynamics_nodes subscribe to the requests right now (0: none is running)."""
@@ -59,23 +64,25 @@ class RemotePredictor:
         with self._lock:
             if reply_id is None or reply_id != self._waiting_id:
                 return  # a late reply to a request we gave up on, or another planner's
-            self._reply = msg
+            self._reply, self._reply_time = msg, time.perf_counter()
         self._arrived.set()
 
     def predict(self, opening, body, grippers, targets):
         if self.server_count() == 0:
             raise DynamicsUnavailable(f'no dynamics_node subscribed to {REQUEST_TOPIC}')
         request_id = next(self._ids) % (prediction_msgs.MAX_REQUEST_ID + 1)
+        encode_start = time.perf_counter()
         message = prediction_msgs.encode_request(request_id, self.scale, opening, body, grippers, targets)
         with self._lock:
-            self._waiting_id, self._reply = request_id, None
+            self._waiting_id, self._reply, self._reply_time = request_id, None, None
             self._arrived.clear()
         start = time.perf_counter()
         self._publisher.publish(message)
         arrived = self._arrived.wait(self.timeout_s)
+        woken = time.perf_counter()
         with self._lock:
-            reply, self._waiting_id = self._reply, None
-        waited = time.perf_counter() - start
+            reply, reply_time, self._waiting_id = self._reply, self._reply_time, None
+        waited = woken - start
         if not arrived or reply is None:
             raise DynamicsUnavailable(f'no dynamics reply within {self.timeout_s:.2f} s '
                                       f'(request {request_id}, waited {waited:.2f} s)')
@@ -84,6 +91,14 @@ class RemotePredictor:
             decoded = prediction_msgs.decode_reply(reply)
         except prediction_msgs.LayoutError as exc:
             raise DynamicsUnavailable(f'malformed dynamics reply: {exc}') from exc
+        round_trip = (reply_time - start) * 1e3
+        timings = {'encode_ms': (start - encode_start) * 1e3, 'round_trip_ms': round_trip,
+                   'wake_ms': (woken - reply_time) * 1e3, 'decode_ms': (time.perf_counter() - woken) * 1e3}
+        if decoded.server_ms is not None:
+            decode, predict, predict_cpu = decoded.server_ms
+            timings.update(server_decode_ms=decode, server_predict_ms=predict, server_predict_cpu_ms=predict_cpu,
+                           transport_ms=round_trip - decode - predict)
+        self.last_timings_ms = timings
         if decoded.error is not None:
             raise DynamicsUnavailable(f'dynamics_node could not predict: {decoded.error}')
         expected = (len(np.asarray(targets).reshape(-1, 6)), len(opening), 3)

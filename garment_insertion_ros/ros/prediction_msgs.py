@@ -12,7 +12,10 @@ Request, planner -> dynamics_node (topic ``/dynamics/request``), blocks in this 
   where scale is the real opening radius in metres (the model works in units of it) and a targets row is
   [left x, y, z, right x, y, z], the candidate gripper positions after the action.
 Reply, dynamics_node -> planner (topic ``/dynamics/reply``):
-  request_id (id, 0) | predictions (B, N_o * 3)   [row b: predicted opening for candidate b, point-major]
+  request_id (id, 0) | predictions (B, N_o * 3) [| server_ms (1, 3)]
+  [row b: predicted opening for candidate b, point-major; the optional server_ms row is the server's
+  decode time, predict time and predict CPU time (all its threads) of this request in milliseconds, so
+  the planner can split its round trip]
   or, when the request could not be served:  request_id (id, 0) | error:<reason> (0, 0)
 """
 import array
@@ -47,6 +50,7 @@ class PredictionReply:
     request_id: int
     predictions: np.ndarray = None  # (B, N_o, 3), None when error is set
     error: str = None
+    server_ms: tuple = None         # (decode, predict, predict CPU) milliseconds on the server, if it said
 
 
 def _float_data(chunks):
@@ -143,14 +147,22 @@ def decode_request(msg):
 
 # --- reply ------------------------------------------------------------------------------------------
 
-def encode_reply(request_id, predictions):
-    """A reply carrying (B, N_o, 3) predicted openings."""
+def encode_reply(request_id, predictions, server_ms=None):
+    """A reply carrying (B, N_o, 3) predicted openings; ``server_ms`` (decode, predict, predict CPU) optional
+    timings in milliseconds."""
     predictions = np.asarray(predictions, dtype=np.float32)
     if predictions.ndim != 3 or predictions.shape[2] != 3:
         raise LayoutError(f'predictions must be (B, N_o, 3), got {predictions.shape}')
     batch, points = predictions.shape[:2]
     dims = [_id_dim(request_id), MultiArrayDimension(label='predictions', size=batch, stride=points * 3)]
-    return Float32MultiArray(layout=MultiArrayLayout(dim=dims, data_offset=0), data=_float_data([predictions]))
+    chunks = [predictions]
+    if server_ms is not None:
+        timings = np.asarray(server_ms, dtype=np.float32).reshape(1, -1)
+        if timings.shape != (1, 3):
+            raise LayoutError(f'server_ms must be (decode, predict, predict CPU), got {timings.shape}')
+        dims.append(MultiArrayDimension(label='server_ms', size=1, stride=3))
+        chunks.append(timings)
+    return Float32MultiArray(layout=MultiArrayLayout(dim=dims, data_offset=0), data=_float_data(chunks))
 
 
 def encode_error_reply(request_id, reason):
@@ -164,8 +176,12 @@ def decode_reply(msg):
     request_id, error, blocks = _blocks(msg)
     if error is not None:
         return PredictionReply(request_id, error=error)
-    if list(blocks) != ['predictions'] or blocks['predictions'].shape[1] % 3:
+    server = blocks.pop('server_ms', None)
+    if list(blocks) != ['predictions'] or blocks['predictions'].shape[1] % 3 or \
+            (server is not None and server.shape != (1, 3)):
         raise LayoutError(f"reply {request_id}: expected one 'predictions' block with a multiple of 3 floats "
-                          f'per row, got {[(k, v.shape) for k, v in blocks.items()]}')
+                          f"per row (and optionally 'server_ms' (1, 3)), got "
+                          f'{[(k, v.shape) for k, v in blocks.items()]}')
     predictions = blocks['predictions']
-    return PredictionReply(request_id, predictions.reshape(predictions.shape[0], -1, 3).copy())
+    return PredictionReply(request_id, predictions.reshape(predictions.shape[0], -1, 3).copy(),
+                           server_ms=None if server is None else tuple(float(v) for v in server[0]))

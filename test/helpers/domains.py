@@ -1,44 +1,4 @@
-"""A ROS_DOMAIN_ID per test that no other test (of this or a parallel run) holds at the same time.
-
-Each domain is claimed with an exclusive flock on a file under the temp dir; the kernel releases the
-lock when the holder exits, so a crashed run never leaks domains.
-"""
-import fcntl
-import os
-import random
-import tempfile
-from pathlib import Path
-
-# Fast DDS derives UDP ports from the domain id; 1..200 stays clear of the default 0 and the upper end.
-DOMAIN_RANGE = range(1, 201)
-LOCK_DIR = Path(tempfile.gettempdir()) / 'garment_insertion_ros_domains'
-
-
-class DomainLease:
-    def __init__(self, domain_id, lock_file):
-        self.domain_id = domain_id
-        self._lock_file = lock_file
-
-    def release(self):
-        if self._lock_file is not None:
-            fcntl.flock(self._lock_file, fcntl.LOCK_UN)
-            self._lock_file.close()
-            self._lock_file = None
-
-
-def claim_domain():
-    """Lease a free domain id, starting at a random one so parallel runs rarely contend."""
-    LOCK_DIR.mkdir(parents=True, exist_ok=True)
-    candidates = list(DOMAIN_RANGE)
-    start = random.SystemRandom().randrange(len(candidates))
-    for domain_id in candidates[start:] + candidates[:start]:
-        lock_file = open(LOCK_DIR / f'{domain_id}.lock', 'a')
-        try:
-            fcntl.flock(lock_file, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            lock_file.close()
-            continue
-        lock_file.write(f'{os.getpid()}\n')
-        lock_file.flush()
-        return DomainLease(domain_id, lock_file)
-    raise RuntimeError(f'every ROS domain in {DOMAIN_RANGE} is held by other tests')
+"""A ROS_DOMAIN_ID per test that no other test (of this or a parallel run) holds at the same time: the
+package's own lease (garment_insertion_ros/ros/domains.py), which the pipeline benchmark uses too, so a
+benchmark and a test never share a domain."""
+from garment_insertion_ros.ros.domains import DOMAIN_RANGE, LOCK_DIR, DomainLease, claim_domain  # noqa: F401
