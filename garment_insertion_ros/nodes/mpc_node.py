@@ -20,7 +20,8 @@ Subscribes: /perception/opening_points, /perception/body_points (latched) (or /s
 Publishes: /bimanual_target (geometry_msgs/PoseArray [left, right], frame base, stamped with the camera
 frame the target was planned from), /dynamics/request,
 /mpc/markers (visualization_msgs/MarkerArray), /mpc/status (std_msgs/String JSON).
-Services: /mpc/emergency_stop, /mpc/restart (std_srvs/Trigger).
+Services: /mpc/emergency_stop, /mpc/restart (std_srvs/Trigger; the new episode is planned from openings
+received after the restart, not from a frame taken before it).
 """
 import json
 import sys
@@ -152,6 +153,7 @@ class MpcNode(Node):
         self._status_lock = threading.Lock()
         self.counts = {'published': 0, 'guard_rejections': 0, 'holds': 0}
         self.consecutive_controller_holds = 0
+        self.fresh_after_s = None   # /mpc/restart: plan only from an opening received after it (node clock)
         self.max_consecutive_holds = int(self.config['evaluation']['max_consecutive_holds'])
         self._guard_cache = (None, None)  # (body bytes, CommandGuard)
         self._success_cache = (None, None)
@@ -306,6 +308,7 @@ class MpcNode(Node):
             self.controller.reset(self.params['seed'])
             self.episode = {'step': 0, 'done': False, 'result': None}
             self.consecutive_controller_holds = 0
+            self.fresh_after_s = self._now_s()  # the current state: a frame from before the restart is stale
         self.get_logger().info('restarted: new episode from the current state')
         response.success, response.message = True, 'restarted'
         self._wake.set()
@@ -373,6 +376,8 @@ class MpcNode(Node):
             waiting = self.settled_gate.waiting_for(motion, stamp_ns, grippers_stamp_ns)
         else:
             waiting = None if self.gate.ready(grippers, stamp, now) else 'the grippers to arrive and settle'
+        if not waiting and self.fresh_after_s is not None and received < self.fresh_after_s:
+            waiting = 'an opening received after the restart'
         with self._status_lock:
             self.status['waiting_for'] = waiting
         if waiting:
