@@ -36,6 +36,10 @@ def test_mpc_episode_succeeds_and_records(config):
     result = run_episode(FakeRingEnv(), controller, task, config, seed=3, record=True)
     assert result.success and result.failure == ''
     assert len(result.openings) == result.moves + 1 and len(result.decision_ms) == result.steps
+    # The fake world moves the ring exactly as RingPredictor predicts: the model error is recorded, and 0.
+    assert len(result.prediction_errors) == result.moves and max(result.prediction_errors) < 1e-9
+    visual = run_episode(FakeRingEnv(), make_controller('visual_feedback', task, config), task, config, seed=3)
+    assert visual.prediction_errors == []                  # no model, no model error
 
 
 def test_blowup_ends_the_episode(config):

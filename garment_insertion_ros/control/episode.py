@@ -22,6 +22,9 @@ class EpisodeResult:
     moves: int = 0               # commands executed
     holds: int = 0
     decision_ms: list = field(default_factory=list)
+    # Per executed model-based move: mean distance (normalised units) between the opening the model
+    # predicted for the chosen action and the one observed after it - how well the model knows this scene.
+    prediction_errors: list = field(default_factory=list)
     coverage: float = 0.0        # final coverage of the target-level cross-section
     depth_quantile: float = 0.0  # final depth quantile of the opening
     detail: str = ''             # guard reasons, hold reason, ...
@@ -100,6 +103,10 @@ def run_episode(env, controller, task, config, seed, record=False):
         result.moves += 1
         obs = _observe(env)
         remember(obs)
+        predicted = decision.info.get('predicted_opening')
+        if predicted is not None and np.all(np.isfinite(obs.opening)):
+            gap = np.linalg.norm(np.asarray(predicted, float) - obs.opening, axis=-1).mean()
+            result.prediction_errors.append(float(gap) / task.scale)
         if not np.all(np.isfinite(obs.opening)):
             return finish('blowup', 'non-finite opening')
         if getattr(step, 'blowup', False):

@@ -104,6 +104,7 @@ def run_trial(spec):
            'holds': result.holds, 'coverage': result.coverage, 'depth_quantile': result.depth_quantile,
            'median_decision_ms': float(np.median(result.decision_ms)) if result.decision_ms else 0.0,
            'decision_ms': [float(v) for v in result.decision_ms], 'detail': result.detail,
+           'prediction_errors': [float(v) for v in result.prediction_errors],
            'wall_s': time.perf_counter() - started}
     if spec.record:
         row['trajectory'] = {'openings': np.asarray(result.openings), 'grippers': np.asarray(result.grippers),
@@ -146,6 +147,11 @@ def run_trials(specs, workers=1, stream=sys.stderr):
     return rows
 
 
+def _median_of_lists(lists):
+    values = [v for values in lists if values for v in values]
+    return float(np.median(values)) if values else None
+
+
 def summarise(rows):
     """One row per (scenario, controller): trials, successes, steps, time per decision, failure reasons."""
     groups = {}
@@ -161,6 +167,7 @@ def summarise(rows):
             'mean_steps': float(np.mean([r['steps'] for r in group])),
             'median_decision_ms': float(np.median(decisions)) if len(decisions) else None,
             'p95_decision_ms': float(np.percentile(decisions, 95)) if len(decisions) else None,
+            'median_prediction_error': _median_of_lists([r.get('prediction_errors') for r in group]),
             'failures': dict(Counter(r['failure'] for r in group if not r['success'])),
         })
     return table
@@ -186,13 +193,15 @@ def markdown_table(summary, controllers, command=None, wall_s=None, model=None):
                      + f' | {wins}/{trials} |')
     lines += ['', '## Details', '',
               '| scenario | controller | successes | mean steps (successes) | mean steps (all) | '
-              'decision ms (median / p95) | failure reasons |', '|---|---|---|---|---|---|---|']
+              'decision ms (median / p95) | model error (median, R) | failure reasons |',
+              '|---|---|---|---|---|---|---|---|']
     fmt = lambda v, spec='.1f': '-' if v is None else format(v, spec)  # noqa: E731
     for r in summary:
         failures = ', '.join(f'{k} {v}' for k, v in sorted(r['failures'].items())) or '-'
         lines.append(f'| {r["scenario"]} | {r["controller"]} | {r["successes"]}/{r["trials"]} | '
                      f'{fmt(r["mean_steps_success"])} | {fmt(r["mean_steps"])} | '
-                     f'{fmt(r["median_decision_ms"])} / {fmt(r["p95_decision_ms"])} | {failures} |')
+                     f'{fmt(r["median_decision_ms"])} / {fmt(r["p95_decision_ms"])} | '
+                     f'{fmt(r.get("median_prediction_error"), ".3f")} | {failures} |')
     return '\n'.join(lines) + '\n'
 
 
