@@ -79,7 +79,8 @@ def test_a_request_split_over_the_predict_workers_equals_one_in_process_call(pro
     from garment_insertion_ros.dynamics.predictor import Predictor
     checkpoint = untrained_checkpoint(tmp_path / 'argcn.pt')
     start_node(processes, 'dynamics_node', {'checkpoint': str(checkpoint), 'predict_workers': 3,
-                                            'min_candidates_per_worker': 16})
+                                            'min_candidates_per_worker': 16,
+                                            'split_max_load': 0.0})  # split whatever the load
     opening, body = _ring(), _body()
     grippers = opening[[0, 20]]
     targets = grippers[None] + np.random.default_rng(5).normal(scale=0.01, size=(50, 2, 3))  # 3 parts: 17+16+17

@@ -11,11 +11,13 @@ Monitoring of the executed action (subscribes /bimanual_target, the opening and 
   /dynamics/prediction_error     std_msgs/Float32  mean distance (m) between that prediction and the first
                                  opening observed after the grippers arrived (points matched by order)
   /dynamics/status               std_msgs/String JSON {checkpoint, model, loaded, error, requests, failed,
-                                 last_predict_ms, last_batch, last_prediction_error_m}
+                                 last_predict_ms, last_batch, last_parts (threads it was
+                                 split over), last_prediction_error_m}
 A missing or mismatched checkpoint does not stop the node: every request gets an error reply naming the
 problem (so the planner holds and says why), until the ``checkpoint`` parameter names a loadable file.
 """
 import json
+import os
 import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -48,11 +50,14 @@ PARAMETERS = (
     ParamSpec('torch_threads', 1, 'torch intra-op threads; 1 is fastest on a shared 2-core machine (256 '
               'candidates: ~100 ms with 1 thread, 1-2 s with the default under load)', min=1, max=256),
     ParamSpec('predict_workers', 2, 'a request\'s candidates are split over this many threads, one torch '
-              'thread each (candidates are independent; torch releases the GIL): on 2 free cores a 210-candidate '
-              'request takes ~half the one-thread time, on busy cores no longer than one thread (no spinning, '
-              'unlike torch intra-op threads); 1: all in the executor thread', min=1, max=64, read_only=True),
+              'thread each (candidates are independent; torch releases the GIL for ~87 % of a prediction): with a '
+              'free core a request can take down to ~0.57x the one-thread time; no spinning, unlike torch intra-op '
+              'threads; 1: all in the executor thread', min=1, max=64, read_only=True),
     ParamSpec('min_candidates_per_worker', 32, 'a request is split only into parts of at least this many '
               'candidates (small batches are not worth a thread hand-over)', min=1, max=65536),
+    ParamSpec('split_max_load', 1.5, 'split a request only while the 1-minute load average is below this: on '
+              'a busy machine there is no free core for a second worker and the split only adds ~10 % '
+              '(measured at load 3-5); 0: always split', min=0.0, max=1024.0),
     ParamSpec('max_batch', 4096, 'largest number of candidates served in one request', min=1, max=65536),
     ParamSpec('opening_topic', '/perception/opening_points', 'observed opening, for the prediction error'),
     ParamSpec('body_topic', '/perception/body_points', 'body cloud (latched), for the executed prediction'),
@@ -83,7 +88,7 @@ class DynamicsNode(Node):
         self.add_on_set_parameters_callback(self._check_checkpoint_parameter)
         self.add_post_set_parameters_callback(self._parameters_set)
         self.counts = {'requests': 0, 'failed': 0}
-        self.last = {'predict_ms': None, 'batch': None, 'prediction_error_m': None}
+        self.last = {'predict_ms': None, 'batch': None, 'parts': None, 'prediction_error_m': None}
         self.last_request_scale = None
 
         self.opening = self.body = self.grippers = None
@@ -149,8 +154,12 @@ class DynamicsNode(Node):
         """All candidates of ``request``, split in contiguous parts over the worker threads (this thread
         computes the first part); the parts are concatenated in order, so the reply is the same."""
         batch = len(request.targets)
-        parts = 1 if self._pool is None else \
-            max(1, min(self.params['predict_workers'], batch // self.params['min_candidates_per_worker']))
+        max_load = self.params['split_max_load']
+        if self._pool is None or (max_load > 0 and os.getloadavg()[0] >= max_load):
+            parts = 1
+        else:
+            parts = max(1, min(self.params['predict_workers'], batch // self.params['min_candidates_per_worker']))
+        self.last['parts'] = parts
         state = (request.opening, request.body, request.grippers)
         if parts == 1:
             return predictor.predict(*state, request.targets)
