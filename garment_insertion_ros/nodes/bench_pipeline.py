@@ -157,7 +157,8 @@ class Bench:
             return
         self._last_step = status.get('step')
         samples = dict(status.get('controller_ms') or {}, dynamics_round_trip_ms=status.get('dynamics_round_trip_ms'))
-        samples.update({f'stage_{k}': v for k, v in (status.get('stages_ms') or {}).items()})
+        samples.update({f'stage_{k}': v for k, v in (status.get('stages_ms') or {}).items()
+                        if not k.startswith('controller_')})  # those are the controller_ms above
         samples['frame_to_target_ms (planner clock)'] = status.get('frame_to_target_ms')
         for stage, value in samples.items():
             if value is not None:
