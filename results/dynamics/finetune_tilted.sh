@@ -1,0 +1,16 @@
+#!/bin/sh
+# Fine-tunes the shipped ARGCN (trained on runs/dynamics/train_snapshot_16, 4,000 upright tuples) on those
+# tuples plus 4,000 tilted ones (config/datagen/tilted.yaml), in the background; rerun to resume.
+#   sh results/dynamics/finetune_tilted.sh EPOCHS THREADS
+# Data (from the repository root, deterministic, resumable):
+#   garment-insertion generate --out data/train_tilted --tuples 4000 --objects train --seed 3 --workers 2 \
+#     --config config/datagen/tilted.yaml
+set -e
+cd "$(dirname "$0")/../.."
+EPOCHS=${1:-8}
+THREADS=${2:-2}
+mkdir -p runs/dynamics/logs
+nohup .venv/bin/garment-insertion train --model argcn --data runs/dynamics/train_snapshot_16 data/train_tilted \
+  --init runs/dynamics/argcn_upright_4k.pt --out runs/dynamics/argcn_tilted.pt --epochs "$EPOCHS" --lr 5e-4 \
+  --threads "$THREADS" >> runs/dynamics/logs/finetune_tilted.log 2>&1 &
+echo "argcn fine-tuning pid $! log runs/dynamics/logs/finetune_tilted.log"
