@@ -41,6 +41,30 @@ def test_fast_path_equals_reference_fp64(height):
     assert np.abs(reference - opening[None]).max() > 1e-3  # the comparison is not between two zeros
 
 
+def test_fast_path_full_contact_equals_reference_fp64():
+    """Every opening point touches the body (the fast path's reordered receivers are then all of them)."""
+    model = _model(seed=4)
+    opening, body, grippers, targets = _scene(n_candidates=20)
+    body = np.concatenate([body, opening * 0.97])  # a body point next to every opening point
+    touching = np.unique(radius_pairs(opening, body, GRAPH['contact_radius'])[0])
+    assert len(touching) == len(opening)
+    reference = reference_predict(model, opening, body, grippers, targets, GRAPH)
+    fast = Predictor(model, 'argcn', GRAPH, dtype=torch.float64, chunk_size=8).predict(opening, body, grippers, targets)
+    assert np.abs(fast - reference).max() < 1e-5
+
+
+def test_fast_path_buffers_follow_changing_states_fp64():
+    """The fast path reuses its buffers across calls: states of other sizes, other contacts and partial
+    last chunks in a row must each still equal the reference."""
+    model = _model(seed=5)
+    predictor = Predictor(model, 'argcn', GRAPH, dtype=torch.float64, chunk_size=16)
+    for n_opening, n_body, n_candidates, seed, height in ((24, 80, 40, 0, 0.45), (30, 120, 33, 1, 0.3),
+                                                          (24, 80, 5, 2, 3.0), (24, 80, 40, 0, 0.45)):
+        opening, body, grippers, targets = _scene(n_opening, n_body, n_candidates, seed, height)
+        reference = reference_predict(model, opening, body, grippers, targets, GRAPH)
+        assert np.abs(predictor.predict(opening, body, grippers, targets) - reference).max() < 1e-5
+
+
 def test_training_module_equals_reference_fp64():
     model = _model(seed=1)
     opening, body, grippers, targets = _scene(n_candidates=5)

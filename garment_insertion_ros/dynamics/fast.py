@@ -4,18 +4,30 @@ Exact rewrites of eqs. 1-4 (each checked against reference.py in fp64 by the tes
 1. The graph depends only on the state, so it is built once and shared by all candidates: only the
    post-action gripper features differ, and the encoder splits into a per-node state term plus a
    per-candidate action term, h0[b, n] = S[n] + A[b]. The first layer's matmuls are therefore done
-   once on S and once on A and broadcast (linearity).
-2. Body points without edges are dropped (they only send, so unconnected ones are invisible).
+   once on S and once on A and broadcast (linearity). (After that the body states do depend on the
+   candidate: A[b] enters every node, so ReLU(W_0 h_body) has to be run per candidate.)
+2. Body points without edges are dropped (they only send, so unconnected ones are invisible), and the
+   opening points are reordered so that those with body neighbours come first (a node permutation,
+   undone on the output): the body->opening term then lands on a leading slice of the receivers.
 3. The score alpha^T [W h_i || W h_j] = (W alpha_recv) . h_i + (W alpha_send) . h_j splits into a
-   receiver term and a sender term: one extra K-column projection per node instead of a per-edge dot.
-4. W_b_r is applied once per receiver after aggregation (sum_j W_b a_ij m_j = W_b sum_j a_ij m_j).
-5. Per layer, every product with an opening node's state is one fused matmul
-   h @ [W_0 | W_oo | score projections] (and h_body @ [W_0 | W_bo | score projection]); the two
-   relations' W_b are one (2D x D) matmul; the last layer skips the body self-update (unused).
-6. Aggregation is a dense masked attention matrix (K heads x N_o x senders) times the messages
-   (batched matmul), candidates in chunks (default 256: at 40x200 on 2 idle cores, 64 -> 3,600,
-   128 -> 5,800, 256 -> 6,000 candidates/s; fewer, larger ops also scale better over 2 threads).
+   receiver term and a sender term: K extra columns per node instead of a dot product per edge.
+4. W_b_r is applied once per receiver after aggregation (sum_j W_b a_ij m_j = W_b sum_j a_ij m_j), and
+   the normaliser of eq. 4 is divided out of the aggregated (K x d_k) result, not out of every edge.
+5. Per layer and node type one matmul for the messages and scores, h @ [W_r | score columns] (zero
+   columns up to a multiple of 16, never read), and one for W_0 h, written straight into the next
+   layer's state buffer, which then accumulates W_b_oo agg in place (addmm_); no body update in the
+   last layer.
+6. Dense masked attention (K x N_o x senders per candidate) as one batched matmul with 16-wide
+   (head-sized) operands; the normaliser is a row sum, not a column of ones (a 17-wide operand makes
+   the batched matmul as slow as the 16-wide one plus the sum).
+7. All intermediates live in buffers that are reused across layers, chunks and calls (out= everywhere):
+   fresh multi-MB tensors per op cost a page fault per 4 KiB on every call. Their views are made once
+   per chunk, so a layer is only the arithmetic ops (less Python overhead per call).
+Candidates go in chunks (default 256; 128 measured the same within noise).
 """
+import math
+import threading
+
 import numpy as np
 import torch
 
@@ -40,110 +52,153 @@ class FastARGCN:
             self.enc_after = self.enc_after.to(dtype)
         first = model.layers[0]
         self.latent, self.heads, self.head_dim, self.epsilon = first.latent, first.heads, first.head_dim, first.epsilon
+        self._storage = {}              # name -> flat tensor that only grows (rewrite 7)
+        self._lock = threading.Lock()   # the buffers are shared state: one call at a time
 
     def _fuse_layer(self, layer):
         d_k, heads = layer.head_dim, layer.heads
+        cast = lambda t: t.to(self.dtype).contiguous()  # noqa: E731
 
         def score_projection(r, part):  # (D, K): column k = W^k_r alpha_{k,r}[part]
             w = layer.w_relation[r].to(torch.float64).view(-1, heads, d_k)
             a = layer.alpha[r].to(torch.float64)[:, part * d_k:(part + 1) * d_k]
             return torch.einsum('dkj,kj->dk', w, a)
-        w_self = layer.w_self.to(torch.float64)
+
+        def fused(*blocks):  # zero columns up to a multiple of 16 (never read): MKL is faster on such widths
+            pad = torch.zeros(len(blocks[0]), -sum(b.shape[1] for b in blocks) % 16, dtype=torch.float64)
+            return cast(torch.cat(blocks + (pad,), 1))
         w_oo, w_bo = (layer.w_relation[r].to(torch.float64) for r in (0, 1))
-        opening = torch.cat([w_self, w_oo, score_projection(0, 0), score_projection(0, 1), score_projection(1, 0)], 1)
-        body = torch.cat([w_self, w_bo, score_projection(1, 1)], 1)
-        heads_out = torch.cat([layer.w_heads[0], layer.w_heads[1]], 0).to(torch.float64)
-        cast = lambda t: t.to(self.dtype).contiguous()  # noqa: E731
-        return {'opening': cast(opening), 'body': cast(body), 'body_last': cast(body[:, w_self.shape[1]:]),
-                'heads': cast(heads_out)}
+        return {
+            # W_oo | oo receiver score | oo sender score | bo receiver score
+            'opening': fused(w_oo, score_projection(0, 0), score_projection(0, 1), score_projection(1, 0)),
+            'body': fused(w_bo, score_projection(1, 1)),                   # W_bo | bo sender score
+            'self': cast(layer.w_self), 'heads_oo': cast(layer.w_heads[0]), 'heads_bo': cast(layer.w_heads[1])}
+
+    def _buffer(self, name, *shape):
+        """A contiguous (shape) view of a reused flat buffer; grows when a larger shape comes."""
+        size = math.prod(shape)
+        if name not in self._storage or self._storage[name].numel() < size:
+            self._storage[name] = torch.empty(size, dtype=self.dtype)
+        return self._storage[name][:size].view(shape)
 
     def predict_displacement(self, opening, body, before, after, adj_oo, adj_bo):
         """Centred, normalised inputs: opening (N_o,3), body (M,3) connected points only, before (6,),
         after (B,6); adjacencies (N_o,N_o) and (N_o,M). Returns (B, N_o, 3) displacements."""
         to = lambda a: torch.as_tensor(np.asarray(a), dtype=torch.float64)  # noqa: E731
-        opening, body, before = to(opening), to(body), to(before)
-        adj_bo = np.asarray(adj_bo).reshape(len(opening), -1)
-        contact_rows = np.flatnonzero(adj_bo.sum(1) > 0)  # receivers without body neighbours get no bo term
-        structure = {
-            'adj_oo': torch.as_tensor(np.asarray(adj_oo), dtype=self.dtype),
-            'adj_bo': torch.as_tensor(adj_bo[contact_rows], dtype=self.dtype),
-            'contact_rows': torch.as_tensor(contact_rows, dtype=torch.long),
-            'full_contact': len(contact_rows) == len(opening),
-        }
+        adj_oo = np.asarray(adj_oo)
+        adj_bo = np.asarray(adj_bo).reshape(len(adj_oo), -1)
+        touching = adj_bo.sum(1) > 0
+        order = np.argsort(~touching, kind='stable')  # receivers with body neighbours first (rewrite 2)
+        n_contact = int(touching.sum())
+        opening, body, before = to(opening)[order], to(body), to(before)
+        if n_contact == 0:
+            body = body[:0]
+        # contiguous copies: a strided (N, S) mask broadcast over (C, K, N, S) takes a ~5x slower path
+        masks = {'oo': torch.as_tensor(adj_oo[order][:, order], dtype=self.dtype).contiguous(),
+                 'bo': torch.as_tensor(adj_bo[order[:n_contact]], dtype=self.dtype).contiguous()}
         state_opening = (opening @ self.enc_position + before @ self.enc_before + self.enc_bias).to(self.dtype)
         state_body = (body @ self.enc_position + before @ self.enc_before + self.enc_body_flag
                       + self.enc_bias).to(self.dtype)
-        if len(contact_rows) == 0:
-            state_body = state_body[:0]
         after = torch.as_tensor(np.asarray(after), dtype=self.dtype)
         first = self.layers[0]
-        # layer-1 matmuls on the shared state terms, once per call (rewrite 1)
-        first_opening, first_body = state_opening @ first['opening'], state_body @ first['body']
         outputs = []
-        with torch.no_grad():
+        with torch.no_grad(), self._lock:
+            # layer-1 matmuls on the shared state terms, once per call (rewrite 1)
+            state_terms = {name: state @ first[weight] for name, state, weight in (
+                ('opening', state_opening, 'opening'), ('opening_self', state_opening, 'self'),
+                ('body', state_body, 'body'), ('body_self', state_body, 'self'))}
             for start in range(0, len(after), self.chunk_size):
                 action = after[start:start + self.chunk_size] @ self.enc_after  # (C, D)
-                outputs.append(self._chunk(action, first_opening, first_body, structure))
-        return torch.cat(outputs).to(torch.float64).numpy()
+                outputs.append(self._chunk(action, state_terms, masks, n_contact))
+        displacement = torch.cat(outputs).to(torch.float64).numpy()  # in the reordered nodes
+        restored = np.empty_like(displacement)
+        restored[:, order] = displacement
+        return restored
 
-    def _attend(self, receiver_term, sender_term, messages, adjacency):
-        """Dense masked attention of one relation -> (C, N, D) aggregated messages (before W_b).
-
-        receiver_term (C,N,K), sender_term (C,S,K), messages (C,S,D), adjacency (N,S). The weights'
-        normaliser comes out of the same batched matmul through a column of ones appended to the
-        messages, and the division happens on the (small) aggregated result, not on every edge.
+    def _attention(self, relation, receiver_term, sender_term, messages, mask):
+        """Dense masked attention of one relation, prepared once per chunk: returns a function that runs
+        it on the current contents of its input views and gives the (C*N, D) aggregated messages (before
+        W_b). receiver_term (C,N,K), sender_term (C,S,K), messages (C,S,D): views of the fused matmul's
+        output buffer (the same buffer in every layer); mask (N,S) 0/1. Building the views once per chunk
+        rather than per layer takes ~20 % off the Python overhead of a call.
         """
         c, n_send = messages.shape[0], messages.shape[1]
-        eps, k, d_k = self.epsilon, self.heads, self.head_dim
-        # relu(u + v) + eps == max(u + eps + v, eps): one broadcast add and one in-place clamp
-        # head-major contiguous copies first: broadcasting strided views is several times slower
-        receiver_term = (receiver_term + eps).transpose(1, 2).contiguous().unsqueeze(-1)
-        sender_term = sender_term.transpose(1, 2).contiguous().unsqueeze(-2)
-        mass = receiver_term + sender_term
-        mass.clamp_min_(eps).mul_(adjacency)                                      # (C, K, N, S)
-        values = torch.cat([messages.view(c, n_send, k, d_k).transpose(1, 2),
-                            messages.new_ones(c, k, n_send, 1)], dim=-1)          # (C, K, S, d_k + 1)
-        summed = mass @ values
-        n_recv = summed.shape[2]
-        # divide and transpose back to node-major in one pass: write into a (C, N, K, d_k) tensor's view
-        aggregated = summed.new_empty(c, n_recv, k, d_k)
-        torch.div(summed[..., :d_k], summed[..., d_k:].clamp_min(torch.finfo(mass.dtype).tiny),
-                  out=aggregated.transpose(1, 2))
-        return aggregated.view(c, n_recv, self.latent)
+        n_recv = receiver_term.shape[1]
+        k, d_k, eps = self.heads, self.head_dim, self.epsilon
+        buffer = lambda name, *shape: self._buffer(relation + name, *shape)  # noqa: E731
+        receiver_t, sender_t = receiver_term.transpose(1, 2), sender_term.transpose(1, 2)
+        u, v = buffer('u', c, k, n_recv), buffer('v', c, k, n_send)
+        u_cell, v_row = u.unsqueeze(-1), v.unsqueeze(-2)
+        mass = buffer('mass', c, k, n_recv, n_send)
+        total = buffer('total', c, k, n_recv, 1)
+        values = buffer('values', c, k, n_send, d_k)
+        messages_t = messages.view(c, n_send, k, d_k).transpose(1, 2)
+        summed = buffer('summed', c, k, n_recv, d_k)
+        mass_3d, values_3d, summed_3d = (t.view(c * k, *t.shape[2:]) for t in (mass, values, summed))
+        summed_t = summed.transpose(1, 2)
+        aggregated = buffer('aggregated', c, n_recv, k, d_k)
+        aggregated_2d = aggregated.view(c * n_recv, k * d_k)
+        tiny = torch.finfo(self.dtype).tiny
 
-    def _chunk(self, action, first_opening, first_body, structure):
+        def attend():
+            # head-major contiguous copies first: broadcasting strided views is several times slower
+            torch.add(receiver_t, eps, out=u)
+            v.copy_(sender_t)
+            # relu(u + v) + eps == max(u + eps + v, eps) on an edge, 0 off an edge (attention.py)
+            torch.add(u_cell, v_row, out=mass)
+            mass.clamp_min_(eps).mul_(mask)                                               # (C, K, N, S)
+            torch.sum(mass, -1, keepdim=True, out=total).clamp_min_(tiny)  # no neighbours: 0 / tiny = 0
+            values.copy_(messages_t)
+            torch.bmm(mass_3d, values_3d, out=summed_3d)
+            summed.div_(total)
+            aggregated.copy_(summed_t)      # back to node-major (C, N, K, d_k), the layout of W_b's input
+            return aggregated_2d
+        return attend
+
+    def _chunk(self, action, state_terms, masks, n_contact):
         d, k = self.latent, self.heads
         c = action.shape[0]
-        contact = len(structure['contact_rows']) > 0
-        rows = structure['contact_rows']
-        h_opening = h_body = None
+        n, m = len(masks['oo']), masks['bo'].shape[1]
+        f_opening = self._buffer('f_opening', c, n, self.layers[0]['opening'].shape[1])
+        f_body = self._buffer('f_body', c, m, self.layers[0]['body'].shape[1])
+        f_opening_2d, f_body_2d = (f.view(-1, f.shape[-1]) for f in (f_opening, f_body))
+        # layer l reads one state buffer and writes the other
+        h_opening = [self._buffer('h_opening' + i, c, n, d) for i in '01']
+        h_body = [self._buffer('h_body' + i, c, m, d) for i in '01']
+        h_opening_2d, h_body_2d = [h.view(c * n, d) for h in h_opening], [h.view(c * m, d) for h in h_body]
+        contact_rows = [h[:, :n_contact] for h in h_opening]     # the touching receivers lead (rewrite 2)
+        attend_oo = self._attention('oo', f_opening[..., d:d + k], f_opening[..., d + k:d + 2 * k],
+                                    f_opening[..., :d], masks['oo'])
+        if n_contact:
+            attend_bo = self._attention('bo', f_opening[:, :n_contact, d + 2 * k:d + 3 * k], f_body[..., d:d + k],
+                                        f_body[..., :d], masks['bo'])
+            contact_term = self._buffer('contact', c * n_contact, d)
+            contact_term_3d = contact_term.view(c, n_contact, d)
         n_layers = len(self.layers)
         for index, fused in enumerate(self.layers):
             last = index == n_layers - 1
-            if index == 0:
-                f_open = first_opening[None] + (action @ fused['opening'])[:, None]
-                f_body = first_body[None] + (action @ fused['body'])[:, None] if contact else None
-                if contact and last:
-                    f_body = f_body[..., d:]
+            now, following = index % 2, (index + 1) % 2
+            if index == 0:  # S @ W once per call, A @ W per candidate, broadcast (rewrite 1)
+                torch.add(state_terms['opening'][None], (action @ fused['opening'])[:, None], out=f_opening)
+                torch.add(state_terms['opening_self'][None], (action @ fused['self'])[:, None],
+                          out=h_opening[following])
             else:
-                f_open = h_opening @ fused['opening']
-                f_body = h_body @ (fused['body_last'] if last else fused['body']) if contact else None
-            self_term, msg_oo = f_open[..., :d], f_open[..., d:2 * d]
-            u_oo, v_oo, u_bo = (f_open[..., 2 * d + i * k:2 * d + (i + 1) * k] for i in range(3))
-            w_heads = fused['heads']
-            out = self._attend(u_oo, v_oo, msg_oo, structure['adj_oo']) @ w_heads[:d]
-            out += self_term
-            if contact:
-                body_rest = f_body if last else f_body[..., d:]   # f_body lacks W_0 columns in the last layer
-                if not structure['full_contact']:
-                    u_bo = u_bo.index_select(1, rows)
-                contact_term = self._attend(u_bo, body_rest[..., d:], body_rest[..., :d], structure['adj_bo'])
-                contact_term = contact_term @ w_heads[d:]
-                if structure['full_contact']:
-                    out += contact_term
+                torch.mm(h_opening_2d[now], fused['opening'], out=f_opening_2d)
+                torch.mm(h_opening_2d[now], fused['self'], out=h_opening_2d[following])   # W_0 h (rewrite 5)
+            h_opening_2d[following].addmm_(attend_oo(), fused['heads_oo'])             # + W_b_oo agg, in place
+            if n_contact:
+                if index == 0:
+                    torch.add(state_terms['body'][None], (action @ fused['body'])[:, None], out=f_body)
+                    if not last:
+                        torch.add(state_terms['body_self'][None], (action @ fused['self'])[:, None],
+                                  out=h_body[following])
                 else:
-                    out.index_add_(1, rows, contact_term)
+                    torch.mm(h_body_2d[now], fused['body'], out=f_body_2d)
+                    if not last:  # the body update ReLU(W_0 h) is not needed after the last layer
+                        torch.mm(h_body_2d[now], fused['self'], out=h_body_2d[following])
+                torch.mm(attend_bo(), fused['heads_bo'], out=contact_term)
+                contact_rows[following] += contact_term_3d
                 if not last:
-                    h_body = torch.relu(f_body[..., :d])
-            h_opening = out.relu_()
-        return h_opening @ self.dec_weight + self.dec_bias
+                    h_body[following].relu_()
+            h_opening[following].relu_()
+        return torch.addmm(self.dec_bias, h_opening_2d[n_layers % 2], self.dec_weight).view(c, n, 3)
