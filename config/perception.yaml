@@ -20,11 +20,17 @@ opening:
   # Closings of the mask the contours are searched in, tried in turn until the garment is one blob: they
   # bridge stretches of the band seen edge-on, which render as nothing and break the ring into arcs.
   bridge_gaps_px: [7, 15, 25]
+  # If no closing leaves a hole: dilations tried in turn until the garment is one blob with one hole, its
+  # contours then mapped back to the nearest garment pixels. A ring seen along its axis (the hand scenes'
+  # camera) is a line about a pixel thin with breaks of a few pixels, which a closing cannot bridge.
+  bridge_line_gaps_px: [3, 5, 7, 9, 11, 15, 21]
   min_contour_area_px: 30
   min_relative_area: 0.2
   min_hole_area_px: 12
   ring_fill_ratio: 0.5      # no visible hole: a blob filling less than this of its convex hull is a ring (use all
                             # its pixels, averaged per angular sector); a fuller blob gives its outer contour
+  min_visible_hole_fraction: 0.75  # a hole contour with less of its pixels kept (the rest without depth or on the
+                            # outline of the body in front of the inner edge) gives the ring's centre line instead
   depth_window_px: 2        # each contour pixel: median depth of +-2 pixels along the contour
   occlusion_margin_m: 0.01  # drop contour pixels next to something nearer than the garment by this much
   occlusion_window_px: 2    # (an occluder's outline, not the garment's edge); 0 disables

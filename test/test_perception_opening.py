@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from garment_insertion_ros.perception import InputError, PerceptionConfig, PerceptionPipeline
+from garment_insertion_ros.perception import InputError, OpeningNotFound, PerceptionConfig, PerceptionPipeline
 from garment_insertion_ros.perception.ordering import best_cyclic_alignment, ordered_opening, resample_closed
 from garment_insertion_ros.perception.synthetic import GRIPPER_RGB, Band, FlatRing, Sphere, render
 
@@ -55,17 +55,21 @@ def test_grippers_covering_the_band_do_not_split_the_opening():
     result = PerceptionPipeline(config()).process(frame.rgb, frame.depth, frame.intrinsics)
     assert result.source == 'inner'
     assert distance_to_curve(result.opening, band.curve(3000)).mean() < 0.004
-    # Without the grippers' colour the ring is two arcs: only the coarser whole-ring fallback is left.
+    # Without the grippers' colour (and no bridging) the ring is two arcs: only the coarser whole-ring
+    # fallback is left.
     no_occluders = PerceptionConfig.from_yaml(overrides={'garment': {'occluder_hsv_ranges': []},
-                                                         'opening': {'bridge_gaps_px': [3]}})
+                                                         'opening': {'bridge_gaps_px': [3],
+                                                                     'bridge_line_gaps_px': []}})
     assert PerceptionPipeline(no_occluders).process(frame.rgb, frame.depth, frame.intrinsics).source == 'ring_points'
 
 
 def test_ring_broken_into_arcs_falls_back_to_its_centre_line():
     band = Band(centre=(0.0, 0.0, 0.55), axis=(0.2, 0.0, 1.0), semi_axes=(OPENING_RADIUS,) * 2, height=BAND_HEIGHT)
     frame = band_scene(band, grippers=False, depth_noise_std=0.001)
-    frame.rgb[:, 150:170] = 255         # two stretches of the band unseen (white background, no depth)
-    frame.depth[:, 150:170] = 0.0
+    # Two stretches of the band unseen (white background, no depth), wider than the largest dilation of
+    # bridge_line_gaps_px (21 px).
+    frame.rgb[:, 145:175] = 255
+    frame.depth[:, 145:175] = 0.0
     result = PerceptionPipeline(config()).process(frame.rgb, frame.depth, frame.intrinsics)
     assert result.source == 'ring_points'
     errors = distance_to_curve(result.opening, band.curve(3000))
@@ -205,3 +209,24 @@ def test_searching_only_the_garment_window_gives_the_same_opening():
     full = PerceptionPipeline(whole).process(frame.rgb, frame.depth, frame.intrinsics).opening
     windowed = PerceptionPipeline(config()).process(frame.rgb, frame.depth, frame.intrinsics).opening
     assert np.allclose(full, windowed, atol=1e-9)
+
+
+def test_a_thin_broken_line_is_bridged_by_dilation_not_by_closing():
+    """Issue #6: a ring seen along its axis is a line about a pixel thin with breaks. A closing cannot
+    bridge a break in a line thinner than its kernel; a dilation can, and the contours it gives are
+    mapped back onto the line's own pixels."""
+    import cv2
+    from garment_insertion_ros.perception.opening import find_opening_contours
+    mask = np.zeros((120, 160), np.uint8)
+    cv2.circle(mask, (80, 60), 40, 1, 1)
+    for angle in np.radians([10, 100, 200, 290]):   # four 3-4 px breaks
+        u, v = int(round(80 + 40 * np.cos(angle))), int(round(60 + 40 * np.sin(angle)))
+        mask[v - 2:v + 2, u - 2:u + 2] = 0
+    mask = mask > 0
+    with pytest.raises(OpeningNotFound):   # closed, the arcs still have next to no area
+        find_opening_contours(mask, config(bridge_line_gaps_px=[]).opening)
+    contours = find_opening_contours(mask, config().opening)
+    assert contours.hole is not None and contours.dilation_px > 0
+    assert mask[contours.hole[:, 1], contours.hole[:, 0]].all()
+    radii = np.hypot(contours.hole[:, 0] - 80, contours.hole[:, 1] - 60)
+    assert np.abs(radii - 40).max() <= 1.5

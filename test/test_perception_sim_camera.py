@@ -48,3 +48,44 @@ def test_body_from_the_sim_camera_lies_on_the_sim_body(scarf_frame):
     near_truth = np.linalg.norm(body[:, None] - body_truth[None], axis=2).min(axis=1)
     assert np.median(near_truth) < 0.025
     assert body[:, 2].min() == pytest.approx(body_truth[:, 2].min(), abs=0.02)   # the skull's top
+
+
+def hand_frames(scene_name, seeds=3, steps=3):
+    """(frame, true opening, anchors) over short episodes on a hand scene: the ring upright between the
+    camera and the hand, seen nearly along its axis, so its band is a line about a pixel thin with
+    breaks in it; the grippers step along the task axis as in ``bench perception --scene``."""
+    env = env_module.InsertionEnv(scene_name)
+    scene, frames = env.scene, []
+    step = np.asarray(scene.task.axis_direction, float) * scene.task.delta
+    try:
+        for seed in range(seeds):
+            env.reset(seed)
+            for index in range(steps):
+                if index:
+                    env.move_grippers(env.gripper_positions() + step)
+                frame = env.render()
+                camera_T_world = np.linalg.inv(frame.world_T_camera)
+                frames.append((index, frame, transform_points(env.opening_points() * scene.scale, camera_T_world),
+                               (env.gripper_indices,
+                                transform_points(env.gripper_positions() * scene.scale, camera_T_world))))
+    finally:
+        env.close()
+    return frames
+
+
+@pytest.mark.parametrize('scene_name', ['sleeve_hand', 'jacket_hand'])
+def test_hand_scene_opening_comes_from_the_inner_contour(scene_name):
+    """Issue #6: the thin broken line is bridged by dilation (a closing cannot bridge it), so the
+    opening comes from its inner contour, not the whole-ring fallback. Measured on these 9 frames
+    (anchored, index-wise): 2.7-4.4 mm per frame, mean 3.1 mm on both scenes; the fallback gave
+    5.8-24 mm, mean 9.8 (sleeve) and 12.5 mm (jacket)."""
+    pipeline = PerceptionPipeline(PerceptionConfig.from_yaml())
+    errors = []
+    for index, frame, truth, anchors in hand_frames(scene_name):
+        if index == 0:
+            pipeline.reset(reference_opening=truth)
+        result = pipeline.process(frame.rgb, frame.depth, frame.intrinsics, anchors=anchors)
+        assert result.source == 'inner'
+        errors.append(np.linalg.norm(result.opening - truth, axis=1).mean())
+    assert max(errors) < 0.008
+    assert np.mean(errors) < 0.006

@@ -50,10 +50,12 @@ class OpeningConfig:
     num_points: int = 32                  # N_o
     contour: str = 'midline'              # 'midline' (middle of the band) or 'inner' (hole, the paper)
     bridge_gaps_px: tuple = (7, 15, 25)   # closings tried in turn until the garment is one blob
+    bridge_line_gaps_px: tuple = (3, 5, 7, 9, 11, 15, 21)   # then dilations, until one blob with a hole
     min_contour_area_px: float = 30.0     # smaller blobs are noise
     min_relative_area: float = 0.2        # a second blob this big (vs the largest) makes it ambiguous
     min_hole_area_px: float = 12.0
     ring_fill_ratio: float = 0.5          # no hole and a blob thinner than this: a ring, use all its pixels
+    min_visible_hole_fraction: float = 0.75   # hole contour with less of its pixels kept: ring centre line
     depth_window_px: int = 2              # median depth over +-w contour pixels along the contour
     occlusion_margin_m: float = 0.01       # contour pixel next to something this much nearer: dropped
     occlusion_window_px: int = 2          # (0 disables the check)

@@ -9,6 +9,13 @@ Contour choice (OpenCV ``findContours`` with the two-level ``RETR_CCOMP`` hierar
   closed loop the frame is ambiguous -> ``OpeningNotFound('several_contours')``.
 * The opening is the hole of that blob (its inner contour). Two comparable holes (e.g. a ring
   twisted into a figure eight) -> ``OpeningNotFound('several_holes')``.
+* A ring seen along its axis (the hand scenes: the camera in front of the hand, the sleeve upright
+  between them) shows only the band's edge: a line about a pixel thin with breaks of a few pixels. A
+  closing cannot bridge those (its kernel passes beside a line thinner than itself), so when the
+  closings leave no hole the mask is dilated instead (``bridge_line_gaps_px``, smallest first) until it
+  is one blob with one hole, and that blob's contours are mapped back to the nearest garment pixels.
+* A hole whose contour keeps less than ``min_visible_hole_fraction`` of its pixels (mostly the outline
+  of the body in front of the band's inner edge, or no depth) is not used: ``source='ring_points'``.
 * No hole visible, two fallbacks, told apart by how much of its convex hull the blob fills:
   - a thin blob (fill < ``ring_fill_ratio``: a ring broken where its band is seen edge-on, or a ring seen
     nearly edge-on as a whole): all its pixels are back-projected and averaged per angular sector
@@ -41,7 +48,7 @@ from .inputs import valid_depth_mask
 from .contour_depth import contour_depths
 from .mls import mls_smooth
 from .ordering import angular_bin_means, ordered_opening
-from .segmentation import close_gaps
+from .segmentation import close_gaps, dilate
 
 
 @dataclass(frozen=True)
@@ -50,6 +57,7 @@ class OpeningContours:
                          # for a ring broken into several arcs
     hole: np.ndarray     # (K,2) pixels of the hole's contour, or None when no hole is visible
     fill_ratio: float    # blob area / area of its convex hull (0 for a broken ring)
+    dilation_px: int = 0  # > 0: found in the mask dilated by this many pixels (a thin broken line)
 
     @property
     def broken_ring(self):
@@ -62,18 +70,83 @@ def find_opening_contours(mask, config):
     The mask is closed with each of ``config.bridge_gaps_px`` in turn until the garment is one blob: a
     band seen edge-on over a stretch renders as nothing there and breaks the ring into arcs. If it
     stays several blobs and none of them has a hole, they are taken for the arcs of one ring; if one
-    has a hole, there may be two garments (or another loop) in view and the frame is ambiguous."""
+    has a hole, there may be two garments (or another loop) in view and the frame is ambiguous.
+
+    When that leaves no hole, the mask is dilated with each of ``config.bridge_line_gaps_px`` in turn
+    (see ``_dilated_opening_contours``): a ring seen along its axis is a line about a pixel thin with
+    breaks in it, which no closing can bridge (the kernel passes beside a line thinner than itself)."""
     if not mask.any():
         raise OpeningNotFound('no_garment_pixels', 'no pixel of the garment colour in its depth range')
+    found, too_small = None, None
     for kernel_px in config.bridge_gaps_px:
-        blobs = _Blobs(close_gaps(mask, kernel_px), config)
+        try:
+            blobs = _Blobs(close_gaps(mask, kernel_px), config)
+        except OpeningNotFound as error:   # only specks, or pieces of a line too thin to have an area
+            too_small = error
+            break
         if len(blobs.significant) == 1:
-            return blobs.opening_contours(blobs.significant[0])
+            found = blobs.opening_contours(blobs.significant[0])
+            break
+    if found is not None and found.hole is not None:
+        return found
+    bridged = _dilated_opening_contours(mask, config)
+    if bridged is not None:
+        return bridged
+    if too_small is not None:
+        raise too_small
+    if found is not None:
+        return found
     if not any(blobs.holes_of(blob) for blob in blobs.significant):
         return OpeningContours(None, None, 0.0)
     sizes = ', '.join(f'{blobs.areas[i]:.0f}' for i in blobs.significant)
     raise OpeningNotFound('several_contours', f'{len(blobs.significant)} garment blobs of comparable area '
                                               f'({sizes} px), at least one a closed loop; expected one')
+
+
+def _dilated_opening_contours(mask, config):
+    """The opening of a garment drawn as a thin broken line (a band seen edge-on all around, e.g. a
+    sleeve seen along the arm), or None.
+
+    The mask is dilated with each of ``config.bridge_line_gaps_px`` in turn (smallest first) until it
+    is one blob with one hole; the dilated blob's hole and outer contours are then mapped, pixel by
+    pixel, to the nearest pixel of the mask itself, which gives the line's own inner and outer edges
+    (with depth) and jumps straight across the breaks. None when no dilation gives one blob with a hole,
+    or when one gives several comparable holes (dilating further would merge or close them)."""
+    nearest = None
+    for kernel_px in config.bridge_line_gaps_px:
+        try:
+            blobs = _Blobs(dilate(mask, kernel_px), config)
+        except OpeningNotFound:            # still too small
+            continue
+        if len(blobs.significant) != 1:
+            continue
+        try:
+            contours = blobs.opening_contours(blobs.significant[0])
+        except OpeningNotFound:    # several holes: not one opening
+            return None
+        if contours.hole is None:
+            continue
+        if nearest is None:
+            nearest = _NearestPixel(mask)
+        return OpeningContours(nearest(contours.outer), nearest(contours.hole), contours.fill_ratio, kernel_px)
+    return None
+
+
+class _NearestPixel:
+    """Maps (K,2) (u, v) pixels to the nearest pixel of a boolean mask (Euclidean distance transform),
+    consecutive repeats dropped."""
+
+    def __init__(self, mask):
+        _, self.labels = cv2.distanceTransformWithLabels((~mask).astype(np.uint8), cv2.DIST_L2, 5,
+                                                         labelType=cv2.DIST_LABEL_PIXEL)
+        rows, cols = np.nonzero(mask)
+        self.pixels = np.zeros((self.labels.max() + 1, 2), dtype=np.int64)
+        self.pixels[self.labels[rows, cols]] = np.column_stack([cols, rows])
+
+    def __call__(self, pixels):
+        mapped = self.pixels[self.labels[pixels[:, 1], pixels[:, 0]]]
+        keep = np.any(mapped != np.roll(mapped, 1, axis=0), axis=1)
+        return mapped[keep] if keep.any() else mapped[:1]
 
 
 class _Blobs:
@@ -125,15 +198,21 @@ def occluded_edge(depth, depth_mask, pixels, z, half_window, margin):
     return nearest_foreign < z - margin
 
 
-def contour_points(depth, depth_mask, pixels, intrinsics, config):
-    """Back-project contour pixels with their depth; pixels without depth or on an occluded edge are
-    dropped (the ordered resampling interpolates across the gaps)."""
+def visible_contour_points(depth, depth_mask, pixels, intrinsics, config):
+    """Back-project contour pixels with their depth: ((M,3) points, fraction of the pixels kept).
+    Pixels without depth or on an occluded edge are dropped (the ordered resampling interpolates
+    across the gaps)."""
     z = contour_depths(depth, depth_mask, pixels, config.depth_window_px)
     keep = np.isfinite(z)
     if config.occlusion_margin_m > 0:
         keep[keep] = ~occluded_edge(depth, depth_mask, pixels[keep], z[keep], config.occlusion_window_px,
                                     config.occlusion_margin_m)
-    return back_project(pixels[keep, 0], pixels[keep, 1], z[keep], intrinsics)
+    return back_project(pixels[keep, 0], pixels[keep, 1], z[keep], intrinsics), float(keep.mean())
+
+
+def contour_points(depth, depth_mask, pixels, intrinsics, config):
+    """``visible_contour_points`` without the kept fraction."""
+    return visible_contour_points(depth, depth_mask, pixels, intrinsics, config)[0]
 
 
 def filter_cloud(points, config):
@@ -154,7 +233,11 @@ def _require_points(points, config, what):
 
 def contour_cloud(depth, depth_mask, pixels, intrinsics, config):
     """Contour pixels -> filtered, MLS-smoothed (M,3) cloud, unordered."""
-    points = contour_points(depth, depth_mask, pixels, intrinsics, config)
+    return smoothed_cloud(contour_points(depth, depth_mask, pixels, intrinsics, config), config)
+
+
+def smoothed_cloud(points, config):
+    """Back-projected contour points -> filtered, MLS-smoothed (M,3) cloud, unordered."""
     if len(points) >= config.min_points:
         points = filter_cloud(points, config)
     _require_points(points, config, 'opening contour')
@@ -176,6 +259,11 @@ def ring_centre_line(depth, garment, intrinsics, config):
 def extract_opening(depth, garment, intrinsics, config, previous=None, topology=None, anchors=None):
     """Garment mask + depth -> ((N_o,3) ordered opening points, source 'inner' / 'ring_points' / 'outer').
 
+    A hole whose contour keeps less than ``config.min_visible_hole_fraction`` of its pixels (the rest
+    without depth or on the outline of something in front, e.g. the body seen through the opening, in
+    front of its inner edge) gives the ``ring_points`` centre line instead: interpolating the inner
+    contour across the body's outline cuts the opening short.
+
     ``topology`` (default: ``garment``) is the mask the contours are searched in, e.g. the garment plus
     the grippers holding it; depth is only ever read from ``garment`` pixels. ``previous`` is the last
     frame's ordered opening, which fixes start and direction; ``anchors`` (indices, positions) pins
@@ -191,8 +279,11 @@ def extract_opening(depth, garment, intrinsics, config, previous=None, topology=
                                   anchors), 'ring_points'
         return ordered_opening(contour_cloud(depth, garment, contours.outer, intrinsics, config), count,
                                previous, anchors), 'outer'
-    inner = ordered_opening(contour_cloud(depth, garment, contours.hole, intrinsics, config), count, previous,
-                            anchors)
+    hole_points, visible = visible_contour_points(depth, garment, contours.hole, intrinsics, config)
+    if visible < config.min_visible_hole_fraction:   # the hole's edge is mostly the outline of the body in front
+        return ordered_opening(ring_centre_line(depth, garment, intrinsics, config), count, previous,
+                               anchors), 'ring_points'
+    inner = ordered_opening(smoothed_cloud(hole_points, config), count, previous, anchors)
     if config.contour == 'inner':
         return inner, 'inner'
     outer = ordered_opening(contour_cloud(depth, garment, contours.outer, intrinsics, config), count, inner,

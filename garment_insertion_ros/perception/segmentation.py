@@ -55,6 +55,12 @@ def close_gaps(mask, kernel_px):
     return _morphology(mask, cv2.MORPH_CLOSE, kernel_px)
 
 
+def dilate(mask, kernel_px):
+    """Dilation with an elliptic kernel: joins the pieces of a line thinner than the kernel across
+    breaks narrower than ``kernel_px``, which a closing cannot do."""
+    return _morphology(mask, cv2.MORPH_DILATE, kernel_px)
+
+
 def _morphology(mask, operation, kernel_px):
     if kernel_px <= 1:
         return mask
