@@ -198,8 +198,13 @@ def test_any_shuffled_noisy_copy_of_the_previous_opening_comes_back_in_its_order
     dense = dense[::-1] if reverse else dense
     cloud = rng.permutation(dense + rng.normal(0.0, 0.0005, dense.shape))
     ordered = ordered_opening(cloud, 32, previous)
+    # In its order: every point is nearest to its own previous point, not to a neighbour's ...
+    nearest = np.argmin(np.linalg.norm(ordered[:, None] - previous[None], axis=-1), axis=1)
+    assert np.array_equal(nearest, np.arange(32))
+    # ... and close to it: re-spacing the noisy curve evenly slides points along it by up to about half a
+    # spacing (measured 0.503 x at semi_b 0.08, seed 272), so half a spacing exactly was too tight a bound.
     spacing = np.linalg.norm(np.roll(previous, -1, axis=0) - previous, axis=1).min()
-    assert np.linalg.norm(ordered - previous, axis=1).max() < 0.5 * spacing
+    assert np.linalg.norm(ordered - previous, axis=1).max() < 0.6 * spacing
 
 
 def test_searching_only_the_garment_window_gives_the_same_opening():
