@@ -49,10 +49,10 @@ PARAMETERS = (
     ParamSpec('checkpoint', '', f'dynamics checkpoint (.pt); empty = the shipped {SHIPPED_CHECKPOINT.name}'),
     ParamSpec('torch_threads', 1, 'torch intra-op threads; 1 is fastest on a shared 2-core machine (256 '
               'candidates: ~100 ms with 1 thread, 1-2 s with the default under load)', min=1, max=256),
-    ParamSpec('predict_workers', 2, 'a request\'s candidates are split over this many threads, one torch '
-              'thread each (candidates are independent; a prediction holds the GIL ~13 % of its time, so with a '
-              'free core a request can take down to ~0.57x the one-thread time: a bound, not measured on a quiet '
-              'machine); no spinning, unlike torch intra-op threads; 1: all in the executor thread', min=1, max=64,
+    ParamSpec('predict_workers', 1, 'a request\'s candidates are split over this many threads, one torch '
+              'thread each; 1 (all in the executor thread) is the default because the fast path reuses one set of '
+              'buffers under a lock, so the parts of a split run one after the other (measured quiet: ~46 ms for '
+              '~200 candidates either way); a split only pays with a predictor per worker', min=1, max=64,
               read_only=True),
     ParamSpec('min_candidates_per_worker', 32, 'a request is split only into parts of at least this many '
               'candidates (small batches are not worth a thread hand-over)', min=1, max=65536),
