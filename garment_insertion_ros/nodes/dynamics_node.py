@@ -50,9 +50,7 @@ PARAMETERS = (
     ParamSpec('torch_threads', 1, 'torch intra-op threads; 1 is fastest on a shared 2-core machine (256 '
               'candidates: ~100 ms with 1 thread, 1-2 s with the default under load)', min=1, max=256),
     ParamSpec('predict_workers', 1, 'a request\'s candidates are split over this many threads, one torch '
-              'thread each; 1 (all in the executor thread) is the default because the fast path reuses one set of '
-              'buffers under a lock, so the parts of a split run one after the other (measured quiet: ~46 ms for '
-              '~200 candidates either way); a split only pays with a predictor per worker', min=1, max=64,
+              'thread and one predictor (fast-path buffers) each; 1: all in the executor thread', min=1, max=64,
               read_only=True),
     ParamSpec('min_candidates_per_worker', 32, 'a request is split only into parts of at least this many '
               'candidates (small batches are not worth a thread hand-over)', min=1, max=65536),
@@ -82,7 +80,9 @@ class DynamicsNode(Node):
         self._pool = ThreadPoolExecutor(workers - 1, thread_name_prefix='predict') if workers > 1 else None
         self.report_error = RateLimitedLogger(self.get_logger().error, self.params['error_log_period_s'])
         self.model_error = None
-        self._predictors = {}   # scale -> Predictor (the model works in units of the opening radius)
+        # (scale, worker) -> Predictor: the model works in units of the opening radius, and each worker
+        # thread needs its own fast-path buffers (one Predictor runs one call at a time)
+        self._predictors = {}
         self._payload_path = None
         self._load(self.params['checkpoint'])
         # Loading is checked before a new checkpoint is accepted (after the range checks of params.py).
@@ -113,7 +113,7 @@ class DynamicsNode(Node):
     def _load(self, checkpoint):
         path = checkpoint_path(checkpoint)
         try:
-            self._predictors = {1.0: Predictor.from_checkpoint(str(path))}
+            self._predictors = {(1.0, 0): Predictor.from_checkpoint(str(path))}
         except CheckpointError as exc:
             self._predictors = {}
             self.model_error = str(exc)
@@ -121,14 +121,15 @@ class DynamicsNode(Node):
                                     f"'checkpoint' parameter names a loadable file")
         else:
             self.model_error = None
-            self.get_logger().info(f'loaded {path} ({self._predictors[1.0].model_name})')
+            self.get_logger().info(f'loaded {path} ({self._predictors[(1.0, 0)].model_name})')
         self._payload_path = path
 
-    def _predictor(self, scale):
-        if scale not in self._predictors:
+    def _predictor(self, scale, worker=0):
+        key = (scale, worker)
+        if key not in self._predictors:
             base = next(iter(self._predictors.values()))
-            self._predictors[scale] = Predictor(base.model, base.model_name, base.graph_config, scale=scale)
-        return self._predictors[scale]
+            self._predictors[key] = Predictor(base.model, base.model_name, base.graph_config, scale=scale)
+        return self._predictors[key]
 
     def _check_checkpoint_parameter(self, parameters):
         for parameter in parameters:
@@ -151,9 +152,10 @@ class DynamicsNode(Node):
 
     # --- batched requests from the planner ------------------------------------------------------------
 
-    def _predict(self, predictor, request):
+    def _predict(self, request):
         """All candidates of ``request``, split in contiguous parts over the worker threads (this thread
-        computes the first part); the parts are concatenated in order, so the reply is the same."""
+        computes the first part), each with its own Predictor; the parts are concatenated in order, so the
+        reply is the same."""
         batch = len(request.targets)
         max_load = self.params['split_max_load']
         if self._pool is None or (max_load > 0 and os.getloadavg()[0] >= max_load):
@@ -163,11 +165,12 @@ class DynamicsNode(Node):
         self.last['parts'] = parts
         state = (request.opening, request.body, request.grippers)
         if parts == 1:
-            return predictor.predict(*state, request.targets)
+            return self._predictor(request.scale).predict(*state, request.targets)
         bounds = np.linspace(0, batch, parts + 1).round().astype(int)
-        futures = [self._pool.submit(predictor.predict, *state, request.targets[a:b])
-                   for a, b in zip(bounds[1:-1], bounds[2:])]
-        first = predictor.predict(*state, request.targets[:bounds[1]])
+        predictors = [self._predictor(request.scale, worker) for worker in range(parts)]
+        futures = [self._pool.submit(predictors[worker].predict, *state, request.targets[a:b])
+                   for worker, (a, b) in enumerate(zip(bounds[1:-1], bounds[2:]), start=1)]
+        first = predictors[0].predict(*state, request.targets[:bounds[1]])
         return np.concatenate([first] + [future.result() for future in futures])
 
     def _on_request(self, msg):
@@ -182,7 +185,7 @@ class DynamicsNode(Node):
                 raise ValueError(f'{len(request.targets)} candidates exceed max_batch {self.params["max_batch"]}')
             self.last_request_scale = request.scale
             start, start_cpu = time.perf_counter(), time.process_time()
-            predictions = self._predict(self._predictor(request.scale), request)
+            predictions = self._predict(request)
             predict_ms = (time.perf_counter() - start) * 1e3
             predict_cpu_ms = (time.process_time() - start_cpu) * 1e3  # all threads: the work, whatever the load
             self.last.update(predict_ms=predict_ms, batch=len(request.targets))
