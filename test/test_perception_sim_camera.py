@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from garment_insertion_ros.perception import PerceptionConfig, PerceptionPipeline, transform_points
+from garment_insertion_ros.perception.bench import sim_episode_frames
 
 env_module = pytest.importorskip('garment_insertion_ros.sim.env')
 
@@ -51,26 +52,14 @@ def test_body_from_the_sim_camera_lies_on_the_sim_body(scarf_frame):
 
 
 def hand_frames(scene_name, seeds=3, steps=3):
-    """(frame, true opening, anchors) over short episodes on a hand scene: the ring upright between the
-    camera and the hand, seen nearly along its axis, so its band is a line about a pixel thin with
+    """(step, frame, true opening, anchors) over short episodes on a hand scene: the ring upright between
+    the camera and the hand, seen nearly along its axis, so its band is a line about a pixel thin with
     breaks in it; the grippers step along the task axis as in ``bench perception --scene``."""
     env = env_module.InsertionEnv(scene_name)
-    scene, frames = env.scene, []
-    step = np.asarray(scene.task.axis_direction, float) * scene.task.delta
     try:
-        for seed in range(seeds):
-            env.reset(seed)
-            for index in range(steps):
-                if index:
-                    env.move_grippers(env.gripper_positions() + step)
-                frame = env.render()
-                camera_T_world = np.linalg.inv(frame.world_T_camera)
-                frames.append((index, frame, transform_points(env.opening_points() * scene.scale, camera_T_world),
-                               (env.gripper_indices,
-                                transform_points(env.gripper_positions() * scene.scale, camera_T_world))))
+        return list(sim_episode_frames(env, seeds, steps))
     finally:
         env.close()
-    return frames
 
 
 @pytest.mark.parametrize('scene_name', ['sleeve_hand', 'jacket_hand'])

@@ -172,6 +172,25 @@ def _mean_displacement_mm(ours, reference):
     return float(np.linalg.norm(reference[:, None] - ours[None], axis=2).min(axis=1).mean() * 1e3)
 
 
+def sim_episode_frames(env, episodes, steps):
+    """(step, frame, true opening, anchors) on the simulator's camera over short episodes: reset with seeds
+    0..episodes-1, then the grippers step ``steps - 1`` times by the task's delta along its axis. The
+    opening and the anchors (held indices and gripper positions: what the node knows from the robot) are
+    in the camera frame, in metres."""
+    scene = env.scene
+    axis_step = np.asarray(scene.task.axis_direction, float) * scene.task.delta
+    for seed in range(episodes):
+        env.reset(seed)
+        for step in range(steps):
+            if step:
+                env.move_grippers(env.gripper_positions() + axis_step)
+            frame = env.render()
+            camera_T_world = np.linalg.inv(frame.world_T_camera)
+            truth = transform_points(env.opening_points() * scene.scale, camera_T_world)
+            anchors = (env.gripper_indices, transform_points(env.gripper_positions() * scene.scale, camera_T_world))
+            yield step, frame, truth, anchors
+
+
 def sim_rows(config, scene_names, episodes, steps):
     """Per scene: opening error and time per frame on the simulator's own camera over short episodes
     (reset, then the grippers step along the task axis), the tracker seeded with the true ordering at
@@ -188,37 +207,27 @@ def sim_rows(config, scene_names, episodes, steps):
         env = InsertionEnv(scene)
         pipelines = {'free': PerceptionPipeline(config), 'anchored': PerceptionPipeline(config)}
         curve_errors, point_errors, totals, failures, sources = [], {'free': [], 'anchored': []}, [], {}, {}
-        axis_step = np.asarray(scene.task.axis_direction, float) * scene.task.delta
         try:
-            for seed in range(episodes):
-                env.reset(seed)
-                for step in range(steps):
-                    if step:
-                        env.move_grippers(env.gripper_positions() + axis_step)
-                    frame = env.render()
-                    camera_T_world = np.linalg.inv(frame.world_T_camera)
-                    truth = transform_points(env.opening_points() * scene.scale, camera_T_world)
-                    # What the node knows from the robot: which indices are held and where the grippers are.
-                    anchors = (env.gripper_indices, transform_points(env.gripper_positions() * scene.scale, camera_T_world))
-                    for kind, pipeline in pipelines.items():
-                        if step == 0:
-                            pipeline.reset(reference_opening=truth)
-                        start = time.perf_counter()
-                        try:
-                            result = pipeline.process(frame.rgb, frame.depth, frame.intrinsics,
-                                                      anchors=anchors if kind == 'anchored' else None)
-                        except PerceptionError as error:   # counted by reason; the row says how often
-                            if kind == 'free':
-                                reason = getattr(error, 'reason', type(error).__name__)
-                                failures[reason] = failures.get(reason, 0) + 1
-                            continue
-                        point_errors[kind].append(np.linalg.norm(result.opening - truth, axis=1).mean())
+            for step, frame, truth, anchors in sim_episode_frames(env, episodes, steps):
+                for kind, pipeline in pipelines.items():
+                    if step == 0:
+                        pipeline.reset(reference_opening=truth)
+                    start = time.perf_counter()
+                    try:
+                        result = pipeline.process(frame.rgb, frame.depth, frame.intrinsics,
+                                                  anchors=anchors if kind == 'anchored' else None)
+                    except PerceptionError as error:   # counted by reason; the row says how often
                         if kind == 'free':
-                            totals.append((time.perf_counter() - start) * 1e3)
-                            sources[result.source] = sources.get(result.source, 0) + 1
-                            dense = _densify_closed(truth, 50)
-                            curve_errors.append(
-                                np.linalg.norm(result.opening[:, None] - dense[None], axis=2).min(axis=1).mean())
+                            reason = getattr(error, 'reason', type(error).__name__)
+                            failures[reason] = failures.get(reason, 0) + 1
+                        continue
+                    point_errors[kind].append(np.linalg.norm(result.opening - truth, axis=1).mean())
+                    if kind == 'free':
+                        totals.append((time.perf_counter() - start) * 1e3)
+                        sources[result.source] = sources.get(result.source, 0) + 1
+                        dense = _densify_closed(truth, 50)
+                        curve_errors.append(
+                            np.linalg.norm(result.opening[:, None] - dense[None], axis=2).min(axis=1).mean())
         finally:
             env.close()
         row = {'bench': 'sim_frame', 'scene': name, 'scale_m': scene.scale,
