@@ -13,6 +13,7 @@ mpc_node:
     controller: mpc                 # mpc (the paper) | mpc_centroid | visual_feedback
     dynamics: remote                # remote (dynamics_node over /dynamics/request) | in_process
     checkpoint: ''                  # for in_process; '' = the shipped checkpoint
+    control_config: ''              # controller/guard/success YAML; '' = config/control.yaml
     observation_source: perception  # perception (/perception/*) | ground_truth (/sim/*)
     base_frame: base
     control_rate_hz: 10.0           # watchdog period; planning also starts on every new opening

@@ -72,6 +72,9 @@ PARAMETERS = (
     ParamSpec('dynamics', 'remote', 'remote: ask the dynamics_node; in_process: load the model here',
               choices=('remote', 'in_process')),
     ParamSpec('checkpoint', '', 'checkpoint for dynamics=in_process; empty = the shipped one'),
+    ParamSpec('control_config', '', 'controller, guard and success YAML (n_candidates, delta, cost weights, '
+              'clearance, workspace, ...; lengths in opening radii); empty = the shipped config/control.yaml',
+              read_only=True),
     ParamSpec('observation_source', 'perception', 'perception (/perception/*) or ground_truth (/sim/*)',
               choices=('perception', 'ground_truth')),
     ParamSpec('base_frame', 'base', 'frame of the clouds, poses and published targets'),
@@ -130,7 +133,7 @@ class MpcNode(Node):
         self.report_error = RateLimitedLogger(self.get_logger().error, self.params['error_log_period_s'])
         self.report_hold = RateLimitedLogger(self.get_logger().warning, self.params['error_log_period_s'])
 
-        self.config = load_control_config()
+        self.config = load_control_config(self.params['control_config'] or None)
         self.task = task_from_parameters(self.params)
         replies = MutuallyExclusiveCallbackGroup()  # replies must be served while the planner waits
         if self.params['dynamics'] == 'remote':
