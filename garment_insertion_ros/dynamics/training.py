@@ -5,7 +5,6 @@ Under ``torchrun --nproc_per_node N`` every process builds the graphs once (chea
 takes its 1/N of every epoch's shuffled training tuples, and DDP averages the gradients; validation
 losses are summed across processes; only rank 0 prints and writes the checkpoint.
 """
-import hashlib
 import math
 import os
 import sys
@@ -18,7 +17,7 @@ import torch.distributed as dist
 from garment_insertion_ros.dynamics.checkpoint import CheckpointError, read_checkpoint, save_checkpoint
 from garment_insertion_ros.dynamics.graph_dataset import GraphDataset, collate_pairs
 from garment_insertion_ros.dynamics.models import build_model
-from garment_insertion_ros.dynamics.shards import load_tuples, shard_paths
+from garment_insertion_ros.dynamics.shards import file_sha256, load_tuples, shard_paths
 
 
 class Distributed:
@@ -128,16 +127,14 @@ def train(model_name, data_dirs, out, model_config, training_config, log=print, 
         distributed.close()
 
 
-def _initial_weights(path, model, model_name, model_config):
+def _initial_weights(path, model_name, model_config):
     """(state_dict, provenance) of the checkpoint a fine-tuning run starts from."""
     saved = read_checkpoint(path)
     if not _same_config(saved['config'] | {'model': saved['model']}, dict(model_config, model=model_name)):
         raise CheckpointError(path, f'cannot start from it: it holds {saved["model"]} with graph '
                               f'{saved["config"].get("graph")} / architecture {saved["config"].get("architecture")}, '
                               f'the run asks for {model_name} with {model_config["graph"]} / {model_config["architecture"]}')
-    with open(path, 'rb') as handle:
-        digest = hashlib.sha256(handle.read()).hexdigest()
-    provenance = {'path': str(path), 'sha256': digest, 'epoch': saved['epoch'],
+    provenance = {'path': str(path), 'sha256': file_sha256(path), 'epoch': saved['epoch'],
                   'best_validation': saved['best_validation'], 'data': saved['data'],
                   'commands': saved.get('commands', []), 'initialised_from': saved.get('initialised_from')}
     return saved.get('best_state_dict') or saved['state_dict'], provenance
@@ -190,7 +187,7 @@ def _train(model_name, data_dirs, out, model_config, training_config, log, comma
         payload['config']['training'] = dict(saved['config']['training'], epochs=epochs)
         log(f'resuming {out} after epoch {saved["epoch"]}')
     elif init:
-        state, payload['initialised_from'] = _initial_weights(init, model, model_name, model_config)
+        state, payload['initialised_from'] = _initial_weights(init, model_name, model_config)
         model.load_state_dict(state)
         log(f'starting from the weights of {init} (epoch {payload["initialised_from"]["epoch"]})')
     payload['commands'] = list(payload['commands']) + [command or ' '.join(sys.argv)]
