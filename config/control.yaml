@@ -7,7 +7,7 @@ mpc:                      # Sec. VI: random shooting, C = C_prog + w * C_cov (eq
   n_candidates: 256       # N random bimanual actions per decision
   delta: 0.3              # fixed step length of each gripper (paper: 0.3 for a 1 m ring)
   cost_weight: 5.0        # w in eq. 5, chosen on trial seeds 1000 and 2000 with the 4,000-tuple ARGCN (results/control/README.md):
-                          # w = 2 -> 1/20 sleeve trials, w = 5 -> 7/20; gown and jacket 19-20/20 both
+                          # w = 2 -> 1/20 sleeve trials, w = 5 -> 7/20; gown + jacket 19/20 and 20/20
   horizon: 1              # one prediction step (the paper found no gain from more)
   cross_section_samples: 300
 
