@@ -26,10 +26,7 @@ class ClothDriver:
 
     def render(self, rng):
         """The scene's camera frame, its depth noise and dropout drawn from ``rng``."""
-        from garment_insertion_ros.sim import camera
-        world = self.env.world
-        return camera.render(world.client, self.env.scene.camera, self.env.scene.scale, camera.classes_for(world),
-                             rng=rng)
+        return self.env.render(rng)
 
 
 def open_scene(name_or_path):

@@ -88,10 +88,11 @@ class InsertionEnv:
     def release(self, which=(0, 1)):
         self._require().release(which)
 
-    def render(self):
+    def render(self, rng=None):
+        """The scene camera's frame; depth noise and dropout from ``rng`` (default: the episode's generator)."""
         world = self._require()
         return camera.render(world.client, self.scene.camera, self.scene.scale, camera.classes_for(world),
-                             rng=self._rng)
+                             rng=self._rng if rng is None else rng)
 
     def close(self):
         if self.world is not None:
