@@ -44,6 +44,9 @@ def test_controller_by_parameter_and_emergency_stop_mid_motion_on_the_full_stack
     _stack(processes, scenario, untrained_checkpoint(tmp_path / 'argcn.pt'))
     node = ros_node('system_check')
     monitor = EpisodeMonitor(node)
+    # visual_feedback needs no dynamics reply: the monitor must know the poses and body before its first target
+    wait_until(lambda: monitor.grippers is not None and monitor.body is not None, 120,
+               message='gripper poses and body cloud at the monitor')
     planner = _planner(processes, scenario, controller='visual_feedback')
     _wait_targets(monitor, 2, 120)
     assert monitor.state()['controller'] == 'visual_feedback'
@@ -77,9 +80,8 @@ def test_controller_by_parameter_and_emergency_stop_mid_motion_on_the_full_stack
 
 
 # One head and one hand scenario. The scarf and the sleeve are not used here: in simulation the MPC with
-# the shipped checkpoint catches them on the body (results/control/results.md, 0/10 each). The hand runs
-# on the simulator's ground-truth clouds: with perception in the loop (whole-ring fallback on the hand,
-# 11-13 mm per-point error) the jacket catches on the hand at step 12 (measured 08:40, seed 0).
+# the shipped checkpoint mostly catches them on the body (results/control/results.md: scarf 0/10, sleeve
+# 4/10). The hand runs on the simulator's ground-truth clouds, so that the gown covers perception in the loop.
 # Deterministic: the planner plans in lock-step with the fake robot (only from clouds and gripper poses
 # stamped after /robot/motion_status reported the robot settled after the previous target, and only with
 # every input present); a decision that misses its dynamics reply keeps the MPC's random state; the monitor
