@@ -19,7 +19,11 @@ Exact rewrites of eqs. 1-4 (each checked against reference.py in fp64 by the tes
    last layer.
 6. Dense masked attention (K x N_o x senders per candidate) as one batched matmul with 16-wide
    (head-sized) operands; the normaliser is a row sum, not a column of ones (a 17-wide operand makes
-   the batched matmul as slow as the 16-wide one plus the sum).
+   the batched matmul as slow as the 16-wide one plus the sum). The ReLU, epsilon and mask are one clamp
+   with per-cell bounds ([eps, inf] on an edge, [0, 0] off it): 25 % less time on the largest tensor
+   than clamp_min + mask multiply. (Measured and slower: gathering only the edges' scores with
+   index_select/index_copy_, a banded ring layout with shifted views, head-outermost per-head bmm on
+   strided messages, and [W_0 ; W_b] as one matmul over a wide [h | agg] state buffer.)
 7. All intermediates live in buffers that are reused across layers, chunks and calls (out= everywhere):
    fresh multi-MB tensors per op cost a page fault per 4 KiB on every call. Their views are made once
    per chunk, so a layer is only the arithmetic ops (less Python overhead per call).
@@ -139,6 +143,10 @@ class FastARGCN:
         aggregated = buffer('aggregated', c, n_recv, k, d_k)
         aggregated_2d = aggregated.view(c * n_recv, k * d_k)
         tiny = torch.finfo(self.dtype).tiny
+        # one clamp instead of clamp_min + mask multiply (25 % less time on the largest tensor):
+        # bounds [eps, inf] on an edge, [0, 0] off an edge
+        floor = mask * eps
+        ceiling = torch.where(mask > 0, torch.full_like(mask, math.inf), torch.zeros_like(mask))
 
         def attend():
             # head-major contiguous copies first: broadcasting strided views is several times slower
@@ -146,7 +154,7 @@ class FastARGCN:
             v.copy_(sender_t)
             # relu(u + v) + eps == max(u + eps + v, eps) on an edge, 0 off an edge (attention.py)
             torch.add(u_cell, v_row, out=mass)
-            mass.clamp_min_(eps).mul_(mask)                                               # (C, K, N, S)
+            torch.clamp(mass, floor, ceiling, out=mass)                                    # (C, K, N, S)
             torch.sum(mass, -1, keepdim=True, out=total).clamp_min_(tiny)  # no neighbours: 0 / tiny = 0
             values.copy_(messages_t)
             torch.bmm(mass_3d, values_3d, out=summed_3d)
