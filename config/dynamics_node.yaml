@@ -2,10 +2,11 @@
 dynamics_node:
   ros__parameters:
     checkpoint: ''                    # empty: the shipped garment_insertion_ros/data/checkpoints/argcn.pt
-    torch_threads: 1                  # more threads oversubscribe the 2 shared cores: 10-20x slower
-    predict_workers: 1                # >1 splits a request over threads; they share the fast path's buffers (one at a time)
-    min_candidates_per_worker: 32     # smaller requests stay in one thread
-    split_max_load: 1.5               # 1-min load average; above it (no free core) one thread
+    torch_threads: 1                  # more threads spin against the other nodes: p95 719 ms with 2
+    predict_workers: 2                # this node + 1 worker process share each request (results/pipeline/README.md)
+    min_candidates_per_worker: 32     # smaller requests stay in this process
+    split_max_load: 0.0               # 0: split whatever the load (a busy core slows only its own part)
+    worker_timeout_s: 10.0            # a silent worker is given up; its part is computed here
     max_batch: 4096                   # the MPC asks for n_candidates (256) per request
     opening_topic: /perception/opening_points
     body_topic: /perception/body_points

@@ -18,7 +18,7 @@ mpc_node:
     base_frame: base
     control_rate_hz: 10.0           # watchdog period; planning also starts on every new opening
     perception_max_age_s: 1.0       # camera at 10 Hz: 10 frames missing -> hold
-    dynamics_timeout_s: 1.0         # 256 candidates take ~0.1 s on one core; 10x margin for a loaded machine
+    dynamics_timeout_s: 1.0         # 128 candidates take 16 ms median, 27 ms p95 in the pipeline; a wide margin for a loaded machine
     motion_timeout_s: 5.0           # a 0.3-radius step (~2.5 cm) takes < 1 s at the fake robot's 0.1 m/s
     tracking_tolerance: 0.02        # m
     wait_for_robot_settled: true    # lock-step on /robot/motion_status (fake_robot_node); false on a robot without it

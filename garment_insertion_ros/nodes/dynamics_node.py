@@ -5,14 +5,14 @@ Request/reply (layout in garment_insertion_ros/ros/prediction_msgs.py, matched b
   /dynamics/request  std_msgs/Float32MultiArray  state + B candidate gripper targets (metres, base frame)
   /dynamics/reply    std_msgs/Float32MultiArray  B predicted openings (and the decode, predict and predict
                      CPU ms of this request), or an error block saying why not. The candidates are split over
-                     ``predict_workers`` threads.
+                     this process and ``predict_workers - 1`` worker processes (dynamics/process_pool.py).
 Monitoring of the executed action (subscribes /bimanual_target, the opening and body clouds, /ee_poses):
   /dynamics/executed_prediction  sensor_msgs/PointCloud2  the opening predicted for each published target
   /dynamics/prediction_error     std_msgs/Float32  mean distance (m) between that prediction and the first
                                  opening observed after the grippers arrived (points matched by order)
   /dynamics/status               std_msgs/String JSON {checkpoint, model, loaded, error, requests, failed,
-                                 last_predict_ms, last_batch, last_parts (threads it was
-                                 split over), last_prediction_error_m}
+                                 last_predict_ms, last_batch, last_parts (processes it
+                                 was split over), workers (running), last_prediction_error_m}
 A missing or mismatched checkpoint does not stop the node: every request gets an error reply naming the
 problem (so the planner holds and says why), until the ``checkpoint`` parameter names a loadable file.
 """
@@ -20,7 +20,6 @@ import json
 import os
 import sys
 import time
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -33,6 +32,7 @@ from std_msgs.msg import Float32, Float32MultiArray, String
 
 import garment_insertion_ros
 from garment_insertion_ros.dynamics.checkpoint import CheckpointError
+from garment_insertion_ros.dynamics.process_pool import PredictorProcesses, WorkerError
 from garment_insertion_ros.dynamics.predictor import Predictor
 from garment_insertion_ros.nodes.watchdog import RateLimitedLogger, StepGate
 from garment_insertion_ros.ros import prediction_msgs
@@ -47,16 +47,19 @@ NODE_NAME = 'dynamics_node'
 SHIPPED_CHECKPOINT = Path(garment_insertion_ros.__file__).parent / 'data' / 'checkpoints' / 'argcn.pt'
 PARAMETERS = (
     ParamSpec('checkpoint', '', f'dynamics checkpoint (.pt); empty = the shipped {SHIPPED_CHECKPOINT.name}'),
-    ParamSpec('torch_threads', 1, 'torch intra-op threads; 1 is fastest on a shared 2-core machine (256 '
-              'candidates: ~100 ms with 1 thread, 1-2 s with the default under load)', min=1, max=256),
-    ParamSpec('predict_workers', 1, 'a request\'s candidates are split over this many threads, one torch '
-              'thread and one predictor (fast-path buffers) each; 1: all in the executor thread', min=1, max=64,
+    ParamSpec('torch_threads', 1, 'torch intra-op threads per process; keep 1 and use predict_workers (2 threads '
+              'in the pipeline: median 36 ms but p95 719 ms, the waiting threads spin against the other nodes)',
+              min=1, max=256),
+    ParamSpec('predict_workers', 2, 'a request\'s candidates are split over this node and predict_workers - 1 '
+              'worker processes, one torch thread and one predictor each (processes: a preempted thread '
+              'holding the GIL stalled the other threads); 1: all in the executor thread', min=1, max=64,
               read_only=True),
     ParamSpec('min_candidates_per_worker', 32, 'a request is split only into parts of at least this many '
-              'candidates (small batches are not worth a thread hand-over)', min=1, max=65536),
-    ParamSpec('split_max_load', 1.5, 'split a request only while the 1-minute load average is below this: on '
-              'a busy machine there is no free core for a second worker and the split only adds ~10 % '
-              '(measured at load 3-5); 0: always split', min=0.0, max=1024.0),
+              'candidates (small batches are not worth the hand-over)', min=1, max=65536),
+    ParamSpec('split_max_load', 0.0, 'split a request only while the 1-minute load average is below this '
+              '(0: always split)', min=0.0, max=1024.0),
+    ParamSpec('worker_timeout_s', 10.0, 'a worker process that has not answered its part after this long is '
+              'given up: its part is computed here and the node goes on without workers', min=0.1, max=600.0),
     ParamSpec('max_batch', 4096, 'largest number of candidates served in one request', min=1, max=65536),
     ParamSpec('opening_topic', '/perception/opening_points', 'observed opening, for the prediction error'),
     ParamSpec('body_topic', '/perception/body_points', 'body cloud (latched), for the executed prediction'),
@@ -76,8 +79,7 @@ class DynamicsNode(Node):
         super().__init__(NODE_NAME)
         self.params = declare_parameters(self, PARAMETERS)
         torch.set_num_threads(self.params['torch_threads'])
-        workers = self.params['predict_workers']
-        self._pool = ThreadPoolExecutor(workers - 1, thread_name_prefix='predict') if workers > 1 else None
+        self._pool = None   # PredictorProcesses of the loaded checkpoint, when predict_workers > 1
         self.report_error = RateLimitedLogger(self.get_logger().error, self.params['error_log_period_s'])
         self.model_error = None
         # (scale, worker) -> Predictor: the model works in units of the opening radius, and each worker
@@ -85,6 +87,7 @@ class DynamicsNode(Node):
         self._predictors = {}
         self._payload_path = None
         self._load(self.params['checkpoint'])
+        self._start_workers()
         # Loading is checked before a new checkpoint is accepted (after the range checks of params.py).
         self.add_on_set_parameters_callback(self._check_checkpoint_parameter)
         self.add_post_set_parameters_callback(self._parameters_set)
@@ -113,7 +116,7 @@ class DynamicsNode(Node):
     def _load(self, checkpoint):
         path = checkpoint_path(checkpoint)
         try:
-            self._predictors = {(1.0, 0): Predictor.from_checkpoint(str(path))}
+            self._predictors = {1.0: Predictor.from_checkpoint(str(path))}
         except CheckpointError as exc:
             self._predictors = {}
             self.model_error = str(exc)
@@ -121,15 +124,29 @@ class DynamicsNode(Node):
                                     f"'checkpoint' parameter names a loadable file")
         else:
             self.model_error = None
-            self.get_logger().info(f'loaded {path} ({self._predictors[(1.0, 0)].model_name})')
+            self.get_logger().info(f'loaded {path} ({self._predictors[1.0].model_name})')
         self._payload_path = path
 
-    def _predictor(self, scale, worker=0):
-        key = (scale, worker)
-        if key not in self._predictors:
-            base = next(iter(self._predictors.values()))
-            self._predictors[key] = Predictor(base.model, base.model_name, base.graph_config, scale=scale)
-        return self._predictors[key]
+    def _predictor(self, scale):
+        if scale not in self._predictors:
+            base = self._predictors[1.0]
+            self._predictors[scale] = Predictor(base.model, base.model_name, base.graph_config, scale=scale)
+        return self._predictors[scale]
+
+    def _start_workers(self):
+        """(Re)start the worker processes for the loaded checkpoint; without them the node still works."""
+        self._stop_workers()
+        if self.params['predict_workers'] < 2 or self.model_error:
+            return
+        try:
+            self._pool = PredictorProcesses(self._payload_path, self.params['predict_workers'] - 1)
+        except WorkerError as exc:
+            self.get_logger().error(f'{exc}; predicting in this process only')
+
+    def _stop_workers(self):
+        if self._pool is not None:
+            self._pool.close()
+            self._pool = None
 
     def _check_checkpoint_parameter(self, parameters):
         for parameter in parameters:
@@ -146,6 +163,7 @@ class DynamicsNode(Node):
             self.params[parameter.name] = parameter.value
             if parameter.name == 'checkpoint':
                 self._load(parameter.value)
+                self._start_workers()
         self.report_error.period_s = self.params['error_log_period_s']
         self.gate.arrival_tolerance_m = self.params['arrival_tolerance']
         self._publish_status()
@@ -153,25 +171,45 @@ class DynamicsNode(Node):
     # --- batched requests from the planner ------------------------------------------------------------
 
     def _predict(self, request):
-        """All candidates of ``request``, split in contiguous parts over the worker threads (this thread
-        computes the first part), each with its own Predictor; the parts are concatenated in order, so the
-        reply is the same."""
+        """All candidates of ``request``, split in contiguous parts over this process (the first part) and
+        the worker processes; the parts are concatenated in order, so the reply is the same. A failed
+        worker's part is computed here, and the node goes on without workers."""
         batch = len(request.targets)
         max_load = self.params['split_max_load']
         if self._pool is None or (max_load > 0 and os.getloadavg()[0] >= max_load):
             parts = 1
         else:
-            parts = max(1, min(self.params['predict_workers'], batch // self.params['min_candidates_per_worker']))
+            parts = max(1, min(len(self._pool) + 1, batch // self.params['min_candidates_per_worker']))
         self.last['parts'] = parts
         state = (request.opening, request.body, request.grippers)
+        local = self._predictor(request.scale)
         if parts == 1:
-            return self._predictor(request.scale).predict(*state, request.targets)
+            return local.predict(*state, request.targets)
         bounds = np.linspace(0, batch, parts + 1).round().astype(int)
-        predictors = [self._predictor(request.scale, worker) for worker in range(parts)]
-        futures = [self._pool.submit(predictors[worker].predict, *state, request.targets[a:b])
-                   for worker, (a, b) in enumerate(zip(bounds[1:-1], bounds[2:]), start=1)]
-        first = predictors[0].predict(*state, request.targets[:bounds[1]])
-        return np.concatenate([first] + [future.result() for future in futures])
+        pieces = list(zip(bounds[:-1], bounds[1:]))
+        submitted = []
+        try:
+            for worker, (a, b) in enumerate(pieces[1:]):
+                self._pool.submit(worker, request.scale, *state, request.targets[a:b])
+                submitted.append(worker)
+        except WorkerError as exc:
+            self._give_up_workers(exc)
+        first = local.predict(*state, request.targets[:bounds[1]])
+        results = [first]
+        for worker, (a, b) in enumerate(pieces[1:]):
+            part = None
+            if self._pool is not None and worker in submitted:
+                try:
+                    part = self._pool.result(worker, self.params['worker_timeout_s'])
+                except WorkerError as exc:
+                    self._give_up_workers(exc)
+            results.append(local.predict(*state, request.targets[a:b]) if part is None else part)
+        return np.concatenate(results)
+
+    def _give_up_workers(self, error):
+        self.report_error('workers', f'{error}; predicting in this process only from now on '
+                                     '(restart the node to get the workers back)')
+        self._stop_workers()
 
     def _on_request(self, msg):
         received = time.perf_counter()
@@ -271,12 +309,12 @@ class DynamicsNode(Node):
         model = next(iter(self._predictors.values())).model_name if self._predictors else None
         status = dict(self.counts, checkpoint=str(self._payload_path), model=model,
                       loaded=self.model_error is None, error=self.model_error,
+                      workers=0 if self._pool is None else len(self._pool),
                       **{f'last_{k}': v for k, v in self.last.items()})
         self.status_pub.publish(String(data=json.dumps(status)))
 
     def destroy_node(self):
-        if self._pool is not None:
-            self._pool.shutdown(wait=True)
+        self._stop_workers()
         super().destroy_node()
 
 
