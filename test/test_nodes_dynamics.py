@@ -151,3 +151,41 @@ def test_executed_action_prediction_error_is_published(processes, ros_node, tmp_
     wait_until(arrived_until_error, 30, interval_s=0.2, message='prediction error')
     expected = np.linalg.norm(predicted - observed, axis=1).mean()
     assert errors.last().data == pytest.approx(expected, rel=1e-4, abs=1e-6)
+
+
+def _worker_processes(pid):
+    """The node's spawned workers (not multiprocessing's resource tracker, also a child)."""
+    with open(f'/proc/{pid}/task/{pid}/children') as listing:
+        children = [int(child) for child in listing.read().split()]
+    def command(child):
+        with open(f'/proc/{child}/cmdline', 'rb') as line:
+            return line.read().decode(errors='replace')
+    return [child for child in children if 'spawn_main' in command(child)]
+
+
+def test_a_killed_worker_process_costs_no_reply_and_the_node_goes_on_alone(processes, client, tmp_path):
+    import os
+    import signal
+
+    from garment_insertion_ros.dynamics.predictor import Predictor
+    checkpoint = untrained_checkpoint(tmp_path / 'argcn.pt')
+    node = start_node(processes, 'dynamics_node', {'checkpoint': str(checkpoint), 'predict_workers': 2,
+                                                   'min_candidates_per_worker': 4})
+    targets = _ring()[[0, 20]][None] + np.random.default_rng(3).normal(scale=0.01, size=(8, 2, 3))
+    assert _ask(client, 31, targets=targets).error is None   # the worker is up and serving its half
+    status = json.loads(wait_until(lambda: (m := client.statuses.last()) and json.loads(m.data)['workers'] == 1
+                                   and m, 30, message='status with one worker').data)
+    assert status['workers'] == 1
+    workers = _worker_processes(node.popen.pid)
+    assert len(workers) == 1, 'the dynamics_node should have one worker process'
+    for worker in workers:
+        os.kill(worker, signal.SIGKILL)
+    reply = _ask(client, 32, targets=targets)
+    assert reply.error is None   # the dead worker's half was computed by the node itself
+    f32 = lambda a: np.asarray(a, np.float32).astype(np.float64)  # noqa: E731
+    opening, body = _ring(), _body()
+    expected = Predictor.from_checkpoint(str(checkpoint), scale=SCALE).predict(
+        f32(opening), f32(body), f32(opening[[0, 20]]), f32(targets))
+    np.testing.assert_allclose(reply.predictions, expected, atol=1e-5)
+    wait_until(lambda: json.loads(client.statuses.last().data)['workers'] == 0, 30, message='status: no workers')
+    assert _ask(client, 33, targets=targets).error is None
