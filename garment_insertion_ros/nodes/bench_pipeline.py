@@ -50,14 +50,15 @@ def add_arguments(parser):
 
 
 def resident_mb(pid):
-    """Resident set size of a process in MB (Linux /proc), None when it is gone."""
+    """Resident set size in MB (Linux /proc) of a process and its children (the dynamics_node's worker
+    processes count as the node's), None when the process is gone."""
     try:
-        for line in Path(f'/proc/{pid}/status').read_text().splitlines():
-            if line.startswith('VmRSS:'):
-                return int(line.split()[1]) / 1024.0
-    except OSError:
+        rss = next(int(line.split()[1]) / 1024.0 for line in Path(f'/proc/{pid}/status').read_text().splitlines()
+                   if line.startswith('VmRSS:'))
+        children = Path(f'/proc/{pid}/task/{pid}/children').read_text().split()
+    except (OSError, StopIteration):
         return None
-    return None
+    return rss + sum(resident_mb(int(child)) or 0.0 for child in children)
 
 
 def percentile(values, q):
