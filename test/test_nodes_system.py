@@ -115,3 +115,25 @@ def test_full_episode_reaches_success(processes, ros_node, scenario, observation
     sim = monitor.sim()
     assert sim.get('success'), f'episode ended without success: planner {monitor.state()}, simulator {sim}'
     _assert_safe(monitor, scenario_task(scenario).scale)
+
+
+def test_targets_the_robot_refuses_are_replanned_then_end_the_episode_as_robot_refused(processes, ros_node):
+    """A robot that refuses every step (max_travel 1 mm against 25 mm steps): the planner does not wait for
+    a motion that never comes; it plans again from the unchanged state and, after
+    evaluation.max_consecutive_holds (5) refusals in a row, ends the episode and says why."""
+    scenario = 'scarf_head'
+    start_node(processes, 'fake_robot_node', {'scene': scenario, 'max_travel': 0.001})
+    node = ros_node('refusal_check')
+    monitor = EpisodeMonitor(node, body_topic='/sim/body_points', body_latched=False)  # no perception here
+    wait_until(lambda: monitor.grippers is not None and monitor.body is not None, 120,
+               message='gripper poses and body cloud at the monitor')
+    start = monitor.grippers.copy()
+    _planner(processes, scenario, controller='visual_feedback', observation_source='ground_truth')
+    wait_until(lambda: monitor.state().get('result') == 'robot_refused', 60,
+               message=f'the episode ended as robot_refused (planner status {monitor.state()})')
+    status = monitor.state()
+    assert status['state'] == 'done' and status['robot_refusals'] == 5 and monitor.target_count() == 5
+    assert 'travel' in status['last_robot_refusal']      # the robot's own reason reaches the planner's status
+    time.sleep(1.0)
+    assert monitor.target_count() == 5, 'targets published after the episode ended'
+    assert np.linalg.norm(monitor.grippers - start, axis=1).max() < 1e-3, 'the robot moved'

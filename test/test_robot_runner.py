@@ -15,6 +15,7 @@ class RecordingListener:
     def __init__(self):
         self.lock = threading.Lock()
         self.states, self.cameras, self.statuses, self.commands, self.errors = [], [], [], [], []
+        self.tags = []
 
     def on_state(self, state):
         with self.lock:
@@ -28,9 +29,10 @@ class RecordingListener:
         with self.lock:
             self.statuses.append(status)
 
-    def on_command(self, outcome, source):
+    def on_command(self, outcome, source, tag):
         with self.lock:
             self.commands.append((outcome, source))
+            self.tags.append(tag)
 
     def on_error(self, text):
         with self.lock:
@@ -67,14 +69,15 @@ def test_a_target_waiting_to_be_planned_is_replaced_and_reported():
     runner = RobotRunner(robot, listener)
     tools = robot.tool_positions()
     first, second = list(tools + [0, 0, -0.01]), list(tools + [0, 0, -0.02])
-    runner.submit_target(first, source='first')   # the thread is not started: both wait in the mailbox
-    runner.submit_target(second, source='second')
+    runner.submit_target(first, source='first', tag=1)   # the thread is not started: both wait in the mailbox
+    runner.submit_target(second, source='second', tag=2)
     assert [(o.accepted, source) for o, source in listener.commands] == [(False, 'first')]
+    assert listener.tags == [1]   # the refusal names the target it refuses
     assert 'superseded' in listener.commands[0][0].reason
     runner.start()
     try:
         wait_until(lambda: len(listener.commands) == 2, 10.0, message='the second target planned')
-        assert listener.commands[1][0].accepted and listener.commands[1][1] == 'second'
+        assert listener.commands[1][0].accepted and listener.commands[1][1] == 'second' and listener.tags[1] == 2
         wait_until(lambda: not robot.moving and not robot.settling, 30.0, message='motion finished')
         np.testing.assert_allclose(robot.tool_positions(), second, atol=robot.config.ik_position_tolerance_m)
     finally:

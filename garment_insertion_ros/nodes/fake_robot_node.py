@@ -34,7 +34,8 @@ Publishes:
                             depth along the task axis), depth_quantile_m, target_depth_m, coverage,
                             depth_reached, success, touching (control/success.py's rule), sim_steps_per_s,
                             tick_ms_median, tick_ms_max, real_time_factor, running, error (only when not ready)
-  /robot/command_status     std_msgs/String JSON per command: accepted, reason, source, ik_ms, duration_s
+  /robot/command_status     std_msgs/String JSON per command: accepted, reason, source, stamp_ns (the
+                            target's header stamp), ik_ms, duration_s
   /robot/motion_status      std_msgs/String JSON (latched), published when the motion phase changes: phase
                             (moving, settling, idle), settled (phase idle: arms and cloth at rest until the next
                             command), stamp_ns (node clock when this phase began: every /ee_poses, camera frame
@@ -303,10 +304,12 @@ class FakeRobotNode(Node):
             return
         self.status_pub.publish(String(data=json.dumps(status, default=_json_default)))
 
-    def on_command(self, outcome, source):
+    def on_command(self, outcome, source, tag):
         if not self.context.ok():  # shutting down: the simulation thread may still be finishing a tick
             return
         report = {'accepted': outcome.accepted, 'reason': outcome.reason, 'source': source}
+        if tag is not None:
+            report['stamp_ns'] = tag   # the target's header stamp: the planner matches its own targets by it
         if 'ik_seconds' in outcome.details:
             report['ik_ms'] = round(outcome.details['ik_seconds'] * 1000, 2)
         if 'duration_s' in outcome.details:

@@ -15,8 +15,10 @@ same seed gives the same decisions whatever the timing of the processes.
 
 Subscribes: /perception/opening_points, /perception/body_points (latched) (or /sim/opening_points,
 /sim/body_points with observation_source=ground_truth), /ee_poses (geometry_msgs/PoseArray [left, right]),
-/robot/motion_status (std_msgs/String JSON, latched; with wait_for_robot_settled), /emergency_stop
-(std_msgs/Bool, True stops), /dynamics/reply.
+/robot/motion_status (std_msgs/String JSON, latched; with wait_for_robot_settled), /robot/command_status
+(std_msgs/String JSON; with wait_for_robot_settled: a refusal of the target the planner waits on makes it
+hold and plan again from the unchanged state, and evaluation.max_consecutive_holds refusals in a row end the
+episode as 'robot_refused'), /emergency_stop (std_msgs/Bool, True stops), /dynamics/reply.
 Publishes: /bimanual_target (geometry_msgs/PoseArray [left, right], frame base, stamped with the camera
 frame the target was planned from), /dynamics/request,
 /mpc/markers (visualization_msgs/MarkerArray), /mpc/status (std_msgs/String JSON).
@@ -123,6 +125,7 @@ class Inputs:
         self.body = None
         self.grippers = self.gripper_orientations = self.grippers_received_s = self.grippers_stamp_ns = None
         self.robot_motion = None   # the robot's latest /robot/motion_status (dict)
+        self.robot_command = None  # the robot's latest /robot/command_status report (dict)
 
 
 class MpcNode(Node):
@@ -154,8 +157,9 @@ class MpcNode(Node):
         self.episode = {'step': 0, 'done': False, 'result': None}
         self.status = {}
         self._status_lock = threading.Lock()
-        self.counts = {'published': 0, 'guard_rejections': 0, 'holds': 0}
+        self.counts = {'published': 0, 'guard_rejections': 0, 'holds': 0, 'robot_refusals': 0}
         self.consecutive_controller_holds = 0
+        self.consecutive_refusals = 0   # targets of ours the robot refused in a row (lock-step only)
         self.fresh_after_s = None   # /mpc/restart: plan only from an opening received after it (node clock)
         self.max_consecutive_holds = int(self.config['evaluation']['max_consecutive_holds'])
         self._guard_cache = (None, None)  # (body bytes, CommandGuard)
@@ -170,6 +174,7 @@ class MpcNode(Node):
         self.create_subscription(PoseArray, '/ee_poses', self._on_ee_poses, sensor_data_qos())
         if self.settled_gate is not None:
             self.create_subscription(String, '/robot/motion_status', self._on_robot_motion, latched_qos(depth=10))
+            self.create_subscription(String, '/robot/command_status', self._on_robot_command, 10)
         self.create_subscription(Bool, '/emergency_stop', self._on_estop_topic, command_qos())
         self.create_service(Trigger, '/mpc/emergency_stop', self._on_estop_service)
         self.create_service(Trigger, '/mpc/restart', self._on_restart)
@@ -260,6 +265,17 @@ class MpcNode(Node):
             return
         with self.inputs.lock:
             self.inputs.robot_motion = motion
+
+    def _on_robot_command(self, msg):
+        try:
+            report = json.loads(msg.data)
+            if not isinstance(report, dict):
+                raise ValueError('not a JSON object')
+        except ValueError as exc:
+            self.report_error('command_status', f'/robot/command_status rejected: {exc}')
+            return
+        with self.inputs.lock:
+            self.inputs.robot_command = report
         self._wake.set()
 
     # --- e-stop and restart -----------------------------------------------------------------------------
@@ -311,6 +327,7 @@ class MpcNode(Node):
             self.controller.reset(self.params['seed'])
             self.episode = {'step': 0, 'done': False, 'result': None}
             self.consecutive_controller_holds = 0
+            self.consecutive_refusals = 0
             self.fresh_after_s = self._now_s()  # the current state: a frame from before the restart is stale
         self.get_logger().info('restarted: new episode from the current state')
         response.success, response.message = True, 'restarted'
@@ -342,7 +359,8 @@ class MpcNode(Node):
         with self.inputs.lock:
             i = self.inputs
             return (i.opening, i.opening_stamp_ns, i.opening_received_s, i.body, i.grippers,
-                    i.gripper_orientations, i.grippers_received_s, i.grippers_stamp_ns, i.robot_motion)
+                    i.gripper_orientations, i.grippers_received_s, i.grippers_stamp_ns, i.robot_motion,
+                    i.robot_command)
 
     def _hold_reasons(self, now, opening, opening_received, body, grippers, grippers_received, motion=None):
         p = self.params
@@ -370,10 +388,13 @@ class MpcNode(Node):
             return self._publish_status('done', None)
         now = self._now_s()
         (opening, stamp_ns, received, body, grippers, orientations, grippers_received, grippers_stamp_ns,
-         motion) = self._snapshot()
+         motion, command_report) = self._snapshot()
         reasons = self._hold_reasons(now, opening, received, body, grippers, grippers_received, motion)
         if reasons:
             return self._hold('; '.join(reasons))
+        refusal = self._refusal_of_last_target(command_report)
+        if refusal:
+            return self._robot_refused(refusal)
         stamp = stamp_ns * 1e-9
         if self.settled_gate is not None:
             waiting = self.settled_gate.waiting_for(motion, stamp_ns, grippers_stamp_ns)
@@ -436,6 +457,34 @@ class MpcNode(Node):
             self.get_logger().warning(f'{self.consecutive_controller_holds} holds in a row, last: {reason}')
             return self._finish(assessment)
         return self._hold(reason)
+
+    def _refusal_of_last_target(self, report):
+        """The robot's reason when it refused the target we are waiting on (lock-step only), else None;
+        an accepted report of that target ends a run of refusals."""
+        if self.settled_gate is None or report is None or self.settled_gate.command_stamp_ns is None:
+            return None
+        if report.get('stamp_ns') != self.settled_gate.command_stamp_ns:
+            return None
+        if report.get('accepted'):
+            self.consecutive_refusals = 0
+            return None
+        return str(report.get('reason') or 'no reason given')
+
+    def _robot_refused(self, reason):
+        """The robot did not move: plan again from the state it is still in, up to
+        evaluation.max_consecutive_holds refusals in a row; then the episode ends ('robot_refused')."""
+        self.settled_gate.clear()
+        self.counts['robot_refusals'] += 1
+        self.consecutive_refusals += 1
+        message = f'the robot refused the last target: {reason}'
+        with self._status_lock:
+            self.status['last_robot_refusal'] = reason
+        if self.consecutive_refusals >= self.max_consecutive_holds:
+            self.episode.update(done=True, result='robot_refused')
+            self.get_logger().warning(f'{self.consecutive_refusals} targets refused in a row, last: {reason}; '
+                                      'episode ended (/mpc/restart to try again)')
+            return self._publish_status('done', message)
+        return self._hold(message)
 
     def _out_of_steps(self):
         return self.task.step_budget > 0 and self.episode['step'] >= self.task.step_budget

@@ -8,7 +8,8 @@ the listener's methods, called from the thread itself:
   accepted command: a listener can tell from it when the robot has executed a command and come to rest),
 - ``on_camera(frame, opening_base, body_base)`` at the camera rate,
 - ``on_status(status_dict)`` at the status rate,
-- ``on_command(outcome, source)`` for every target planned (accepted or refused),
+- ``on_command(outcome, source, tag)`` for every target planned (accepted or refused; ``tag`` as given to
+  ``submit_target``, None for a message that could not be read),
 - ``on_error(text)`` when a step raised: the loop carries on.
 
 Time never runs faster than the wall clock; when a period's work takes longer, the robot falls behind
@@ -80,7 +81,7 @@ class RobotRunner:
                                                                                     tag)
         if superseded is not None:
             self.listener.on_command(Outcome(False, 'superseded by a newer target before it was planned'),
-                                     superseded.source)
+                                     superseded.source, superseded.tag)
         self._wake.set()
 
     def refuse_input(self, reason, source):
@@ -124,7 +125,7 @@ class RobotRunner:
                 self._do_reset(*reset)
                 next_camera = next_status = time.monotonic()
             for reason, source in refusals:
-                self.listener.on_command(self.robot.refuse(reason), source)
+                self.listener.on_command(self.robot.refuse(reason), source, None)
             if target is not None:
                 self._guarded(self._do_command, target)
             now = time.monotonic()
@@ -172,7 +173,7 @@ class RobotRunner:
         outcome = self.robot.command(target.positions, target.orientations)
         if outcome.accepted:
             self.command_tag = target.tag
-        self.listener.on_command(outcome, target.source)
+        self.listener.on_command(outcome, target.source, target.tag)
 
     def _do_tick(self):
         report = self.robot.tick()
