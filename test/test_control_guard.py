@@ -147,3 +147,18 @@ def test_filter_keeps_only_safe_candidates(seed):
     for candidate, kept in zip(candidates, keep):
         if kept:
             assert reference_violations(LIMITS, current, candidate, body) == set()
+
+
+def test_a_scene_can_allow_its_garment_a_wider_grasp_and_leave_the_other_guard_rules():
+    """config/scenes/scarf_head.yaml sets task.gripper_distance_max 3.0 (an elastic scarf); the gown keeps
+    control.yaml's 2.4, and every other guard rule stays control.yaml's."""
+    from garment_insertion_ros.control.config import load_control_config
+    from garment_insertion_ros.control.context import guard_config_for
+    from garment_insertion_ros.control.evaluate import task_from_scene
+    from garment_insertion_ros.sim.scene import load_scene
+    guard = load_control_config()['guard']
+    scarf = guard_config_for(guard, task_from_scene(load_scene('scarf_head'), 'scarf_head'))
+    gown = guard_config_for(guard, task_from_scene(load_scene('gown_head'), 'gown_head'))
+    assert scarf['gripper_distance_max'] == 3.0 and gown['gripper_distance_max'] == guard['gripper_distance_max'] == 2.4
+    assert {k: v for k, v in scarf.items() if k != 'gripper_distance_max'} == \
+        {k: v for k, v in guard.items() if k != 'gripper_distance_max'}

@@ -26,9 +26,10 @@ def _planner(processes, scenario, **parameters):
     return start_node(processes, 'mpc_node', dict({'scenario': scenario, 'arrival_tolerance': ARRIVAL}, **parameters))
 
 
-def _assert_safe(monitor, scale):
+def _assert_safe(monitor, scenario):
     records = monitor.targets_since(0.0)
-    unsafe = unsafe_targets(records, guard_limits_for(scale), slack=ARRIVAL + 1e-4)
+    limits = guard_limits_for(scenario_task(scenario).scale, scenario)
+    unsafe = unsafe_targets(records, limits, slack=ARRIVAL + 1e-4)
     assert unsafe == [], f'{len(unsafe)} of {len(records)} published targets break a guard rule: {unsafe[:5]}'
     return len(records)
 
@@ -76,7 +77,7 @@ def test_controller_by_parameter_and_emergency_stop_mid_motion_on_the_full_stack
     _planner(processes, scenario, controller='mpc', dynamics='remote')
     wait_until(lambda: monitor.state().get('controller') == 'mpc', 60, message='the mpc planner status')
     _wait_targets(monitor, 2, 60)
-    _assert_safe(monitor, scenario_task(scenario).scale)
+    _assert_safe(monitor, scenario)
 
 
 # One head and one hand scenario. The scarf and the sleeve are not used here: in simulation the MPC with
@@ -114,7 +115,7 @@ def test_full_episode_reaches_success(processes, ros_node, scenario, observation
     time.sleep(0.6)  # one more status period (2 Hz), taken at rest
     sim = monitor.sim()
     assert sim.get('success'), f'episode ended without success: planner {monitor.state()}, simulator {sim}'
-    _assert_safe(monitor, scenario_task(scenario).scale)
+    _assert_safe(monitor, scenario)
 
 
 def test_targets_the_robot_refuses_are_replanned_then_end_the_episode_as_robot_refused(processes, ros_node):

@@ -54,6 +54,12 @@ def test_head_and_hand_parts_are_all_present():
     assert kinds.count('capsule') == 5 and kinds[0] == 'box' and kinds[-1] == 'cylinder'
     # Normalised by the opening radius: a bigger opening means a smaller normalised head.
     assert bodies.head_body(0.2).primitives[0].size[0] == pytest.approx(head.primitives[0].size[0] / 2)
+    # Without the ears (the scarf scene): skull, nose and neck unchanged, nothing sticks out at the sides.
+    earless = bodies.head_body(0.1, ears=False)
+    assert [p.kind for p in earless.primitives] == ['ellipsoid', 'ellipsoid', 'cylinder']
+    assert earless.primitives[0] == head.primitives[0] and earless.primitives[1:] == head.primitives[3:]
+    from garment_insertion_ros.sim.scene import load_scene
+    assert len(load_scene('scarf_head').body.primitives) == 3 and len(load_scene('gown_head').body.primitives) == 5
 
 
 def test_random_bodies_cover_the_paper_shapes_and_roundtrip():

@@ -1,10 +1,14 @@
 # Scenario 2: a circular scarf around the head. The scarf is SMALLER than the head's girth
 # (0.53 m around vs about 0.57 m at the ears) and elastic: it must be hooked on one side first.
+# Three settings make it possible at all (measured in session 3, results/control/README.md): without
+# any one of them neither the MPC nor any of 14 hand-scripted strategies got the scarf on.
 name: scarf_head
 description: "Circular knitted scarf (narrow, elastic, light), smaller than the head's girth"
 scale: 0.085                # real scarf opening radius in metres
 body:
   kind: head
+  ears: false               # rigid ears stand 3 cm out exactly at the target level and catch the knit,
+                            # which folds real ears flat
   position: [0.0, 0.0, 0.0]
   rpy_deg: [0.0, 0.0, 0.0]
 body_points: 512
@@ -18,7 +22,7 @@ opening:
   damping: 0.1
   friction: 0.9
 sim:
-  strain_limit: 0.45        # large stretch is real here, not a blow-up
+  strain_limit: 0.9         # a knitted tube stretches 50-100 %; the scripted insertion peaked at 0.58
 grippers:
   centre: [0.0, 0.0, 2.5]   # skull top at 1.41
   opening_normal: [0.0, 0.0, 1.0]
@@ -45,4 +49,6 @@ task:
   axis_direction: [0.0, 0.0, -1.0]
   target_depth: 1.53                # ears' height: 0.13 m below the top
   step_budget: 50
+  gripper_distance_max: 3.0         # guard: the scarf may be held stretched by 50 % across the grasp; the
+                                    # head at ear level is 2.8 wide with the clearances, more than 2.4
   delta: 0.3

@@ -8,6 +8,13 @@ from garment_insertion_ros.control.cross_section import body_cross_section
 from garment_insertion_ros.control.guard import SafetyLimits, finite_body
 
 
+def guard_config_for(guard_config, task):
+    """The ``guard`` config section with the task's own gripper distance limit, where it sets one."""
+    if task.gripper_distance_max > 0:
+        return dict(guard_config, gripper_distance_max=float(task.gripper_distance_max))
+    return guard_config
+
+
 def safety_limits(guard_config, scale, body_points=None):
     """SafetyLimits from the ``guard`` config section; lengths there are normalised, times ``scale``.
 
@@ -52,7 +59,7 @@ class BodyContextCache:
         if key != self._key:
             cross_section = body_cross_section(body, self.task.frame, max_depth=self.task.target_depth,
                                                target_samples=self.cross_section_samples)
-            limits = safety_limits(self.guard_config, self.task.scale, body)
+            limits = safety_limits(guard_config_for(self.guard_config, self.task), self.task.scale, body)
             self._context = BodyContext(body, cross_section, limits)
             self._key = key
         return self._context

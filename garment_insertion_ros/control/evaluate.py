@@ -61,7 +61,8 @@ def task_from_scene(scene, label):
     task = scene.task
     return Task(axis_origin=task.axis_origin, axis_direction=task.axis_direction,
                 target_depth=task.target_depth, name=label, scale=1.0, step_budget=int(task.step_budget),
-                delta=float(getattr(task, 'delta', 0.0) or 0.0))
+                delta=float(getattr(task, 'delta', 0.0) or 0.0),
+                gripper_distance_max=float(getattr(task, 'gripper_distance_max', 0.0) or 0.0))
 
 
 # ---------------------------------------------------------------- worker side

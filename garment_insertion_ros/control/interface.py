@@ -42,6 +42,7 @@ class Task:
     scale: float = 1.0           # cloud units per normalised unit (real opening radius; 1 in the simulator)
     step_budget: int = 0         # decisions allowed per episode (0: not set)
     delta: float = 0.0           # controller step length, normalised (0: the controller config's delta)
+    gripper_distance_max: float = 0.0  # guard's largest gripper distance, normalised (0: the guard config's)
 
     def __post_init__(self):
         frame = AxisFrame.from_axis(self.axis_origin, self.axis_direction)

@@ -36,7 +36,8 @@ def scenario_task(name, scene_origin_in_base=None):
     return Task(axis_origin=frame.points_to_base(np.asarray(task.axis_origin, float)),
                 axis_direction=np.asarray(task.axis_direction, float),
                 target_depth=float(task.target_depth) * frame.scale, name=name, scale=frame.scale,
-                step_budget=int(getattr(task, 'step_budget', 0) or 0))
+                step_budget=int(getattr(task, 'step_budget', 0) or 0),
+                gripper_distance_max=float(getattr(task, 'gripper_distance_max', 0.0) or 0.0))
 
 
 def task_from_parameters(params):

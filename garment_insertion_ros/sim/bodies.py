@@ -213,13 +213,16 @@ def _along_x():
     return tuple(geometry.quat_from_axis_angle((0, 1, 0), np.pi / 2))
 
 
-def head_parts(opening_radius_m):
-    """Adult manikin head in metres (face towards +x, z up, origin at the skull centre), normalised."""
+def head_parts(opening_radius_m, ears=True):
+    """Adult manikin head in metres (face towards +x, z up, origin at the skull centre), normalised.
+    ``ears=False`` leaves the ears out: rigid, they stand 3 cm out at exactly the ears' target level, where
+    a tight knit folds real ears flat (a scene says which it needs)."""
     s = 1.0 / opening_radius_m
-    parts = [
-        Primitive('ellipsoid', (0.100 * s, 0.080 * s, 0.120 * s)),                       # skull
-        Primitive('ellipsoid', (0.012 * s, 0.030 * s, 0.034 * s), (0.0, 0.081 * s, -0.01 * s)),   # ears
-        Primitive('ellipsoid', (0.012 * s, 0.030 * s, 0.034 * s), (0.0, -0.081 * s, -0.01 * s)),
+    parts = [Primitive('ellipsoid', (0.100 * s, 0.080 * s, 0.120 * s))]                 # skull
+    if ears:
+        parts += [Primitive('ellipsoid', (0.012 * s, 0.030 * s, 0.034 * s), (0.0, 0.081 * s, -0.01 * s)),
+                  Primitive('ellipsoid', (0.012 * s, 0.030 * s, 0.034 * s), (0.0, -0.081 * s, -0.01 * s))]
+    parts += [
         Primitive('ellipsoid', (0.025 * s, 0.014 * s, 0.026 * s), (0.094 * s, 0.0, -0.02 * s)),  # nose
         Primitive('cylinder', (0.055 * s, 0.17 * s), (-0.01 * s, 0.0, -0.175 * s)),              # neck
     ]
@@ -248,8 +251,8 @@ HAND_FINGERTIP_X_M = 0.125     # middle finger tip in the hand frame
 HAND_WRIST_X_M = -0.045
 
 
-def head_body(opening_radius_m, position=(0, 0, 0), orientation=(0, 0, 0, 1)):
-    return BodySpec('head', head_parts(opening_radius_m), tuple(position), tuple(orientation))
+def head_body(opening_radius_m, position=(0, 0, 0), orientation=(0, 0, 0, 1), ears=True):
+    return BodySpec('head', head_parts(opening_radius_m, ears), tuple(position), tuple(orientation))
 
 
 def hand_body(opening_radius_m, position=(0, 0, 0), orientation=(0, 0, 0, 1)):

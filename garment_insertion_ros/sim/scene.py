@@ -44,6 +44,9 @@ class TaskSpec:
     target_depth: float = 1.0
     step_budget: int = 40
     delta: float = 0.3                        # controller step size (normalised)
+    # the command guard's largest gripper distance for this garment (normalised; 0: control.yaml's):
+    # how far apart the grasped points may be pulled (an elastic scarf stretches, a gown does not)
+    gripper_distance_max: float = 0.0
 
 
 @dataclasses.dataclass
@@ -87,7 +90,7 @@ def _orientation(d):
 
 
 def body_from_dict(d, scale, base_dir='.'):
-    """Body section -> BodySpec. ``kind``: head | hand (real manikin sizes / scale), cylinder | sphere |
+    """Body section -> BodySpec. ``kind``: head (``ears``: true by default) | hand (real manikin sizes / scale), cylinder | sphere |
     box (``size`` as in Primitive), primitives (a list), mesh (``path``, ``mesh_scale``: mesh units to
     normalised, ``concave``)."""
     d = dict(d)
@@ -95,7 +98,7 @@ def body_from_dict(d, scale, base_dir='.'):
     position = tuple(d.get('position', (0, 0, 0)))
     orientation = _orientation(d)
     if kind == 'head':
-        return bodies.head_body(scale, position, orientation)
+        return bodies.head_body(scale, position, orientation, ears=bool(d.get('ears', True)))
     if kind == 'hand':
         return bodies.hand_body(scale, position, orientation)
     if kind in ('cylinder', 'sphere', 'box'):
