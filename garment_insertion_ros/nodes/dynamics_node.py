@@ -82,8 +82,7 @@ class DynamicsNode(Node):
         self._pool = None   # PredictorProcesses of the loaded checkpoint, when predict_workers > 1
         self.report_error = RateLimitedLogger(self.get_logger().error, self.params['error_log_period_s'])
         self.model_error = None
-        # (scale, worker) -> Predictor: the model works in units of the opening radius, and each worker
-        # thread needs its own fast-path buffers (one Predictor runs one call at a time)
+        # opening scale -> Predictor of this process: the model works in units of the opening radius
         self._predictors = {}
         self._payload_path = None
         self._load(self.params['checkpoint'])
