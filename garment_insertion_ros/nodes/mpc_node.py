@@ -256,26 +256,23 @@ class MpcNode(Node):
             self.inputs.grippers_stamp_ns = time_msg_to_ns(msg.header.stamp)
 
     def _on_robot_motion(self, msg):
-        try:
-            motion = json.loads(msg.data)
-            if not isinstance(motion, dict):
-                raise ValueError('not a JSON object')
-        except ValueError as exc:
-            self.report_error('motion_status', f'/robot/motion_status rejected: {exc}')
-            return
-        with self.inputs.lock:
-            self.inputs.robot_motion = motion
+        self._store_robot_json(msg, '/robot/motion_status', 'robot_motion')
 
     def _on_robot_command(self, msg):
+        self._store_robot_json(msg, '/robot/command_status', 'robot_command')
+
+    def _store_robot_json(self, msg, topic, field):
+        """The robot's JSON status message into ``inputs.<field>``, then wake the planner (the robot may have
+        settled or refused the target it waits on); a malformed one is reported and dropped."""
         try:
-            report = json.loads(msg.data)
-            if not isinstance(report, dict):
+            value = json.loads(msg.data)
+            if not isinstance(value, dict):
                 raise ValueError('not a JSON object')
         except ValueError as exc:
-            self.report_error('command_status', f'/robot/command_status rejected: {exc}')
+            self.report_error(topic.rsplit('/', 1)[-1], f'{topic} rejected: {exc}')
             return
         with self.inputs.lock:
-            self.inputs.robot_command = report
+            setattr(self.inputs, field, value)
         self._wake.set()
 
     # --- e-stop and restart -----------------------------------------------------------------------------
