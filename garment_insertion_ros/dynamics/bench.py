@@ -4,8 +4,9 @@ One state (a ring of N_o points lowered over a sphere of N_b surface points so t
 contact, see synthetic.contact_scene) and B random candidate actions of size delta = 0.3. ``fast`` is
 Predictor.predict (fast.py); ``reference`` is the literal per-edge eqs. 1-4 on B graph copies
 (reference.py). Weights are random (speed does not depend on their values); fp32 unless --fp64.
-Each row is the fastest repeat in wall-clock time, plus candidates per CPU-second of that same call and
-the 1-minute load average, because the cores are shared with other jobs.
+Each row is the fastest repeat in wall-clock time, plus candidates per CPU-second of that same call, the
+1-minute load average, and the machine's matmul GFLOP/s measured at the start of the run, because the
+cores are shared with other jobs and their speed varies.
 """
 import os
 import time
@@ -42,6 +43,18 @@ def _time(call, repeats, min_seconds):
     return best, best_cpu
 
 
+def matmul_gflops(dtype, size=2048, repeats=10):
+    """fp32 (or fp64) matmul throughput of this machine right now, with the bench's threads: the same
+    code ran 30 % faster or slower over one afternoon on the shared 2-core machine, so each run says how
+    fast the machine was (the issue's anchor: about 240 GFLOP/s fp32)."""
+    a, b = torch.randn(size, size, dtype=dtype), torch.randn(size, size, dtype=dtype)
+    a @ b
+    start = time.perf_counter()
+    for _ in range(repeats):
+        a @ b
+    return 2 * size ** 3 * repeats / (time.perf_counter() - start) / 1e9
+
+
 def run(args):
     from garment_insertion_ros.dynamics.config import load_config
     from garment_insertion_ros.dynamics.graph import radius_pairs
@@ -58,6 +71,8 @@ def run(args):
     model = build_model('argcn', config['models']['argcn']).eval()
     predictor = Predictor(model, 'argcn', config['graph'], dtype=dtype)
     rows = []
+    gflops = matmul_gflops(dtype)
+    print(f'matmul {gflops:.0f} GFLOP/s ({dtype}, 2048^3, {torch.get_num_threads()} threads)')
     print(f'{"impl":<10} {"N_o x N_b":>10} {"M":>4} {"B":>5} {"ms/call":>9} {"candidates/s":>13} {"per CPU-s":>10}  '
           f'(torch threads {torch.get_num_threads()}, {dtype}, load average {os.getloadavg()[0]:.1f})')
     for size in args.sizes:
@@ -78,7 +93,7 @@ def run(args):
                        # per CPU-second (all threads): less sensitive to other jobs on the shared cores
                        'candidates_per_cpu_s': batch / max(cpu_seconds, 1e-9),
                        'connected_body_points': connected, 'dtype': str(dtype).replace('torch.', ''),
-                       'threads': torch.get_num_threads(),
+                       'threads': torch.get_num_threads(), 'matmul_gflops': round(gflops, 1),
                        'load_average_1min': os.getloadavg()[0]}  # the 2 cores are shared: say how busy
                 rows.append(row)
                 print(f'{impl:<10} {size:>10} {connected:>4} {batch:>5} {1000 * seconds:>9.1f} '
