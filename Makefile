@@ -11,14 +11,17 @@ SCENARIO ?= gown_head
 
 setup: $(STAMP)
 
-$(STAMP): requirements.txt setup.py setup.cfg package.xml scripts/setup.sh
+$(STAMP): requirements.txt setup.py setup.cfg package.xml scripts/setup.sh scripts/debian_packages.sh
 	bash scripts/setup.sh $(VENV)
 	touch $(STAMP)
 
 demo: setup
 	$(VENV)/bin/garment-insertion demo --scenario $(SCENARIO)
 
+# The tests also compare our MLS filter with PCL's pcl_mls_smoothing (Debian pcl-tools, about 20 s to
+# install); the demo does not need it.
 test: setup
+	bash scripts/debian_packages.sh pcl-tools
 	$(PY) -m pytest test
 
 bench: setup

@@ -6,16 +6,7 @@ venv=${1:-.venv}
 cd "$(dirname "$0")/.."
 
 # open3d imports only with libusb-1.0-0 and libgomp1 present.
-missing=()
-for pkg in libusb-1.0-0 libgomp1; do
-  dpkg -s "$pkg" >/dev/null 2>&1 || missing+=("$pkg")
-done
-if [ ${#missing[@]} -gt 0 ]; then
-  echo "[setup] installing Debian packages: ${missing[*]}"
-  if [ "$(id -u)" -eq 0 ]; then sudo_cmd=(); else sudo_cmd=(sudo); fi
-  "${sudo_cmd[@]}" apt-get update -qq
-  DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y -qq "${missing[@]}"
-fi
+bash scripts/debian_packages.sh libusb-1.0-0 libgomp1
 
 # The torch wheel on local disk is for CPython 3.11.
 python_bin=$(command -v python3.11 || command -v python3)

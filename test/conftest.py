@@ -10,6 +10,14 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))  # makes `helpers` impo
 from helpers.domains import claim_domain  # noqa: E402
 from helpers.processes import ProcessFactory  # noqa: E402
 
+from hypothesis import settings  # noqa: E402
+
+# Property tests draw the same examples on every run, so a CI result can be reproduced; set
+# HYPOTHESIS_PROFILE=explore to draw new ones (and keep any failure found as an explicit @example).
+settings.register_profile('reproducible', derandomize=True)
+settings.register_profile('explore', derandomize=False)
+settings.load_profile(os.environ.get('HYPOTHESIS_PROFILE', 'reproducible'))
+
 
 @pytest.fixture
 def ros_domain_id(monkeypatch):

@@ -1,7 +1,7 @@
 """Opening extraction on synthetic RGB-D frames with known ground truth, and ordering over time."""
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import example, given, settings, strategies as st
 
 from garment_insertion_ros.perception import InputError, OpeningNotFound, PerceptionConfig, PerceptionPipeline
 from garment_insertion_ros.perception.ordering import best_cyclic_alignment, ordered_opening, resample_closed
@@ -190,6 +190,7 @@ def test_bad_anchors_are_input_errors():
 @settings(max_examples=25, deadline=None)
 @given(shift=st.integers(0, 31), reverse=st.booleans(), semi_b=st.floats(0.08, 0.15), tilt=st.floats(-0.6, 0.6),
        seed=st.integers(0, 1000))
+@example(shift=0, reverse=False, semi_b=0.080078125, tilt=0.0, seed=920)   # a point slides 0.511 spacings
 def test_any_shuffled_noisy_copy_of_the_previous_opening_comes_back_in_its_order(shift, reverse, semi_b, tilt, seed):
     rng = np.random.default_rng(seed)
     band = Band(centre=(0.02, -0.01, 0.6), axis=(np.sin(tilt), 0.0, np.cos(tilt)), semi_axes=(0.15, semi_b))
@@ -198,11 +199,14 @@ def test_any_shuffled_noisy_copy_of_the_previous_opening_comes_back_in_its_order
     dense = dense[::-1] if reverse else dense
     cloud = rng.permutation(dense + rng.normal(0.0, 0.0005, dense.shape))
     ordered = ordered_opening(cloud, 32, previous)
-    # In its order: every point is nearest to its own previous point, not to a neighbour's ...
-    nearest = np.argmin(np.linalg.norm(ordered[:, None] - previous[None], axis=-1), axis=1)
-    assert np.array_equal(nearest, np.arange(32))
+    # In its order: of every cyclic shift of the previous opening, either way round, the unshifted one fits
+    # best (a point-by-point nearest test is wrong here: a point may slide past half a spacing, see below) ...
+    candidates = [np.roll(p, k, axis=0) for p in (previous, previous[::-1]) for k in range(32)]
+    fits = [np.linalg.norm(ordered - c, axis=1).sum() for c in candidates]
+    assert int(np.argmin(fits)) == 0
     # ... and close to it: re-spacing the noisy curve evenly slides points along it by up to about half a
-    # spacing (measured 0.503 x at semi_b 0.08, seed 272), so half a spacing exactly was too tight a bound.
+    # spacing (measured 0.503 x at semi_b 0.08, seed 272; 0.511 x at seed 920), so half a spacing exactly
+    # was too tight a bound.
     spacing = np.linalg.norm(np.roll(previous, -1, axis=0) - previous, axis=1).min()
     assert np.linalg.norm(ordered - previous, axis=1).max() < 0.6 * spacing
 
