@@ -11,7 +11,11 @@ mpc:                      # Sec. VI: random shooting, C = C_prog + w * C_cov (eq
   delta: 0.3              # fixed step length of each gripper (paper: 0.3 for a 1 m ring)
   cost_weight: 5.0        # w in eq. 5, chosen on trial seeds 1000 and 2000 with the 4,000-tuple ARGCN (results/control/README.md):
                           # w = 2 -> 1/20 sleeve trials, w = 5 -> 7/20; gown + jacket 19/20 and 20/20
-  horizon: 1              # one prediction step (the paper found no gain from more)
+  horizon: 1              # prediction steps, 1 or 2. 1 as in the paper, which found no gain from more; here 2
+                          # (16 branches x 64 second steps) inserted the sleeve in 2/20 tuning trials against
+                          # 7/20 with 1 (results/control/README.md, session 4)
+  horizon_branches: 16    # horizon 2: the cheapest first steps that get a second step
+  second_step_candidates: 64   # horizon 2: random second steps per branch
   cross_section_samples: 300
 
 mpc_centroid:             # Sec. VII-B baseline: coverage term replaced by the centroid distance

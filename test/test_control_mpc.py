@@ -118,3 +118,48 @@ def test_visual_feedback_threshold_is_per_task(config):
     section = {'coverage_threshold': {'default': 0.9, 'scarf_head': 0.6}}
     assert coverage_threshold_for(section, 'scarf_head') == 0.6
     assert coverage_threshold_for(section, 'other') == 0.9
+
+
+def test_two_step_horizon_executes_the_first_step_with_the_cheapest_safe_continuation(config, task_and_rule):
+    from garment_insertion_ros.control.costs import coverage_total_cost
+    from garment_insertion_ros.control.guard import CommandGuard
+
+    task, _ = task_and_rule
+    overrides = {'mpc': dict(config['mpc'], horizon=2, horizon_branches=5, second_step_candidates=16)}
+    two_step = dict(config, **overrides)
+
+    class Recording(RingPredictor):
+        def __init__(self):
+            self.log = []
+
+        def predict(self, opening, body, grippers, targets):
+            out = super().predict(opening, body, grippers, targets)
+            self.log.append((np.array(grippers), np.array(targets), out))
+            return out
+
+    predictor = Recording()
+    controller = make_controller('mpc', task, two_step, predictor)
+    controller.reset(3)
+    obs = start_observation(BODY)
+    decision = controller.act(obs)
+    firsts, branches = predictor.log[0][1], predictor.log[1:]
+    assert len(branches) == 5 and all(len(targets) <= 16 for _, targets, _ in branches)
+    context = controller.bodies.get(BODY)
+    one_step = coverage_total_cost(predictor.log[0][2], context.cross_section, task.target_depth,
+                                   controller.weight).total
+    # The branches follow the five cheapest first steps, each from that step's own gripper positions ...
+    cheapest = firsts[np.argsort(one_step)[:5]]
+    np.testing.assert_array_equal(np.stack([grippers for grippers, _, _ in branches]), cheapest)
+    # ... every second step is safe from there, and the executed first step leads to the cheapest of them.
+    for grippers, targets, _ in branches:
+        assert all(CommandGuard(context.limits).check(grippers, t, BODY).ok for t in targets)
+    best_after = [coverage_total_cost(out, context.cross_section, task.target_depth, controller.weight).total.min()
+                  for _, _, out in branches]
+    np.testing.assert_array_equal(decision.targets, cheapest[int(np.argmin(best_after))])
+    assert decision.info['lookahead_cost'] == pytest.approx(min(best_after))
+
+
+def test_only_horizons_one_and_two_are_accepted(config, task_and_rule):
+    task, _ = task_and_rule
+    with pytest.raises(ValueError, match='horizon'):
+        make_controller('mpc', task, dict(config, mpc=dict(config['mpc'], horizon=3)), RingPredictor())

@@ -1,11 +1,15 @@
-"""One-step random-shooting MPC of Sec. VI (eq. 8), with the coverage cost (the paper's method) or the
-centroid cost (the Sec. VII-B baseline).
+"""Random-shooting MPC of Sec. VI (eq. 8), with the coverage cost (the paper's method) or the centroid cost
+(the Sec. VII-B baseline).
 
 Per decision: sample N candidate actions of fixed step delta -> drop those that break a guard rule
 (clearance to the body, workspace, step, gripper distance) -> one batched call of the dynamics model for
 the survivors -> cost of every predicted opening -> argmin. Holds (targets None) when no candidate is safe
-or no prediction is finite. Horizon 1 only: the paper found longer horizons no better and much slower,
-and the predictor contract takes one current opening, so a longer horizon would cost B model calls.
+or no prediction is finite.
+
+Horizon 1 (the default, the paper's: it found longer horizons no better and much slower) or 2: with
+``horizon: 2`` the ``horizon_branches`` cheapest first steps are each followed by
+``second_step_candidates`` safe random second steps, predicted from the first step's predicted opening
+(one batched call per branch), and the first step whose best second step costs least is executed.
 """
 import time
 
@@ -26,8 +30,13 @@ class MPCController(Controller):
     def __init__(self, task, config, predictor, cost='coverage', name='mpc'):
         section = config[name]
         super().__init__(task, section)
-        if int(section.get('horizon', 1)) != 1:
-            raise ValueError(f'{name}.horizon: only a one-step horizon is implemented (got {section["horizon"]})')
+        self.horizon = int(section.get('horizon', 1))
+        if self.horizon not in (1, 2):
+            raise ValueError(f'{name}.horizon: 1 or 2 prediction steps are implemented (got {self.horizon})')
+        self.branches = int(section.get('horizon_branches', 16))
+        self.second_step_candidates = int(section.get('second_step_candidates', 64))
+        if self.horizon == 2 and (self.branches < 1 or self.second_step_candidates < 1):
+            raise ValueError(f'{name}: horizon_branches and second_step_candidates must be >= 1')
         self.name = name
         self.predictor = predictor
         self.cost_function = COST_FUNCTIONS[cost]
@@ -54,9 +63,7 @@ class MPCController(Controller):
         context = self.bodies.get(obs.body)
         candidates = sample_candidates(self.rng, obs.grippers, self.n_candidates, self.delta)
         lap('sampling_ms')
-        violations = rule_violations(context.limits.tightened(FILTER_MARGIN), obs.grippers, candidates, obs.body)
-        safe = ~np.logical_or.reduce([violations[rule] for rule in RULES])
-        rejected = {rule: int(violations[rule].sum()) for rule in RULES}
+        safe, rejected = self._safe(context, obs.grippers, candidates, obs.body)
         candidates = candidates[safe]
         lap('filtering_ms')
         info = {'n_candidates': self.n_candidates, 'n_safe': int(len(candidates)), 'rejected': rejected,
@@ -66,11 +73,14 @@ class MPCController(Controller):
                                              + ', '.join(f'{k} {v}' for k, v in rejected.items() if v) + ')'))
         predicted = np.asarray(self.predictor.predict(obs.opening, obs.body, obs.grippers, candidates))
         lap('prediction_ms')
-        costs = self.cost_function(predicted, context.cross_section, self.task.target_depth, self.weight,
-                                   self.task.scale)
-        total = np.where(np.all(np.isfinite(predicted), axis=(1, 2)), costs.total, np.inf)
+        costs, total = self._costs(predicted, context)
         lap('cost_ms')
-        best = int(np.argmin(total))
+        choice = total
+        if self.horizon == 2:
+            choice = self._two_step_costs(context, obs.body, candidates, predicted, total)
+            info['lookahead_cost'] = float(np.min(choice))
+            lap('lookahead_ms')
+        best = int(np.argmin(choice))
         lap('argmin_ms')
         timings['total_ms'] = sum(timings.values())
         if not np.isfinite(total[best]):
@@ -78,3 +88,32 @@ class MPCController(Controller):
         return Decision(candidates[best].copy(), dict(
             info, cost=float(total[best]), progress_cost=float(costs.progress[best]),
             shape_cost=float(costs.shape[best]), predicted_opening=predicted[best]))
+
+    def _safe(self, context, grippers, candidates, body):
+        """Mask of the candidates that pass every guard rule, and the rejection count per rule."""
+        violations = rule_violations(context.limits.tightened(FILTER_MARGIN), grippers, candidates, body)
+        safe = ~np.logical_or.reduce([violations[rule] for rule in RULES])
+        return safe, {rule: int(violations[rule].sum()) for rule in RULES}
+
+    def _costs(self, predicted, context):
+        """Cost breakdown and total per prediction; a non-finite prediction costs inf."""
+        costs = self.cost_function(predicted, context.cross_section, self.task.target_depth, self.weight,
+                                   self.task.scale)
+        return costs, np.where(np.all(np.isfinite(predicted), axis=(1, 2)), costs.total, np.inf)
+
+    def _two_step_costs(self, context, body, firsts, predicted, first_costs):
+        """(len(firsts),) cost after the best safe second step of each of the cheapest first steps; inf for
+        the other first steps. A branch without a safe or finite second step keeps its one-step cost, so
+        horizon 2 never holds where horizon 1 would move."""
+        values = np.full(len(firsts), np.inf)
+        for i in np.argsort(first_costs)[:self.branches]:
+            if not np.isfinite(first_costs[i]):
+                continue
+            seconds = sample_candidates(self.rng, firsts[i], self.second_step_candidates, self.delta)
+            seconds = seconds[self._safe(context, firsts[i], seconds, body)[0]]
+            if len(seconds):
+                after = np.asarray(self.predictor.predict(predicted[i], body, firsts[i], seconds))
+                values[i] = np.min(self._costs(after, context)[1])
+            if not np.isfinite(values[i]):
+                values[i] = first_costs[i]
+        return values
