@@ -4,13 +4,14 @@
 # (normalised) and the robot (metres). Costs are computed in normalised units too.
 
 mpc:                      # Sec. VI: random shooting, C = C_prog + w * C_cov (eqs. 5-8)
-  n_candidates: 128       # N random bimanual actions per decision. 128 rather than 256 (session 3, shipped
-                          # ARGCN, trial seeds 1000 + 2000): 47/80 against 49/80 successes (sleeve 7/20 vs
-                          # 9/20, the rest equal), for half the prediction work: the ROS pipeline's frame-to-
-                          # target p95 is 47 ms with 128 and 74-84 ms with 256 (results/pipeline/README.md)
+  n_candidates: 512       # N random bimanual actions per decision, chosen on trial seeds 1000 + 2000 (session 4,
+                          # shipped ARGCN): 128 -> 62/80, 512 -> 69/80 (sleeve 7/20 -> 11/20, scarf 15/20 ->
+                          # 18/20; gown, jacket 20/20 both); 256 -> sleeve 9/20, 1024 -> sleeve 11/20. The
+                          # mpc_node uses 128 by default (its n_candidates parameter) to stay at camera rate
   delta: 0.3              # fixed step length of each gripper (paper: 0.3 for a 1 m ring)
   cost_weight: 5.0        # w in eq. 5, chosen on trial seeds 1000 and 2000 with the 4,000-tuple ARGCN (results/control/README.md):
-                          # w = 2 -> 1/20 sleeve trials, w = 5 -> 7/20; gown + jacket 19/20 and 20/20
+                          # w = 2 -> 1/20 sleeve trials, w = 5 -> 7/20; gown + jacket 19/20 and 20/20. With 512
+                          # candidates (session 4): w = 10 -> sleeve 5/20 against 11/20 with w = 5
   horizon: 1              # prediction steps, 1 or 2. 1 as in the paper, which found no gain from more; here 2
                           # (16 branches x 64 second steps) inserted the sleeve in 2/20 tuning trials against
                           # 7/20 with 1 (results/control/README.md, session 4)
@@ -19,7 +20,7 @@ mpc:                      # Sec. VI: random shooting, C = C_prog + w * C_cov (eq
   cross_section_samples: 300
 
 mpc_centroid:             # Sec. VII-B baseline: coverage term replaced by the centroid distance
-  n_candidates: 128       # as the MPC's, so the two costs are compared on the same candidates
+  n_candidates: 512       # as the MPC's, so the two costs are compared on the same candidates
   delta: 0.3
   cost_weight: 2.5        # weight of the centroid distance, chosen like the MPC's w (seed 1000):
                           # 1 / 2.5 / 5 -> 19 / 20 / 20 of 40 trials (5: two scarf blow-ups)

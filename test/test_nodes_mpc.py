@@ -14,7 +14,8 @@ from node_fixtures import (Collector, assert_all_targets_safe, rig, start_planne
 
 def test_in_process_model_markers_and_status(processes, rig, ros_node, tmp_path):
     checkpoint = untrained_checkpoint(tmp_path / 'argcn.pt')
-    # A control config of the user's own: 40 candidates per decision instead of the shipped 256.
+    # A control config of the user's own (40 candidates per decision instead of the shipped 512); the
+    # node's n_candidates parameter overrides it (0 would keep the config's value).
     control = load_control_config()
     control['mpc']['n_candidates'] = 40
     (tmp_path / 'control.yaml').write_text(yaml.safe_dump(control))
@@ -22,7 +23,7 @@ def test_in_process_model_markers_and_status(processes, rig, ros_node, tmp_path)
     markers = Collector(node, MarkerArray, '/mpc/markers', 10)
     statuses = Collector(node, String, '/mpc/status', 10)
     start_planner(processes, rig, controller='mpc', dynamics='in_process', checkpoint=str(checkpoint),
-                  control_config=str(tmp_path / 'control.yaml'))
+                  control_config=str(tmp_path / 'control.yaml'), n_candidates=24)
     wait_targets(rig, 2, 90)
     status = json.loads(statuses.last().data)
     assert status['controller'] == 'mpc' and status['dynamics'] == 'in_process'
@@ -32,7 +33,7 @@ def test_in_process_model_markers_and_status(processes, rig, ros_node, tmp_path)
     by_namespace = {m.ns: m for m in latest.markers}
     assert set(by_namespace) == {'candidates', 'chosen_target', 'chosen_prediction', 'body_axis'}
     assert by_namespace['candidates'].type == Marker.POINTS
-    assert 10 < len(by_namespace['candidates'].points) <= 2 * 40       # both grippers of each candidate
+    assert 10 < len(by_namespace['candidates'].points) <= 2 * 24       # both grippers of each candidate
     assert len(by_namespace['chosen_prediction'].points) == len(rig.opening) + 1  # closed ring
     assert all(m.header.frame_id == 'base' for m in latest.markers)
     assert_all_targets_safe(rig)

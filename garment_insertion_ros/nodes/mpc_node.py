@@ -77,6 +77,9 @@ PARAMETERS = (
     ParamSpec('control_config', '', 'controller, guard and success YAML (n_candidates, delta, cost weights, '
               'clearance, workspace, ...; lengths in opening radii); empty = the shipped config/control.yaml',
               read_only=True),
+    ParamSpec('n_candidates', 128, 'candidate actions per MPC decision, for mpc and mpc_centroid; 0 = the '
+              "control config's (512, chosen for success in closed-loop evaluation). 128 keeps the "
+              'frame-to-target latency at camera rate on a 2-core machine', min=0, max=4096, read_only=True),
     ParamSpec('observation_source', 'perception', 'perception (/perception/*) or ground_truth (/sim/*)',
               choices=('perception', 'ground_truth')),
     ParamSpec('base_frame', 'base', 'frame of the clouds, poses and published targets'),
@@ -136,7 +139,9 @@ class MpcNode(Node):
         self.report_error = RateLimitedLogger(self.get_logger().error, self.params['error_log_period_s'])
         self.report_hold = RateLimitedLogger(self.get_logger().warning, self.params['error_log_period_s'])
 
-        self.config = load_control_config(self.params['control_config'] or None)
+        candidates = self.params['n_candidates']
+        overrides = {name: {'n_candidates': candidates} for name in ('mpc', 'mpc_centroid')} if candidates else None
+        self.config = load_control_config(self.params['control_config'] or None, overrides)
         self.task = task_from_parameters(self.params)
         replies = MutuallyExclusiveCallbackGroup()  # replies must be served while the planner waits
         if self.params['dynamics'] == 'remote':
