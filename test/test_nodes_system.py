@@ -123,13 +123,17 @@ def test_targets_the_robot_refuses_are_replanned_then_end_the_episode_as_robot_r
     a motion that never comes; it plans again from the unchanged state and, after
     evaluation.max_consecutive_holds (5) refusals in a row, ends the episode and says why."""
     scenario = 'scarf_head'
-    start_node(processes, 'fake_robot_node', {'scene': scenario, 'max_travel': 0.001})
     node = ros_node('refusal_check')
     monitor = EpisodeMonitor(node, body_topic='/sim/body_points', body_latched=False)  # no perception here
+    # The planner first, and seen by the monitor, so that the monitor is subscribed to its targets before the
+    # robot's first observations let it plan (the visual-feedback targets follow within milliseconds).
+    _planner(processes, scenario, controller='visual_feedback', observation_source='ground_truth')
+    wait_until(lambda: monitor.state() and node.count_publishers('/bimanual_target') >= 1, 60,
+               message='the planner, seen by the monitor')
+    start_node(processes, 'fake_robot_node', {'scene': scenario, 'max_travel': 0.001})
     wait_until(lambda: monitor.grippers is not None and monitor.body is not None, 120,
                message='gripper poses and body cloud at the monitor')
     start = monitor.grippers.copy()
-    _planner(processes, scenario, controller='visual_feedback', observation_source='ground_truth')
     wait_until(lambda: monitor.state().get('result') == 'robot_refused', 60,
                message=f'the episode ended as robot_refused (planner status {monitor.state()})')
     status = monitor.state()
