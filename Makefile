@@ -11,7 +11,8 @@ SCENARIO ?= gown_head
 
 setup: $(STAMP)
 
-$(STAMP): requirements.txt setup.py setup.cfg package.xml scripts/setup.sh scripts/debian_packages.sh
+$(STAMP): requirements.txt setup.py setup.cfg package.xml scripts/setup.sh scripts/debian_packages.sh \
+		garment_insertion_ros/dynamics/csrc/sparse_attention.cpp
 	bash scripts/setup.sh $(VENV)
 	touch $(STAMP)
 

@@ -22,6 +22,21 @@ def tree(src):
     return sorted(entries.items())
 
 
+def native_extensions():
+    """The fused attention kernel (dynamics/csrc) when torch is importable at build time. It is optional:
+    without it, or if it fails to compile, dynamics/fast.py uses its torch-only attention."""
+    try:
+        from torch.utils.cpp_extension import BuildExtension, CppExtension
+    except ImportError:
+        return [], {}
+    kernel = CppExtension(package_name + '.dynamics._sparse_attention',
+                          ['garment_insertion_ros/dynamics/csrc/sparse_attention.cpp'],
+                          extra_compile_args=['-O3', '-std=c++17'], optional=True)
+    return [kernel], {'build_ext': BuildExtension.with_options(use_ninja=False)}
+
+
+ext_modules, cmdclass = native_extensions()
+
 setup(
     name=package_name,
     version='0.1.0',
@@ -33,6 +48,8 @@ setup(
         ('share/' + package_name, ['package.xml']),
     ] + tree('config') + tree('bags') + tree('launch'),
     install_requires=['setuptools'],
+    ext_modules=ext_modules,
+    cmdclass=cmdclass,
     zip_safe=False,
     maintainer='garment_insertion_ros maintainers',
     maintainer_email='maintainers@garment-insertion.invalid',

@@ -13,6 +13,9 @@ from garment_insertion_ros.dynamics.synthetic import contact_scene, random_targe
 
 torch.set_num_threads(1)
 GRAPH = {'connectivity_radius': 0.5, 'contact_radius': 0.3, 'action_radius': 0.4}
+# Both attention paths of the fast path: the torch one and the compiled kernel (test_dynamics_native_kernel.py
+# fails when the kernel is not built, so True never silently falls back).
+ATTENTION_PATHS = pytest.mark.parametrize('native', [False, True], ids=['torch_attention', 'native_attention'])
 
 
 def _model(seed=0, layers=8, epsilon=1e-3):
@@ -27,21 +30,24 @@ def _scene(n_opening=24, n_body=80, n_candidates=70, seed=0, height=0.45):
     return as32(opening), as32(body), as32(grippers), as32(random_targets(grippers, n_candidates, rng))
 
 
+@ATTENTION_PATHS
 @pytest.mark.parametrize('height', [0.45, 3.0])  # partial contact / no contact at all
-def test_fast_path_equals_reference_fp64(height):
+def test_fast_path_equals_reference_fp64(height, native):
     model = _model()
     opening, body, grippers, targets = _scene(height=height)
     connected = len(np.unique(radius_pairs(opening, body, GRAPH['contact_radius'])[1]))
     # the reference keeps every body point; the fast path drops the unconnected ones
     assert (0 < connected < len(body)) if height < 1 else connected == 0
     reference = reference_predict(model, opening, body, grippers, targets, GRAPH)
-    fast = Predictor(model, 'argcn', GRAPH, dtype=torch.float64, chunk_size=32).predict(opening, body, grippers, targets)
+    fast = Predictor(model, 'argcn', GRAPH, dtype=torch.float64, chunk_size=32, native=native).predict(
+        opening, body, grippers, targets)
     assert fast.shape == (len(targets), len(opening), 3)
     assert np.abs(fast - reference).max() < 1e-5
     assert np.abs(reference - opening[None]).max() > 1e-3  # the comparison is not between two zeros
 
 
-def test_fast_path_full_contact_equals_reference_fp64():
+@ATTENTION_PATHS
+def test_fast_path_full_contact_equals_reference_fp64(native):
     """Every opening point touches the body (the fast path's reordered receivers are then all of them)."""
     model = _model(seed=4)
     opening, body, grippers, targets = _scene(n_candidates=20)
@@ -49,15 +55,17 @@ def test_fast_path_full_contact_equals_reference_fp64():
     touching = np.unique(radius_pairs(opening, body, GRAPH['contact_radius'])[0])
     assert len(touching) == len(opening)
     reference = reference_predict(model, opening, body, grippers, targets, GRAPH)
-    fast = Predictor(model, 'argcn', GRAPH, dtype=torch.float64, chunk_size=8).predict(opening, body, grippers, targets)
+    fast = Predictor(model, 'argcn', GRAPH, dtype=torch.float64, chunk_size=8, native=native).predict(
+        opening, body, grippers, targets)
     assert np.abs(fast - reference).max() < 1e-5
 
 
-def test_fast_path_buffers_follow_changing_states_fp64():
+@ATTENTION_PATHS
+def test_fast_path_buffers_follow_changing_states_fp64(native):
     """The fast path reuses its buffers across calls: states of other sizes, other contacts and partial
     last chunks in a row must each still equal the reference."""
     model = _model(seed=5)
-    predictor = Predictor(model, 'argcn', GRAPH, dtype=torch.float64, chunk_size=16)
+    predictor = Predictor(model, 'argcn', GRAPH, dtype=torch.float64, chunk_size=16, native=native)
     for n_opening, n_body, n_candidates, seed, height in ((24, 80, 40, 0, 0.45), (30, 120, 33, 1, 0.3),
                                                           (24, 80, 5, 2, 3.0), (24, 80, 40, 0, 0.45)):
         opening, body, grippers, targets = _scene(n_opening, n_body, n_candidates, seed, height)
@@ -90,7 +98,8 @@ def _zero_scores_model(model):
     return model
 
 
-def test_all_zero_scores_give_uniform_weights_and_paths_agree():
+@ATTENTION_PATHS
+def test_all_zero_scores_give_uniform_weights_and_paths_agree(native):
     adjacency = torch.tensor([[[1., 1., 0., 0.], [1., 1., 1., 1.], [0., 0., 0., 0.]]])
     weights = _weights(torch.zeros(1, 2, 3), torch.full((1, 2, 4), -5.0), adjacency)  # relu(0 - 5) = 0
     assert torch.allclose(weights[0, 0, 0], torch.tensor([0.5, 0.5, 0., 0.]))
@@ -102,7 +111,8 @@ def test_all_zero_scores_give_uniform_weights_and_paths_agree():
     model = _zero_scores_model(_model(seed=2))
     opening, body, grippers, targets = _scene(n_candidates=40)
     reference = reference_predict(model, opening, body, grippers, targets, GRAPH)
-    fast = Predictor(model, 'argcn', GRAPH, dtype=torch.float64).predict(opening, body, grippers, targets)
+    fast = Predictor(model, 'argcn', GRAPH, dtype=torch.float64, native=native).predict(
+        opening, body, grippers, targets)
     assert np.isfinite(reference).all()
     assert np.abs(fast - reference).max() < 1e-5
 
@@ -118,11 +128,12 @@ def test_attention_is_continuous_near_all_zero_scores():
     assert (_weights(receiver, tiny, adjacency) - zero).abs().max() < 1e-4
 
 
-def test_float32_fast_path_matches_float64_reference():
+@ATTENTION_PATHS
+def test_float32_fast_path_matches_float64_reference(native):
     model = _model(seed=3)
     opening, body, grippers, targets = _scene(n_candidates=64)
     reference = reference_predict(model, opening, body, grippers, targets, GRAPH)
     model32 = ARGCN(64, 8, 4, 1e-3)
     model32.load_state_dict({k: v.float() for k, v in model.state_dict().items()})
-    fast32 = Predictor(model32.eval(), 'argcn', GRAPH).predict(opening, body, grippers, targets)
+    fast32 = Predictor(model32.eval(), 'argcn', GRAPH, native=native).predict(opening, body, grippers, targets)
     assert np.abs(fast32 - reference).max() < 1e-4

@@ -2,7 +2,8 @@
 
 One state (a ring of N_o points lowered over a sphere of N_b surface points so that part of it is in
 contact, see synthetic.contact_scene) and B random candidate actions of size delta = 0.3. ``fast`` is
-Predictor.predict (fast.py); ``reference`` is the literal per-edge eqs. 1-4 on B graph copies
+Predictor.predict (fast.py) with the compiled attention kernel when it is built, ``fast_torch`` the same
+with the torch-only attention (the fallback); ``reference`` is the literal per-edge eqs. 1-4 on B graph copies
 (reference.py). Weights are random (speed does not depend on their values); fp32 unless --fp64.
 Each row is the fastest repeat in wall-clock time, plus candidates per CPU-second of that same call, the
 1-minute load average, and the machine's matmul GFLOP/s measured at the start of the run, because the
@@ -20,7 +21,8 @@ HELP = 'candidates/s of batched ARGCN prediction: fast path vs the literal refer
 def add_arguments(parser):
     parser.add_argument('--sizes', nargs='+', default=['40x200', '64x400'], help='N_o x N_b scenes')
     parser.add_argument('--batches', nargs='+', type=int, default=[64, 256, 1024], help='candidates per call')
-    parser.add_argument('--impls', nargs='+', default=['fast', 'reference'], choices=('fast', 'reference'))
+    parser.add_argument('--impls', nargs='+', default=['fast', 'fast_torch', 'reference'],
+                        choices=('fast', 'fast_torch', 'reference'))
     parser.add_argument('--repeats', type=int, default=5, help='timed calls per row (fastest is reported)')
     parser.add_argument('--min-seconds', type=float, default=1.0, help='stop repeating after this long')
     parser.add_argument('--threads', type=int, default=0, help='torch threads (0: torch default)')
@@ -69,7 +71,9 @@ def run(args):
     config = load_config()
     torch.manual_seed(0)
     model = build_model('argcn', config['models']['argcn']).eval()
-    predictor = Predictor(model, 'argcn', config['graph'], dtype=dtype)
+    predictors = {'fast': Predictor(model, 'argcn', config['graph'], dtype=dtype),
+                  'fast_torch': Predictor(model, 'argcn', config['graph'], dtype=dtype, native=False)}
+    print(f"fast: {'compiled' if predictors['fast'].fast.native else 'torch (the kernel is not built)'} attention")
     rows = []
     gflops = matmul_gflops(dtype)
     print(f'matmul {gflops:.0f} GFLOP/s ({dtype}, 2048^3, {torch.get_num_threads()} threads)')
@@ -82,13 +86,14 @@ def run(args):
         for batch in args.batches:
             targets = random_targets(grippers, batch, rng)
             for impl in args.impls:
-                if impl == 'fast':
-                    call = lambda: predictor.predict(opening, body, grippers, targets)  # noqa: E731
+                if impl in predictors:
+                    call = lambda: predictors[impl].predict(opening, body, grippers, targets)  # noqa: E731
                 else:
                     call = lambda: reference_predict(model, opening, body, grippers, targets,  # noqa: E731
                                                      config['graph'], dtype=dtype)
-                seconds, cpu_seconds = _time(call, args.repeats if impl == 'fast' else 1, args.min_seconds)
-                row = {'impl': impl, 'n_opening': n_opening, 'n_body': n_body, 'batch': batch,
+                seconds, cpu_seconds = _time(call, args.repeats if impl in predictors else 1, args.min_seconds)
+                native = impl == 'fast' and predictors['fast'].fast.native
+                row = {'impl': impl, 'native_attention': native, 'n_opening': n_opening, 'n_body': n_body, 'batch': batch,
                        'candidates_per_s': batch / seconds, 'ms_per_call': 1000 * seconds,
                        # per CPU-second (all threads): less sensitive to other jobs on the shared cores
                        'candidates_per_cpu_s': batch / max(cpu_seconds, 1e-9),

@@ -27,6 +27,10 @@ Exact rewrites of eqs. 1-4 (each checked against reference.py in fp64 by the tes
 7. All intermediates live in buffers that are reused across layers, chunks and calls (out= everywhere):
    fresh multi-MB tensors per op cost a page fault per 4 KiB on every call. Their views are made once
    per chunk, so a layer is only the arithmetic ops (less Python overhead per call).
+8. When the compiled kernel `_sparse_attention` (csrc/sparse_attention.cpp, built by setup.py) is
+   there, each relation's attention walks the graph's edges instead of the dense (C, K, N, S) cells
+   (4 opening neighbours of 40 on a ring), in one fused pass per layer with no layout copies. The torch
+   path of rewrite 6 stays as the fallback and as the kernel's reference in the tests.
 Candidates go in chunks (default 256; 128 measured the same within noise).
 """
 import math
@@ -35,13 +39,28 @@ import threading
 import numpy as np
 import torch
 
+try:  # optional: setup.py builds it when a compiler is there
+    from garment_insertion_ros.dynamics import _sparse_attention
+except ImportError:  # pragma: no cover - depends on the build
+    _sparse_attention = None
+
+
+def native_attention_available():
+    """True when the compiled edge-wise attention kernel is importable."""
+    return _sparse_attention is not None
+
 
 class FastARGCN:
     """Holds the fused weights of a trained 2-relation ARGCN in one dtype."""
 
-    def __init__(self, model, dtype=torch.float32, chunk_size=256):
+    def __init__(self, model, dtype=torch.float32, chunk_size=256, native=None):
+        """``native``: use the compiled attention kernel (None: when it is available; False: never)."""
         if model.action_as_relation:
             raise ValueError('the fast path implements ARGCN with the action in the node features')
+        if native and _sparse_attention is None:
+            raise RuntimeError('the compiled attention kernel garment_insertion_ros.dynamics._sparse_attention '
+                               'is not built (re-run `make setup`, which needs a C++ compiler)')
+        self.native = _sparse_attention is not None if native is None else bool(native)
         self.dtype, self.chunk_size = dtype, chunk_size
         self.layers = []
         with torch.no_grad():
@@ -130,6 +149,8 @@ class FastARGCN:
         n_recv = receiver_term.shape[1]
         k, d_k, eps = self.heads, self.head_dim, self.epsilon
         buffer = lambda name, *shape: self._buffer(relation + name, *shape)  # noqa: E731
+        if self.native:
+            return self._native_attention(relation, receiver_term, sender_term, messages, mask)
         receiver_t, sender_t = receiver_term.transpose(1, 2), sender_term.transpose(1, 2)
         u, v = buffer('u', c, k, n_recv), buffer('v', c, k, n_send)
         u_cell, v_row = u.unsqueeze(-1), v.unsqueeze(-2)
@@ -161,6 +182,21 @@ class FastARGCN:
             summed.div_(total)
             aggregated.copy_(summed_t)      # back to node-major (C, N, K, d_k), the layout of W_b's input
             return aggregated_2d
+        return attend
+
+    def _native_attention(self, relation, receiver_term, sender_term, messages, mask):
+        """The same as the dense path, edge by edge in the compiled kernel (rewrite 8)."""
+        c, n_recv = receiver_term.shape[0], receiver_term.shape[1]
+        edges = torch.nonzero(mask > 0)                       # row-major: grouped by receiver
+        indices = edges[:, 1].contiguous()
+        indptr = torch.zeros(n_recv + 1, dtype=torch.int64)
+        indptr[1:] = torch.cumsum(torch.bincount(edges[:, 0], minlength=n_recv), 0)
+        aggregated = self._buffer(relation + 'aggregated', c * n_recv, self.heads * self.head_dim)
+        epsilon = float(self.epsilon)
+
+        def attend():
+            _sparse_attention.attend(receiver_term, sender_term, messages, indptr, indices, epsilon, aggregated)
+            return aggregated
         return attend
 
     def _chunk(self, action, state_terms, masks, n_contact):

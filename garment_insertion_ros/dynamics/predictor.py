@@ -17,12 +17,14 @@ from garment_insertion_ros.dynamics.graph_dataset import batch_to, collate_graph
 
 
 class Predictor:
-    def __init__(self, model, model_name, graph_config, scale=1.0, dtype=torch.float32, chunk_size=256):
+    def __init__(self, model, model_name, graph_config, scale=1.0, dtype=torch.float32, chunk_size=256,
+                 native=None):
+        """``native``: ARGCN's compiled attention kernel (None: when built; False: the torch path)."""
         if not scale > 0:
             raise ValueError(f'scale (real opening radius in metres) must be > 0, got {scale}')
         self.model, self.model_name, self.graph_config = model, model_name, dict(graph_config)
         self.scale, self.dtype, self.chunk_size = float(scale), dtype, chunk_size
-        self.fast = FastARGCN(model, dtype, chunk_size) if model_name == 'argcn' else None
+        self.fast = FastARGCN(model, dtype, chunk_size, native) if model_name == 'argcn' else None
         self.model.to(dtype)
 
     @classmethod

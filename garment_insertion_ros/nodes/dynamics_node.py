@@ -10,7 +10,8 @@ Monitoring of the executed action (subscribes /bimanual_target, the opening and 
   /dynamics/executed_prediction  sensor_msgs/PointCloud2  the opening predicted for each published target
   /dynamics/prediction_error     std_msgs/Float32  mean distance (m) between that prediction and the first
                                  opening observed after the grippers arrived (points matched by order)
-  /dynamics/status               std_msgs/String JSON {checkpoint, model, loaded, error, requests, failed,
+  /dynamics/status               std_msgs/String JSON {checkpoint, model, loaded, error, native_attention
+                                 (the compiled attention kernel is in use), requests, failed,
                                  last_predict_ms, last_batch, last_parts (processes it
                                  was split over), workers (running), last_prediction_error_m}
 A missing or mismatched checkpoint does not stop the node: every request gets an error reply naming the
@@ -305,9 +306,11 @@ class DynamicsNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _publish_status(self):
-        model = next(iter(self._predictors.values())).model_name if self._predictors else None
+        predictor = next(iter(self._predictors.values()), None)
+        model = predictor.model_name if predictor else None
+        native = bool(predictor and predictor.fast is not None and predictor.fast.native)
         status = dict(self.counts, checkpoint=str(self._payload_path), model=model,
-                      loaded=self.model_error is None, error=self.model_error,
+                      loaded=self.model_error is None, error=self.model_error, native_attention=native,
                       workers=0 if self._pool is None else len(self._pool),
                       **{f'last_{k}': v for k, v in self.last.items()})
         self.status_pub.publish(String(data=json.dumps(status)))
