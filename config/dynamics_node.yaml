@@ -7,6 +7,7 @@ dynamics_node:
     min_candidates_per_worker: 32     # smaller requests stay in this process
     split_max_load: 0.0               # 0: split whatever the load (a busy core slows only its own part)
     worker_timeout_s: 10.0            # a silent worker is given up; its part is computed here
+    native_attention: true            # the compiled attention kernel when built (status: native_attention)
     max_batch: 4096                   # the MPC asks for up to n_candidates (128 in the mpc_node) per request
     opening_topic: /perception/opening_points
     body_topic: /perception/body_points

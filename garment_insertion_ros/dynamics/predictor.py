@@ -28,9 +28,14 @@ class Predictor:
         self.model.to(dtype)
 
     @classmethod
-    def from_checkpoint(cls, path, scale=1.0, dtype=torch.float32, chunk_size=256):
+    def from_checkpoint(cls, path, scale=1.0, dtype=torch.float32, chunk_size=256, native=None):
         model, payload = load_model(path)
-        return cls(model, payload['model'], payload['config']['graph'], scale, dtype, chunk_size)
+        return cls(model, payload['model'], payload['config']['graph'], scale, dtype, chunk_size, native)
+
+    def with_scale(self, scale):
+        """The same model and settings for another opening scale."""
+        native = self.fast.native if self.fast is not None else None
+        return Predictor(self.model, self.model_name, self.graph_config, scale, self.dtype, self.chunk_size, native)
 
     def predict(self, opening, body, grippers, targets):
         opening, body = np.asarray(opening, np.float64), np.asarray(body, np.float64)

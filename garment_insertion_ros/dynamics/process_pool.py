@@ -25,7 +25,7 @@ class WorkerError(RuntimeError):
     """A worker process failed, died or timed out."""
 
 
-def _serve(connection, checkpoint):
+def _serve(connection, checkpoint, native=None):
     """Worker main loop: load, say 'ready', then answer requests until None or the pipe closes."""
     try:  # die with the node that started us, whatever kills it (Linux parent-death signal)
         ctypes.CDLL('libc.so.6', use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
@@ -39,7 +39,7 @@ def _serve(connection, checkpoint):
     from garment_insertion_ros.dynamics.predictor import Predictor
     torch.set_num_threads(1)
     try:
-        base = Predictor.from_checkpoint(checkpoint)
+        base = Predictor.from_checkpoint(checkpoint, native=native)
     except Exception as exc:  # reported to the parent, which then runs without this worker
         connection.send(('error', f'{type(exc).__name__}: {exc}'))
         return
@@ -55,22 +55,22 @@ def _serve(connection, checkpoint):
         _, scale, opening, body, grippers, targets = message
         try:
             if scale not in predictors:
-                predictors[scale] = Predictor(base.model, base.model_name, base.graph_config, scale=scale)
+                predictors[scale] = base.with_scale(scale)
             connection.send(('ok', predictors[scale].predict(opening, body, grippers, targets)))
         except Exception as exc:
             connection.send(('error', f'{type(exc).__name__}: {exc}'))
 
 
 class PredictorProcesses:
-    """``n_workers`` worker processes, each with a Predictor of ``checkpoint``."""
+    """``n_workers`` worker processes, each with a Predictor of ``checkpoint`` (``native``: see Predictor)."""
 
-    def __init__(self, checkpoint, n_workers, start_timeout_s=120.0):
+    def __init__(self, checkpoint, n_workers, start_timeout_s=120.0, native=None):
         context = multiprocessing.get_context('spawn')  # never fork a process that runs DDS threads
         self._workers = []
         try:
             for _ in range(n_workers):
                 parent_end, child_end = context.Pipe()
-                process = context.Process(target=_serve, args=(child_end, str(checkpoint)), daemon=True,
+                process = context.Process(target=_serve, args=(child_end, str(checkpoint), native), daemon=True,
                                           name='dynamics-worker')
                 process.start()
                 child_end.close()

@@ -61,6 +61,8 @@ PARAMETERS = (
               '(0: always split)', min=0.0, max=1024.0),
     ParamSpec('worker_timeout_s', 10.0, 'a worker process that has not answered its part after this long is '
               'given up: its part is computed here and the node goes on without workers', min=0.1, max=600.0),
+    ParamSpec('native_attention', True, 'use the compiled attention kernel when it is built (false: the '
+              'torch-only attention, e.g. to compare them)', read_only=True),
     ParamSpec('max_batch', 4096, 'largest number of candidates served in one request', min=1, max=65536),
     ParamSpec('opening_topic', '/perception/opening_points', 'observed opening, for the prediction error'),
     ParamSpec('body_topic', '/perception/body_points', 'body cloud (latched), for the executed prediction'),
@@ -116,7 +118,7 @@ class DynamicsNode(Node):
     def _load(self, checkpoint):
         path = checkpoint_path(checkpoint)
         try:
-            self._predictors = {1.0: Predictor.from_checkpoint(str(path))}
+            self._predictors = {1.0: Predictor.from_checkpoint(str(path), native=self._native())}
         except CheckpointError as exc:
             self._predictors = {}
             self.model_error = str(exc)
@@ -130,8 +132,12 @@ class DynamicsNode(Node):
     def _predictor(self, scale):
         if scale not in self._predictors:
             base = self._predictors[1.0]
-            self._predictors[scale] = Predictor(base.model, base.model_name, base.graph_config, scale=scale)
+            self._predictors[scale] = base.with_scale(scale)
         return self._predictors[scale]
+
+    def _native(self):
+        """Predictor's ``native``: the kernel when built, unless the parameter turns it off."""
+        return None if self.params['native_attention'] else False
 
     def _start_workers(self):
         """(Re)start the worker processes for the loaded checkpoint; without them the node still works."""
@@ -139,7 +145,8 @@ class DynamicsNode(Node):
         if self.params['predict_workers'] < 2 or self.model_error:
             return
         try:
-            self._pool = PredictorProcesses(self._payload_path, self.params['predict_workers'] - 1)
+            self._pool = PredictorProcesses(self._payload_path, self.params['predict_workers'] - 1,
+                                            native=self._native())
         except WorkerError as exc:
             self.get_logger().error(f'{exc}; predicting in this process only')
 
@@ -153,7 +160,7 @@ class DynamicsNode(Node):
             if parameter.name == 'checkpoint':
                 path = checkpoint_path(parameter.value)
                 try:
-                    Predictor.from_checkpoint(str(path))
+                    Predictor.from_checkpoint(str(path), native=self._native())
                 except CheckpointError as exc:
                     return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
