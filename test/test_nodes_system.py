@@ -53,11 +53,22 @@ def test_controller_by_parameter_and_emergency_stop_mid_motion_on_the_full_stack
     assert monitor.state()['controller'] == 'visual_feedback'
 
     # E-stop while the arms move: a stop-in-place target within a cycle, then nothing.
+    restarts = []
+
     def moving():
+        # The visual-feedback episode on the scarf can end (caught) before a motion is seen: restart it
+        # (the planner plans again from where the robot is) rather than wait for targets that never come.
+        if monitor.state().get('state') == 'done' and len(restarts) < 5:
+            restarts.append(monitor.state().get('result'))
+            assert call_service(node, Trigger, '/mpc/restart', Trigger.Request()).success
+            wait_until(lambda: monitor.state().get('state') != 'done', 10, message='the restarted episode')
         records = monitor.targets_since(0.0)
         return monitor.grippers is not None and records and \
             np.linalg.norm(monitor.grippers - records[-1].targets, axis=1).max() > 0.004
-    wait_until(moving, 30, interval_s=0.005, message='arms moving towards a target')
+    try:
+        wait_until(moving, 30, interval_s=0.005, message='arms moving towards a target')
+    except AssertionError as exc:  # say what the planner was doing
+        raise AssertionError(f'{exc}; planner {monitor.state()}, episodes restarted after {restarts}') from exc
     before = monitor.target_count()
     asked = time.monotonic()
     assert call_service(node, Trigger, '/mpc/emergency_stop', Trigger.Request()).success
