@@ -7,6 +7,8 @@ import pytest
 import torch
 
 from garment_insertion_ros.dynamics import fast
+from garment_insertion_ros.dynamics.attention import attention_aggregate
+from garment_insertion_ros.dynamics.fast import csr_from_mask
 
 # `make setup` builds the kernel, so a missing one fails here (collection error). A machine without a C++
 # compiler runs the torch path and may set GIR_ALLOW_MISSING_KERNEL=1 to skip these tests instead.
@@ -25,21 +27,11 @@ def test_the_fast_path_uses_the_kernel_by_default():
 
 
 def dense_attention(receiver, sender, messages, mask, eps):
-    """Eqs. 2-4 written densely: weights relu(u + v) + eps on an edge, 0 off it, normalised per head."""
+    """The project's dense attention (attention.py, the training path) on the kernel's node-major views."""
     heads = receiver.shape[-1]
-    score = receiver.transpose(1, 2)[..., :, None] + sender.transpose(1, 2)[..., None, :]   # (C, K, N, S)
-    weight = (score.clamp_min(0) + eps) * mask
-    total = weight.sum(-1, keepdim=True)
-    values = messages.view(*messages.shape[:2], heads, -1).transpose(1, 2)                 # (C, K, S, d)
-    summed = weight @ values / torch.where(total > 0, total, torch.ones_like(total))
+    values = messages.reshape(*messages.shape[:2], heads, -1).transpose(1, 2)               # (C, K, S, d)
+    summed = attention_aggregate(receiver.transpose(1, 2), sender.transpose(1, 2), values, mask[None], eps)
     return summed.transpose(1, 2).reshape(receiver.shape[0] * receiver.shape[1], -1)
-
-
-def csr(mask):
-    edges = torch.nonzero(mask > 0)
-    indptr = torch.zeros(mask.shape[0] + 1, dtype=torch.int64)
-    indptr[1:] = torch.cumsum(torch.bincount(edges[:, 0], minlength=mask.shape[0]), 0)
-    return indptr, edges[:, 1].contiguous()
 
 
 def views(dtype, candidates=5, receivers=7, senders=9, heads=4, head_dim=16, seed=0):
@@ -59,7 +51,7 @@ def test_kernel_equals_dense_attention_on_strided_views(dtype, heads, head_dim):
     mask = (torch.rand(7, 9, generator=torch.Generator().manual_seed(1)) < 0.4).to(dtype)
     mask[3] = 0                                   # a receiver without senders gets no message, not NaN
     out = torch.full((5 * 7, heads * head_dim), float('nan'), dtype=dtype)   # every cell is written
-    kernel.attend(receiver, sender, messages, *csr(mask), 1e-3, out)
+    kernel.attend(receiver, sender, messages, *csr_from_mask(mask), 1e-3, out)
     expected = dense_attention(receiver, sender, messages, mask, 1e-3)
     tolerance = 1e-12 if dtype == torch.float64 else 1e-5
     assert torch.allclose(out, expected, atol=tolerance, rtol=tolerance)
@@ -71,15 +63,15 @@ def test_all_zero_scores_without_epsilon_give_no_message():
     receiver, sender = torch.full_like(receiver, -1.0), torch.full_like(sender, -1.0)   # relu(-2) = 0
     mask = torch.ones(7, 9, dtype=torch.float64)
     out = torch.empty(35, 64, dtype=torch.float64)
-    kernel.attend(receiver, sender, messages, *csr(mask), 0.0, out)
+    kernel.attend(receiver, sender, messages, *csr_from_mask(mask), 0.0, out)
     assert torch.equal(out, torch.zeros_like(out))
-    kernel.attend(receiver, sender, messages, *csr(mask), 1e-3, out)       # epsilon: uniform weights
+    kernel.attend(receiver, sender, messages, *csr_from_mask(mask), 1e-3, out)       # epsilon: uniform weights
     assert torch.allclose(out.view(5, 7, 64), messages.mean(1, keepdim=True).expand(5, 7, 64), atol=1e-12)
 
 
 def test_bad_inputs_raise_clear_errors():
     receiver, sender, messages = views(torch.float32)
-    indptr, indices = csr(torch.ones(7, 9))
+    indptr, indices = csr_from_mask(torch.ones(7, 9))
     out = torch.empty(35, 64)
     with pytest.raises(RuntimeError, match='out of range'):
         kernel.attend(receiver, sender, messages, indptr, indices + 9, 1e-3, out)

@@ -15,6 +15,11 @@ def guard_config_for(guard_config, task):
     return guard_config
 
 
+def task_safety_limits(guard_config, task, body_points=None):
+    """SafetyLimits for ``task``: its scale, and its own gripper distance limit where it sets one."""
+    return safety_limits(guard_config_for(guard_config, task), task.scale, body_points)
+
+
 def safety_limits(guard_config, scale, body_points=None):
     """SafetyLimits from the ``guard`` config section; lengths there are normalised, times ``scale``.
 
@@ -59,7 +64,7 @@ class BodyContextCache:
         if key != self._key:
             cross_section = body_cross_section(body, self.task.frame, max_depth=self.task.target_depth,
                                                target_samples=self.cross_section_samples)
-            limits = safety_limits(guard_config_for(self.guard_config, self.task), self.task.scale, body)
+            limits = task_safety_limits(self.guard_config, self.task, body)
             self._context = BodyContext(body, cross_section, limits)
             self._key = key
         return self._context

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from garment_insertion_ros.control.context import guard_config_for, safety_limits
+from garment_insertion_ros.control.context import task_safety_limits
 from garment_insertion_ros.control.guard import CommandGuard
 from garment_insertion_ros.control.interface import Observation
 from garment_insertion_ros.control.success import SuccessRule
@@ -64,7 +64,7 @@ def run_episode(env, controller, task, config, seed, record=False):
     controller.reset(seed)
     obs = _observe(env)
     rule = SuccessRule(task, obs.body, config['success'])
-    guard = CommandGuard(safety_limits(guard_config_for(config['guard'], task), task.scale, obs.body))
+    guard = CommandGuard(task_safety_limits(config['guard'], task, obs.body))
     max_holds = int(config['evaluation']['max_consecutive_holds'])
     result = EpisodeResult(success=False)
     consecutive_holds = 0

@@ -93,7 +93,8 @@ def run(args):
                                                      config['graph'], dtype=dtype)
                 seconds, cpu_seconds = _time(call, args.repeats if impl in predictors else 1, args.min_seconds)
                 native = impl == 'fast' and predictors['fast'].fast.native
-                row = {'impl': impl, 'native_attention': native, 'n_opening': n_opening, 'n_body': n_body, 'batch': batch,
+                row = {'impl': impl, 'native_attention': native, 'n_opening': n_opening, 'n_body': n_body,
+                       'batch': batch,
                        'candidates_per_s': batch / seconds, 'ms_per_call': 1000 * seconds,
                        # per CPU-second (all threads): less sensitive to other jobs on the shared cores
                        'candidates_per_cpu_s': batch / max(cpu_seconds, 1e-9),

@@ -50,6 +50,14 @@ def native_attention_available():
     return _sparse_attention is not None
 
 
+def csr_from_mask(mask):
+    """(N, S) 0/1 adjacency -> (indptr (N + 1,), indices (E,)) int64: the senders of each receiver."""
+    edges = torch.nonzero(mask > 0)                       # row-major: grouped by receiver
+    indptr = torch.zeros(mask.shape[0] + 1, dtype=torch.int64)
+    indptr[1:] = torch.cumsum(torch.bincount(edges[:, 0], minlength=mask.shape[0]), 0)
+    return indptr, edges[:, 1].contiguous()
+
+
 class FastARGCN:
     """Holds the fused weights of a trained 2-relation ARGCN in one dtype."""
 
@@ -145,12 +153,12 @@ class FastARGCN:
         output buffer (the same buffer in every layer); mask (N,S) 0/1. Building the views once per chunk
         rather than per layer takes ~20 % off the Python overhead of a call.
         """
+        if self.native:
+            return self._native_attention(relation, receiver_term, sender_term, messages, mask)
         c, n_send = messages.shape[0], messages.shape[1]
         n_recv = receiver_term.shape[1]
         k, d_k, eps = self.heads, self.head_dim, self.epsilon
         buffer = lambda name, *shape: self._buffer(relation + name, *shape)  # noqa: E731
-        if self.native:
-            return self._native_attention(relation, receiver_term, sender_term, messages, mask)
         receiver_t, sender_t = receiver_term.transpose(1, 2), sender_term.transpose(1, 2)
         u, v = buffer('u', c, k, n_recv), buffer('v', c, k, n_send)
         u_cell, v_row = u.unsqueeze(-1), v.unsqueeze(-2)
@@ -187,10 +195,7 @@ class FastARGCN:
     def _native_attention(self, relation, receiver_term, sender_term, messages, mask):
         """The same as the dense path, edge by edge in the compiled kernel (rewrite 8)."""
         c, n_recv = receiver_term.shape[0], receiver_term.shape[1]
-        edges = torch.nonzero(mask > 0)                       # row-major: grouped by receiver
-        indices = edges[:, 1].contiguous()
-        indptr = torch.zeros(n_recv + 1, dtype=torch.int64)
-        indptr[1:] = torch.cumsum(torch.bincount(edges[:, 0], minlength=n_recv), 0)
+        indptr, indices = csr_from_mask(mask)
         aggregated = self._buffer(relation + 'aggregated', c * n_recv, self.heads * self.head_dim)
         epsilon = float(self.epsilon)
 

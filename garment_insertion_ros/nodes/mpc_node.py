@@ -41,7 +41,7 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
 from garment_insertion_ros.control.config import load_control_config
-from garment_insertion_ros.control.context import guard_config_for, safety_limits
+from garment_insertion_ros.control.context import task_safety_limits
 from garment_insertion_ros.control.guard import CommandGuard
 from garment_insertion_ros.control.interface import CONTROLLER_NAMES, Observation, make_controller
 from garment_insertion_ros.control.success import SuccessRule
@@ -537,7 +537,7 @@ class MpcNode(Node):
     def _guard(self, body):
         key = body.tobytes() if body is not None else None
         if self._guard_cache[0] != key:
-            limits = safety_limits(guard_config_for(self.config['guard'], self.task), self.task.scale, body)
+            limits = task_safety_limits(self.config['guard'], self.task, body)
             self._guard_cache = (key, CommandGuard(limits))
         return self._guard_cache[1]
 

@@ -114,8 +114,9 @@ void attend(torch::Tensor receiver, torch::Tensor sender, torch::Tensor messages
             torch::Tensor indices, double eps, torch::Tensor out) {
   const int64_t c = receiver.size(0), n = receiver.size(1), heads = receiver.size(2);
   const int64_t width = messages.size(2);
-  TORCH_CHECK(heads > 0 && heads <= 64 && width <= 1024 && width % heads == 0, "messages width ", width,
-              " (at most 1024) is not a multiple of the head count ", heads, " (1-64)");
+  TORCH_CHECK(heads > 0 && heads <= 64, "head count ", heads, " outside 1-64");
+  TORCH_CHECK(width <= 1024 && width % heads == 0, "messages width ", width,
+              " must be at most 1024 and a multiple of the head count ", heads);
   check_view(receiver, "receiver", c, heads);
   check_view(sender, "sender", c, heads);
   check_view(messages, "messages", c, width);
