@@ -179,6 +179,21 @@ def test_frames_at_rest_are_identical_and_phase_says_when(robot):
     np.testing.assert_array_equal(robot.render().depth, robot.render().depth)
 
 
+def test_a_frame_at_rest_is_rendered_once_and_again_after_motion_or_reset(robot, monkeypatch):
+    """Rendering is the fake camera's main CPU cost; at rest it is skipped (the frame would be the same)."""
+    rendered = []
+    real_render = robot.cloth.render
+    monkeypatch.setattr(robot.cloth, 'render', lambda rng: rendered.append(1) or real_render(rng))
+    first = robot.render()
+    assert robot.render() is first and len(rendered) == 1
+    assert robot.command(list(robot.tool_positions() + [0.0, 0.0, -0.01])).accepted
+    robot.tick()
+    assert robot.render() is not first and len(rendered) == 2
+    robot.reset(robot.seed)
+    robot.render()
+    assert len(rendered) == 3
+
+
 def test_reset_with_the_same_seed_gives_the_same_start(robot):
     first = robot.tool_positions()
     robot.command(list(first + [0.0, 0.0, -0.02]))

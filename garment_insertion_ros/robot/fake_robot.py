@@ -91,6 +91,8 @@ class FakeRobot:
         self.settling = False
         self._settle_steps = 0
         self.seed = None
+        self._episodes = 0               # resets so far: part of the key of the last rendered frame
+        self._last_frame = None          # (key, CameraFrame)
 
     # ---- episode -----------------------------------------------------------------------------------
     def reset(self, seed):
@@ -100,6 +102,7 @@ class FakeRobot:
         the scene origin parameter must then put the scene in front of the robot.
         """
         self.seed = int(seed)
+        self._episodes += 1          # a new scene: no frame of the previous one is reused
         self.env.reset(seed=self.seed)
         self.settling, self.sim_steps = False, 0
         self._clear_failure()
@@ -273,8 +276,13 @@ class FakeRobot:
         simulator state (commands accepted, cloth steps so far), not by how many frames came before: while
         the robot and the cloth are at rest every frame is the same, so what the planner observes after a
         motion does not depend on when it looks."""
-        rng = np.random.default_rng([int(self.seed or 0), int(self.commands_accepted), int(self.sim_steps)])
-        return self.cloth.render(rng)
+        key = (self._episodes, int(self.seed or 0), int(self.commands_accepted), int(self.sim_steps))
+        if self._last_frame is None or self._last_frame[0] != key:
+            # Rendering is most of the fake camera's CPU time; at rest the frame is the same anyway, so it
+            # is rendered once and not again until the state changes (the planner's cores stay free).
+            rng = np.random.default_rng(list(key[1:]))
+            self._last_frame = (key, self.cloth.render(rng))
+        return self._last_frame[1]
 
     def opening_points_base(self):
         return self.frame.points_to_base(self.env.opening_points())
