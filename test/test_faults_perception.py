@@ -54,7 +54,7 @@ def test_bad_camera_input_is_reported_rate_limited_without_crash_or_publication(
     wait_until(without_info, 30, interval_s=0.05, message='the missing-CameraInfo error')
 
     # 2. garbage at full rate, with a valid CameraInfo
-    info = intrinsics_to_camera_info(Intrinsics.from_object(frame.intrinsics), 'camera_color_optical_frame')
+    info = intrinsics_to_camera_info(Intrinsics.from_any(frame.intrinsics), 'camera_color_optical_frame')
     small = render([Sphere(centre=(0.0, 0.0, 0.75), radius=0.07)], width=160, height=120)
     no_garment = render([Sphere(centre=(0.0, 0.0, 0.75), radius=0.07)], width=320, height=240)
     def bad_pairs(stamp):

@@ -128,8 +128,8 @@ def test_camera_info_round_trip():
 
 def test_intrinsics_from_sim_like_objects():
     fields = dict(fx=100.0, fy=101.0, cx=80.0, cy=60.0, width=160, height=120)
-    assert Intrinsics.from_object(fields) == Intrinsics(**fields)
-    assert Intrinsics.from_object(type('Frame', (), fields)()) == Intrinsics(**fields)
+    assert Intrinsics.from_any(fields) == Intrinsics(**fields)
+    assert Intrinsics.from_any(type('Frame', (), fields)()) == Intrinsics(**fields)
 
 
 def test_uncalibrated_camera_info_is_rejected():

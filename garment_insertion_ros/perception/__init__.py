@@ -30,7 +30,17 @@ Modules: ``segmentation`` (masks), ``opening`` (contours -> cloud), ``mls`` (smo
 from .config import PerceptionConfig
 from .errors import BodyNotFound, InputError, OpeningNotFound, PerceptionError
 from .geometry import Intrinsics, transform_points
-from .pipeline import OpeningTracker, PerceptionPipeline, PerceptionResult
+
+_PIPELINE_NAMES = ('OpeningTracker', 'PerceptionPipeline', 'PerceptionResult')
+
+
+def __getattr__(name):
+    """The pipeline (and Open3D with it, 1-2 s to import) loads on first use, so modules that only need
+    the light parts (e.g. ``geometry.Intrinsics`` in the fake robot's camera conversions) stay light."""
+    if name in _PIPELINE_NAMES:
+        from . import pipeline
+        return getattr(pipeline, name)
+    raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
 
 __all__ = ['PerceptionConfig', 'PerceptionPipeline', 'PerceptionResult', 'OpeningTracker', 'Intrinsics',
            'transform_points', 'PerceptionError', 'InputError', 'OpeningNotFound', 'BodyNotFound']

@@ -1,6 +1,6 @@
 """Pinhole camera model and small point-cloud geometry helpers (camera optical frame: x right, y down,
 z forward, metres; depth images hold the z coordinate, not the ray length)."""
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -9,12 +9,21 @@ from .errors import InputError
 
 @dataclass(frozen=True)
 class Intrinsics:
+    """Pinhole intrinsics in pixels, the one type for the perception core and the ROS conversions
+    (``ros/camera_info.py``); ``distortion`` is the D vector of ``distortion_model`` (the pipeline expects
+    rectified images and carries it only so a CameraInfo round trip keeps it)."""
     fx: float
     fy: float
     cx: float
     cy: float
     width: int
     height: int
+    distortion: tuple = ()
+    distortion_model: str = 'plumb_bob'
+
+    def matrix(self):
+        """The 3x3 camera matrix K."""
+        return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
 
     @classmethod
     def from_any(cls, value):
@@ -48,7 +57,7 @@ class Intrinsics:
 def cropped(intrinsics, left, top, width, height):
     """Intrinsics of the image window starting at column ``left``, row ``top``: same rays, principal
     point shifted, so back-projecting window pixels gives the same points as the full image."""
-    return Intrinsics(intrinsics.fx, intrinsics.fy, intrinsics.cx - left, intrinsics.cy - top, width, height)
+    return replace(intrinsics, cx=intrinsics.cx - left, cy=intrinsics.cy - top, width=width, height=height)
 
 
 def back_project(u, v, z, intrinsics):

@@ -1,34 +1,11 @@
-"""sensor_msgs/CameraInfo <-> pinhole intrinsics."""
-from dataclasses import dataclass
-
+"""sensor_msgs/CameraInfo <-> pinhole intrinsics (``Intrinsics`` is the perception core's, re-exported here)."""
 import numpy as np
 from sensor_msgs.msg import CameraInfo
 
+from garment_insertion_ros.perception.geometry import Intrinsics
 from garment_insertion_ros.ros.header import make_header
 
-
-@dataclass(frozen=True)
-class Intrinsics:
-    """Pinhole intrinsics in pixels; ``distortion`` is the D vector of ``distortion_model``."""
-    fx: float
-    fy: float
-    cx: float
-    cy: float
-    width: int
-    height: int
-    distortion: tuple = ()
-    distortion_model: str = 'plumb_bob'
-
-    def matrix(self):
-        """The 3x3 camera matrix K."""
-        return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
-
-    @classmethod
-    def from_object(cls, source):
-        """From anything with fx, fy, cx, cy, width, height as attributes or mapping keys (e.g. the sim)."""
-        get = source.__getitem__ if isinstance(source, dict) else lambda key: getattr(source, key)
-        return cls(fx=float(get('fx')), fy=float(get('fy')), cx=float(get('cx')), cy=float(get('cy')),
-                   width=int(get('width')), height=int(get('height')))
+__all__ = ['Intrinsics', 'camera_info_to_intrinsics', 'intrinsics_to_camera_info']
 
 
 def intrinsics_to_camera_info(intrinsics, frame_id='', stamp=None):
