@@ -107,3 +107,26 @@ def test_user_obj_and_stl_meshes_with_pose_and_scale(tmp_path):
             assert np.allclose(lo, (-0.5, -0.5, 1.5), atol=0.05) and np.allclose(hi, (0.5, 0.5, 2.5), atol=0.05)
         finally:
             p.disconnect(client)
+
+
+def test_meshes_reach_pybullet_as_exact_obj_files_named_by_content():
+    """Spawned meshes go through .obj files (PyBullet keeps every vertex-list shape for the life of the
+    process); the file holds the exact doubles, and the same mesh maps to the same file."""
+    vertices = np.array([[0.1, 0.2, 1 / 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    triangles = np.array([[0, 1, 2], [0, 1, 3], [0, 2, 3], [1, 2, 3]])
+    path = meshio.cached_obj(vertices, triangles)
+    assert meshio.cached_obj(vertices.copy(), triangles) == path
+    assert meshio.cached_obj(vertices * 2, triangles) != path
+    loaded_vertices, loaded_triangles = meshio.load_mesh(path)
+    np.testing.assert_array_equal(loaded_vertices, vertices)
+    np.testing.assert_array_equal(loaded_triangles, triangles)
+    head = bodies.head_body(0.1)
+    client = p.connect(p.DIRECT)
+    try:
+        ids = bodies.spawn(client, head)
+        assert len(ids) == len(head.world_primitives())
+        shapes = [p.getVisualShapeData(i, physicsClientId=client)[0] for i in ids]
+        meshes = [s for s in shapes if s[2] == p.GEOM_MESH]
+        assert len(meshes) == 4 and all(s[4].decode().endswith('.obj') for s in meshes)   # skull, ears, nose
+    finally:
+        p.disconnect(client)

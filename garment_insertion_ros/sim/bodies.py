@@ -139,31 +139,34 @@ BODY_COLOUR = (0.25, 0.45, 0.85, 1.0)   # blue, as in the paper's figures; the r
 def spawn(client, spec, colour=BODY_COLOUR):
     """Create the static body in PyBullet; returns the list of body ids (one per primitive)."""
     import pybullet as p
-    from garment_insertion_ros.sim.primitives import collision_shape_arguments
+    from garment_insertion_ros.sim.primitives import collision_shape_arguments, hull_mesh
+    # Meshes go to PyBullet as .obj files, not as vertex lists: PyBullet keeps every shape made from a
+    # vertex list for the life of the process (about 50 kB each, not freed by disconnect), which made
+    # each episode reset of a head or hand scene grow the process by about 0.3 MB.
     ids = []
     if spec.mesh_path:
         vertices, tris = meshio.load_mesh(spec.mesh_path)
         flags = p.GEOM_FORCE_CONCAVE_TRIMESH if spec.concave else 0
-        scaled = (vertices * spec.mesh_scale).tolist()
-        col = p.createCollisionShape(p.GEOM_MESH, vertices=scaled, indices=tris.ravel().tolist(), flags=flags,
-                                     physicsClientId=client)
-        vis = p.createVisualShape(p.GEOM_MESH, vertices=scaled, indices=tris.ravel().tolist(), rgbaColor=colour,
-                                  physicsClientId=client)
+        path = meshio.cached_obj(vertices * spec.mesh_scale, tris)
+        col = p.createCollisionShape(p.GEOM_MESH, fileName=path, flags=flags, physicsClientId=client)
+        vis = p.createVisualShape(p.GEOM_MESH, fileName=path, rgbaColor=colour, physicsClientId=client)
         ids.append(p.createMultiBody(0, col, vis, list(spec.position), list(spec.orientation),
                                      physicsClientId=client))
         return ids
     for prim in spec.world_primitives():
         args = collision_shape_arguments(prim)
-        col = p.createCollisionShape(physicsClientId=client, **args)
         if args['shapeType'] == p.GEOM_MESH:
-            v, t = local_mesh(prim)
-            vis = p.createVisualShape(p.GEOM_MESH, vertices=v.tolist(), indices=t.ravel().tolist(),
-                                      rgbaColor=colour, physicsClientId=client)
-        elif args['shapeType'] == p.GEOM_CAPSULE or args['shapeType'] == p.GEOM_CYLINDER:
-            vis = p.createVisualShape(args['shapeType'], radius=args['radius'], length=args['height'],
+            col = p.createCollisionShape(p.GEOM_MESH, fileName=meshio.cached_obj(*hull_mesh(prim)),
+                                         physicsClientId=client)
+            vis = p.createVisualShape(p.GEOM_MESH, fileName=meshio.cached_obj(*local_mesh(prim)),
                                       rgbaColor=colour, physicsClientId=client)
         else:
-            vis = p.createVisualShape(physicsClientId=client, rgbaColor=colour, **args)
+            col = p.createCollisionShape(physicsClientId=client, **args)
+            if args['shapeType'] in (p.GEOM_CAPSULE, p.GEOM_CYLINDER):
+                vis = p.createVisualShape(args['shapeType'], radius=args['radius'], length=args['height'],
+                                          rgbaColor=colour, physicsClientId=client)
+            else:
+                vis = p.createVisualShape(physicsClientId=client, rgbaColor=colour, **args)
         ids.append(p.createMultiBody(0, col, vis, list(prim.position), list(prim.orientation),
                                      physicsClientId=client))
     return ids

@@ -1,9 +1,14 @@
-"""Minimal triangle-mesh readers for user bodies (Wavefront OBJ, ASCII or binary STL).
+"""Minimal triangle-mesh readers for user bodies (Wavefront OBJ, ASCII or binary STL), and the .obj files
+the simulator hands its meshes to PyBullet in.
 
 Only what is needed here: vertex positions and triangles (polygons are fan-triangulated).
 """
+import atexit
+import hashlib
 import os
+import shutil
 import struct
+import tempfile
 
 import numpy as np
 
@@ -59,3 +64,26 @@ def write_obj(path, vertices, triangles):
     lines += [f'f {a + 1} {b + 1} {c + 1}' for a, b, c in triangles]
     with open(path, 'w') as f:
         f.write('\n'.join(lines) + '\n')
+
+
+_CACHE = {'dir': None}
+
+
+def cached_obj(vertices, triangles):
+    """Path of an .obj file holding this mesh, written once per process into a temporary folder (removed
+    at exit) and named by its content. Coordinates keep full double precision (``repr``), so the shape
+    PyBullet builds from the file is the one the vertex list gave."""
+    vertices = np.asarray(vertices, dtype=np.float64)
+    triangles = np.asarray(triangles, dtype=np.int64)
+    text = ''.join(f'v {x!r} {y!r} {z!r}\n' for x, y, z in vertices.tolist())
+    text += ''.join(f'f {a + 1} {b + 1} {c + 1}\n' for a, b, c in triangles.tolist())
+    if _CACHE['dir'] is None:
+        _CACHE['dir'] = tempfile.mkdtemp(prefix='garment_meshes_')
+        atexit.register(shutil.rmtree, _CACHE['dir'], True)
+    path = os.path.join(_CACHE['dir'], hashlib.sha1(text.encode()).hexdigest()[:20] + '.obj')
+    if not os.path.exists(path):
+        partial = f'{path}.{os.getpid()}.tmp'
+        with open(partial, 'w') as f:
+            f.write(text)
+        os.replace(partial, path)
+    return path

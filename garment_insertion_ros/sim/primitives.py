@@ -166,6 +166,10 @@ def collision_shape_arguments(primitive, hull_points=128):
         return dict(shapeType=p.GEOM_CYLINDER, radius=s[0], height=s[1])
     if primitive.kind == 'capsule':
         return dict(shapeType=p.GEOM_CAPSULE, radius=s[0], height=s[1])
+    return dict(shapeType=p.GEOM_MESH, vertices=hull_mesh(primitive, hull_points)[0].tolist())
+
+
+def hull_mesh(primitive, hull_points=128):
+    """(V, 3) vertices and (F, 3) triangles of an ellipsoid's collision hull (see collision_shape_arguments)."""
     segments = max(8, int(np.sqrt(hull_points * 2)))
-    vertices, _ = _uv_sphere(s, segments=segments, rings=max(4, segments // 2))
-    return dict(shapeType=p.GEOM_MESH, vertices=vertices.tolist())
+    return _uv_sphere(primitive.size, segments=segments, rings=max(4, segments // 2))
