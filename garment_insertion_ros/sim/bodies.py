@@ -142,7 +142,7 @@ def spawn(client, spec, colour=BODY_COLOUR):
     from garment_insertion_ros.sim.primitives import collision_shape_arguments, hull_mesh
     # Meshes go to PyBullet as .obj files, not as vertex lists: PyBullet keeps every shape made from a
     # vertex list for the life of the process (about 50 kB each, not freed by disconnect), which made
-    # each episode reset of a head or hand scene grow the process by about 0.3 MB.
+    # each episode reset of a head scene (four ellipsoid hulls) grow the process by about 0.36 MB.
     ids = []
     if spec.mesh_path:
         vertices, tris = meshio.load_mesh(spec.mesh_path)

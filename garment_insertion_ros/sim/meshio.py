@@ -71,8 +71,7 @@ _CACHE = {'dir': None}
 
 def cached_obj(vertices, triangles):
     """Path of an .obj file holding this mesh, written once per process into a temporary folder (removed
-    at exit) and named by its content. Coordinates keep full double precision (``repr``), so the shape
-    PyBullet builds from the file is the one the vertex list gave."""
+    at exit) and named by its content. Coordinates are written in full double precision (``repr``)."""
     vertices = np.asarray(vertices, dtype=np.float64)
     triangles = np.asarray(triangles, dtype=np.int64)
     text = ''.join(f'v {x!r} {y!r} {z!r}\n' for x, y, z in vertices.tolist())
