@@ -154,12 +154,14 @@ def guard_limits_for(scale, scenario=None):
     """The planner's guard limits as a function of the body cloud (config/control.yaml's guard section,
     with the scenario's own gripper distance limit where its scene sets one)."""
     from garment_insertion_ros.control.config import load_control_config
-    from garment_insertion_ros.control.context import guard_config_for, safety_limits
+    from garment_insertion_ros.control.context import safety_limits, task_safety_limits
     guard = load_control_config()['guard']
-    if scenario is not None:
-        from garment_insertion_ros.nodes.scenario_task import scenario_task
-        guard = guard_config_for(guard, scenario_task(scenario))
-    return lambda body: safety_limits(guard, scale, body)
+    if scenario is None:
+        return lambda body: safety_limits(guard, scale, body)
+    from garment_insertion_ros.nodes.scenario_task import scenario_task
+    task = scenario_task(scenario)
+    assert task.scale == scale, f'scale {scale} is not the scenario {scenario!r} scale {task.scale}'
+    return lambda body: task_safety_limits(guard, task, body)   # as the planner builds them
 
 
 # --- driving mpc_node against the rig ----------------------------------------------------------------
