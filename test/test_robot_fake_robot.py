@@ -186,6 +186,8 @@ def test_a_frame_at_rest_is_rendered_once_and_again_after_motion_or_reset(robot,
     monkeypatch.setattr(robot.cloth, 'render', lambda rng: rendered.append(1) or real_render(rng))
     first = robot.render()
     assert robot.render() is first and len(rendered) == 1
+    with pytest.raises(ValueError):   # the reused frame cannot be changed by one of its users
+        first.depth[0, 0] = 1.0
     assert robot.command(list(robot.tool_positions() + [0.0, 0.0, -0.01])).accepted
     robot.tick()
     assert robot.render() is not first and len(rendered) == 2

@@ -281,7 +281,10 @@ class FakeRobot:
             # Rendering is most of the fake camera's CPU time; at rest the frame is the same anyway, so it
             # is rendered once and not again until the state changes (the planner's cores stay free).
             rng = np.random.default_rng(list(key[1:]))
-            self._last_frame = (key, self.cloth.render(rng))
+            frame = self.cloth.render(rng)
+            for image in (frame.rgb, frame.depth, frame.segmentation):
+                image.setflags(write=False)   # shared by every caller until the next render
+            self._last_frame = (key, frame)
         return self._last_frame[1]
 
     def opening_points_base(self):
