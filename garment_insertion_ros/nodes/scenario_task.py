@@ -37,6 +37,7 @@ def scenario_task(name, scene_origin_in_base=None):
                 axis_direction=np.asarray(task.axis_direction, float),
                 target_depth=float(task.target_depth) * frame.scale, name=name, scale=frame.scale,
                 step_budget=int(getattr(task, 'step_budget', 0) or 0),
+                delta=float(getattr(task, 'delta', 0.0) or 0.0),   # normalised, like the control config's
                 gripper_distance_max=float(getattr(task, 'gripper_distance_max', 0.0) or 0.0))
 
 
