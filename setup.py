@@ -7,7 +7,7 @@ same console scripts land on PATH.
 import os
 from glob import glob
 
-from setuptools import find_packages, setup
+from setuptools import find_namespace_packages, setup
 
 package_name = 'garment_insertion_ros'
 
@@ -40,7 +40,9 @@ ext_modules, cmdclass = native_extensions()
 setup(
     name=package_name,
     version='0.1.0',
-    packages=find_packages(exclude=['test', 'test.*']),
+    # namespace form: the data folders (checkpoints, robot, test shards) and csrc are listed as packages too,
+    # which setuptools wants for folders inside a package whose files it installs
+    packages=find_namespace_packages(include=[package_name, package_name + '.*']),
     package_data={package_name: ['data/*', 'data/**/*']},
     include_package_data=True,
     data_files=[
@@ -55,7 +57,7 @@ setup(
     maintainer_email='maintainers@garment-insertion.invalid',
     description='ARGCN dynamics + MPC for bimanual garment-opening insertion (robot-assisted dressing).',
     license='Apache-2.0',
-    tests_require=['pytest'],
+    extras_require={'test': ['pytest']},   # the ROS 2 Jazzy ament_python template's form
     entry_points={
         'console_scripts': [
             'garment-insertion = garment_insertion_ros.cli:main',
