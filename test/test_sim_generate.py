@@ -134,3 +134,25 @@ def test_scene_tilt_turns_body_ring_and_actions_together():
             assert np.linalg.norm(t['grippers_after'] - t['grippers_before'], axis=1) == pytest.approx(
                 [config.delta] * 2, abs=0.02)
     assert max(tilts) > 5.0
+
+
+def test_ring_variants_are_drawn_per_rollout_and_change_the_cloth():
+    """Each rollout draws one of the variants (recorded in its metadata) and simulates that cloth; a
+    variant may not change the node count or the radius; without variants the data set's hash stays
+    what it was before the option existed, so old data sets stay resumable."""
+    from garment_insertion_ros.sim.generator import GeneratorConfig, RolloutGenerator
+    assert GeneratorConfig().hash() == GeneratorConfig.from_dict({'ring_variants': []}).hash()
+    with pytest.raises(ValueError, match='columns'):
+        GeneratorConfig.from_dict({'ring_variants': [{'columns': 16}]})
+    variants = [{'bending_stiffness': 2.0, 'stretch_stiffness': 200.0}, {'bending_stiffness': 150.0}]
+    config = GeneratorConfig.from_dict(dict(SMALL, ring_variants=variants))
+    assert config.hash() != GeneratorConfig.from_dict(SMALL).hash()
+    assert [ring.bending_stiffness for ring in config.rings()] == [2.0, 150.0]
+    assert config.rings()[1].stretch_stiffness == config.ring.stretch_stiffness
+    generator = RolloutGenerator(config, seed=3)
+    drawn = [generator.rollout(0, index, 1)[1]['ring_variant'] for index in range(8)]
+    assert set(drawn) == {0, 1}
+    assert [RolloutGenerator(config, seed=3).rollout(0, index, 1)[1]['ring_variant'] for index in range(3)] == drawn[:3]
+    # the soft ring sags more from its grippers than the stiff one
+    soft, stiff = (generator._template(index) for index in (0, 1))
+    assert soft[:, 2].min() < stiff[:, 2].min() - 0.05

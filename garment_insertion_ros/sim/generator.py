@@ -52,6 +52,23 @@ class GeneratorConfig:
     # paper randomises the opening's orientation; without the tilt the ring always faces up, and the model
     # never sees gravity across the opening, as in the hand scenes (ring upright, arm horizontal).
     scene_tilt_max: float = 0.0
+    # Garment materials: overrides of the ring's cloth parameters (e.g. {bending_stiffness: 5}); each
+    # rollout draws one of them, or the ring itself when this is empty. The paper trains on one
+    # material; the dressing scenes range from a thin cotton sleeve to a quilted jacket.
+    ring_variants: tuple = ()
+
+    def __post_init__(self):
+        for variant in self.ring_variants:
+            unknown = set(variant) - VARIABLE_RING_FIELDS
+            if unknown:
+                raise ValueError(f'ring_variants may only change {sorted(VARIABLE_RING_FIELDS)}, not {sorted(unknown)} '
+                                 '(the node count and the radius are what the model and the scale assume)')
+
+    def rings(self):
+        """The cloth parameters a rollout can draw: one per variant, or the ring itself."""
+        if not self.ring_variants:
+            return [self.ring]
+        return [dataclasses.replace(self.ring, **variant) for variant in self.ring_variants]
 
     def to_dict(self):
         return dataclasses.asdict(self)
@@ -75,6 +92,8 @@ class GeneratorConfig:
         if unknown:
             raise ValueError(f'unknown generator parameters: {sorted(unknown)}')
         values = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()}
+        if 'ring_variants' in values:
+            values['ring_variants'] = tuple(dict(variant) for variant in values['ring_variants'])
         return cls(ring=ring, sim=sim, **values)
 
     def hash(self):
@@ -82,7 +101,8 @@ class GeneratorConfig:
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-_LATER_FIELDS = {'scene_tilt_max': 0.0}
+_LATER_FIELDS = {'scene_tilt_max': 0.0, 'ring_variants': ()}
+VARIABLE_RING_FIELDS = {'height', 'mass', 'stretch_stiffness', 'bending_stiffness', 'damping', 'friction'}
 
 
 def _unit(v):
@@ -116,22 +136,29 @@ class RolloutGenerator:
         self.objects = objects
         self.kinds = OBJECT_SETS[objects]
         self.seed = int(seed)
-        self.template = hanging_template(config.ring, config.sim)
+        self.rings = config.rings()
+        self._templates = {}       # ring index -> its hanging shape, settled on first use
         self.rejected = 0          # rollouts cut short by a blow-up
         # Counters for the benchmark (not written to the shards).
         self.stats = {'moves': 0, 'sim_steps': 0, 'step_seconds': 0.0, 'contacts': 0, 'moves_in_contact': 0}
 
     # ------------------------------------------------------------ one rollout
-    def _start(self, rng, body, points):
+    def _template(self, index):
+        if index not in self._templates:
+            self._templates[index] = hanging_template(self.rings[index], self.config.sim)
+        return self._templates[index]
+
+    def _start(self, rng, body, points, ring_index=0):
         cfg = self.config
+        template = self._template(ring_index)
         top = points[np.argmax(points[:, 2])]
-        lowest = self.template[:, 2].min()
+        lowest = template[:, 2].min()
         offset = rng.uniform(-cfg.start_offset_xy, cfg.start_offset_xy, size=2)
         centre = np.array([top[0] + offset[0], top[1] + offset[1],
                            top[2] - lowest + rng.uniform(*cfg.start_clearance)])
         column = int(rng.integers(cfg.ring.columns))
         yaw = rng.uniform(0, 2 * np.pi)
-        nodes, position, orientation = place_template(self.template, cfg.ring, column, centre, yaw)
+        nodes, position, orientation = place_template(template, cfg.ring, column, centre, yaw)
         count = int(rng.integers(cfg.forces_per_rollout[0], cfg.forces_per_rollout[1] + 1))
         held = {column % cfg.ring.columns, opposite_column(cfg.ring, column)}
         free = [n for n in range(cfg.ring.nodes) if n % cfg.ring.columns not in held]
@@ -166,10 +193,13 @@ class RolloutGenerator:
         """Up to ``max_tuples`` tuples (list of dicts) and a description of the rollout for the metadata."""
         cfg = self.config
         rng = np.random.default_rng([self.seed, shard_index, rollout_index])
+        # no draw without variants, so data sets made before ring_variants existed stay bit-identical
+        ring_index = int(rng.integers(len(self.rings))) if cfg.ring_variants else 0
+        ring = self.rings[ring_index]
         kind = self.kinds[int(rng.integers(len(self.kinds)))]
         body = bodies.sample_body(kind, rng)
         points = bodies.surface_points(body, cfg.body_points, seed=int(rng.integers(2 ** 31)))
-        nodes, position, orientation, column, forces = self._start(rng, body, points)
+        nodes, position, orientation, column, forces = self._start(rng, body, points, ring_index)
         bias_down = rng.uniform(*cfg.downward_bias)
         axis_xy = np.asarray(body.position[:2], float)
         body_bottom = points[:, 2].min()        # untilted frame, like axis_xy and the action bias
@@ -181,8 +211,10 @@ class RolloutGenerator:
         info = {'rollout_id': rollout_id, 'body': body.to_dict(), 'gripper_column': column,
                 'forces': [dataclasses.asdict(f) for f in forces], 'downward_bias': bias_down, 'end': 'steps',
                 'scene_rotation': rotation.tolist()}
+        if cfg.ring_variants:
+            info['ring_variant'] = ring_index
         tuples = []
-        world = ClothWorld(cfg.ring, cfg.sim, body, position, orientation, column, nodes, forces)
+        world = ClothWorld(ring, cfg.sim, body, position, orientation, column, nodes, forces)
         try:
             world.settle(cfg.initial_settle_steps, cfg.initial_settle_min_steps)
             if world.max_strain() > cfg.sim.strain_limit:
