@@ -156,3 +156,13 @@ def test_ring_variants_are_drawn_per_rollout_and_change_the_cloth():
     # the soft ring sags more from its grippers than the stiff one
     soft, stiff = (generator._template(index) for index in (0, 1))
     assert soft[:, 2].min() < stiff[:, 2].min() - 0.05
+
+
+def test_a_cloth_that_does_not_hang_stably_is_refused_with_its_parameters():
+    """PyBullet blows this stiff cloth up at damping 0.1 (all of its first rollouts ended as blow-ups):
+    the generator says so when it settles the cloth's hanging shape instead of wasting every rollout."""
+    from garment_insertion_ros.sim.generator import GeneratorConfig, RolloutGenerator
+    config = GeneratorConfig.from_dict(dict(SMALL, ring_variants=[{'bending_stiffness': 150.0,
+                                                                   'stretch_stiffness': 800.0}]))
+    with pytest.raises(ValueError, match='bending_stiffness=150.0.*does not hang stably'):
+        RolloutGenerator(config, seed=0).rollout(0, 0, 1)

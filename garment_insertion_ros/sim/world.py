@@ -236,12 +236,22 @@ class ClothWorld:
 def hanging_template(ring_params, sim_params, max_settle_steps=6000):
     """Node positions of the ring hanging from its two grippers at rest (grippers at (+-radius, 0, 0),
     grasping columns 0 and columns/2), settled once: reused for every rollout so that each episode does
-    not pay seconds of settling from the flat rest shape."""
+    not pay seconds of settling from the flat rest shape.
+
+    Raises ValueError when the cloth does not come to rest in a sane shape (an edge strained past
+    ``sim_params.strain_limit``): some stiff cloths blow up in PyBullet's mass-spring model (e.g. bending
+    stiffness 150 with stretch stiffness 800 at damping 0.1), and every rollout started from such a shape
+    would end as a blow-up."""
     quiet = dataclasses.replace(sim_params, settle_speed=min(sim_params.settle_speed, 0.02))
     with ClothWorld(ring_params, quiet) as world:
         world.settle(max_settle_steps)
         nodes = world.node_positions()
         grippers = world.gripper_positions()
+        strain = world.max_strain(nodes)
+    if not strain <= sim_params.strain_limit:
+        raise ValueError(f'the ring {ring_params} does not hang stably from its grippers: largest edge strain '
+                         f'{strain:.3f} after settling, above strain_limit {sim_params.strain_limit:g}; change its '
+                         f'stiffness or damping')
     return nodes - grippers.mean(axis=0)
 
 
