@@ -46,14 +46,7 @@ def test_demo_ends_with_the_ground_truth_result_and_a_figure(processes, ros_node
 def test_ctrl_c_stops_every_process(processes, ros_domain_id, tmp_path):
     demo = processes.script('garment-insertion', 'demo', '--scenario', 'sleeve_hand', '--controller',
                             'visual_feedback', '--output', tmp_path, '--domain-id', ros_domain_id)
-    demo.wait_for_line(r'^started mpc_node', timeout_s=120)
-    # Ctrl-C while the pipeline runs: once progress shows, or 5 s after the last node started. On a busy
-    # machine the first progress line can come after 10 s of DDS discovery, by when a visual-feedback
-    # episode on the sleeve may already be over (seen once in CI: exit 1, the episode's verdict).
-    try:
-        demo.wait_for_line(r'^step \d+', timeout_s=5)
-    except AssertionError:
-        pass
+    demo.wait_for_line(r'^step \d+', timeout_s=120)
     pids = _pids(demo.output)
     assert set(pids) == {'fake_robot_node', 'perception_node', 'dynamics_node', 'mpc_node'}
     assert demo.stop(signal.SIGINT, timeout_s=60) == 130
