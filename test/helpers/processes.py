@@ -88,6 +88,11 @@ class ProcessFactory:
     def __init__(self, env=None):
         self.env = dict(os.environ if env is None else env)
         self._processes = []
+        # A shell starts background jobs (`make test &`, nohup ... &) with SIGINT ignored, and children inherit
+        # that: a Python child then never sees Ctrl-C, and the tests that press it would fail for how the
+        # suite was launched. A handler here (not an ignore) is reset to the default in each child at exec.
+        if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+            signal.signal(signal.SIGINT, signal.default_int_handler)
 
     def python(self, *args, cwd=None):
         """``sys.executable *args`` (e.g. '-c', code or a script path)."""
