@@ -139,10 +139,11 @@ BODY_COLOUR = (0.25, 0.45, 0.85, 1.0)   # blue, as in the paper's figures; the r
 def spawn(client, spec, colour=BODY_COLOUR):
     """Create the static body in PyBullet; returns the list of body ids (one per primitive)."""
     import pybullet as p
-    from garment_insertion_ros.sim.primitives import collision_shape_arguments, hull_mesh
+    from garment_insertion_ros.sim.primitives import collision_shape_arguments
     # Meshes go to PyBullet as .obj files, not as vertex lists: PyBullet keeps every shape made from a
     # vertex list for the life of the process (about 50 kB each, not freed by disconnect), which made
     # each episode reset of a head scene (four ellipsoid hulls) grow the process by about 0.36 MB.
+    # collision_shape_arguments hands the ellipsoid hulls over as files too.
     ids = []
     if spec.mesh_path:
         vertices, tris = meshio.load_mesh(spec.mesh_path)
@@ -155,18 +156,15 @@ def spawn(client, spec, colour=BODY_COLOUR):
         return ids
     for prim in spec.world_primitives():
         args = collision_shape_arguments(prim)
+        col = p.createCollisionShape(physicsClientId=client, **args)
         if args['shapeType'] == p.GEOM_MESH:
-            col = p.createCollisionShape(p.GEOM_MESH, fileName=meshio.cached_obj(*hull_mesh(prim)),
-                                         physicsClientId=client)
             vis = p.createVisualShape(p.GEOM_MESH, fileName=meshio.cached_obj(*local_mesh(prim)),
                                       rgbaColor=colour, physicsClientId=client)
+        elif args['shapeType'] in (p.GEOM_CAPSULE, p.GEOM_CYLINDER):
+            vis = p.createVisualShape(args['shapeType'], radius=args['radius'], length=args['height'],
+                                      rgbaColor=colour, physicsClientId=client)
         else:
-            col = p.createCollisionShape(physicsClientId=client, **args)
-            if args['shapeType'] in (p.GEOM_CAPSULE, p.GEOM_CYLINDER):
-                vis = p.createVisualShape(args['shapeType'], radius=args['radius'], length=args['height'],
-                                          rgbaColor=colour, physicsClientId=client)
-            else:
-                vis = p.createVisualShape(physicsClientId=client, rgbaColor=colour, **args)
+            vis = p.createVisualShape(physicsClientId=client, rgbaColor=colour, **args)
         ids.append(p.createMultiBody(0, col, vis, list(prim.position), list(prim.orientation),
                                      physicsClientId=client))
     return ids

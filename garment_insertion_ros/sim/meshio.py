@@ -59,11 +59,17 @@ def _load_stl(path):
     return vertices, inverse.reshape(-1, 3).astype(np.int64)
 
 
+def obj_text(vertices, triangles):
+    """Wavefront OBJ text of a triangle mesh, coordinates in full double precision (``repr``)."""
+    vertices = np.asarray(vertices, dtype=np.float64)
+    triangles = np.asarray(triangles, dtype=np.int64)
+    text = ''.join(f'v {x!r} {y!r} {z!r}\n' for x, y, z in vertices.tolist())
+    return text + ''.join(f'f {a + 1} {b + 1} {c + 1}\n' for a, b, c in triangles.tolist())
+
+
 def write_obj(path, vertices, triangles):
-    lines = [f'v {x:.6f} {y:.6f} {z:.6f}' for x, y, z in vertices]
-    lines += [f'f {a + 1} {b + 1} {c + 1}' for a, b, c in triangles]
     with open(path, 'w') as f:
-        f.write('\n'.join(lines) + '\n')
+        f.write(obj_text(vertices, triangles))
 
 
 _CACHE = {'dir': None}
@@ -71,11 +77,8 @@ _CACHE = {'dir': None}
 
 def cached_obj(vertices, triangles):
     """Path of an .obj file holding this mesh, written once per process into a temporary folder (removed
-    at exit) and named by its content. Coordinates are written in full double precision (``repr``)."""
-    vertices = np.asarray(vertices, dtype=np.float64)
-    triangles = np.asarray(triangles, dtype=np.int64)
-    text = ''.join(f'v {x!r} {y!r} {z!r}\n' for x, y, z in vertices.tolist())
-    text += ''.join(f'f {a + 1} {b + 1} {c + 1}\n' for a, b, c in triangles.tolist())
+    at exit) and named by its content (``obj_text``: the exact doubles)."""
+    text = obj_text(vertices, triangles)
     if _CACHE['dir'] is None:
         _CACHE['dir'] = tempfile.mkdtemp(prefix='garment_meshes_')
         atexit.register(shutil.rmtree, _CACHE['dir'], True)

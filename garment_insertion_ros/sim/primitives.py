@@ -154,9 +154,12 @@ def collision_shape_arguments(primitive, hull_points=128):
     """Keyword arguments for one entry of p.createCollisionShapeArray / createVisualShapeArray.
 
     Ellipsoids become a convex hull of ``hull_points`` surface points (PyBullet has no ellipsoid; a small
-    hull is several times cheaper in cloth contact than a dense one, see NOTES.md).
+    hull is several times cheaper in cloth contact than a dense one, see NOTES.md), handed over as an .obj
+    file: PyBullet keeps every shape made from a vertex list for the life of the process.
     """
     import pybullet as p
+
+    from garment_insertion_ros.sim.meshio import cached_obj
     s = primitive.size
     if primitive.kind == 'box':
         return dict(shapeType=p.GEOM_BOX, halfExtents=list(s))
@@ -166,7 +169,7 @@ def collision_shape_arguments(primitive, hull_points=128):
         return dict(shapeType=p.GEOM_CYLINDER, radius=s[0], height=s[1])
     if primitive.kind == 'capsule':
         return dict(shapeType=p.GEOM_CAPSULE, radius=s[0], height=s[1])
-    return dict(shapeType=p.GEOM_MESH, vertices=hull_mesh(primitive, hull_points)[0].tolist())
+    return dict(shapeType=p.GEOM_MESH, fileName=cached_obj(*hull_mesh(primitive, hull_points)))
 
 
 def hull_mesh(primitive, hull_points=128):
