@@ -13,6 +13,7 @@ from garment_insertion_ros import __version__
 # Order is the order shown by --help.
 COMMANDS = (
     'generate',
+    'collect-onpolicy',
     'train',
     'evaluate-model',
     'evaluate-control',

@@ -30,6 +30,7 @@ class EpisodeResult:
     detail: str = ''             # guard reasons, hold reason, ...
     openings: list = field(default_factory=list)   # (N_o, 3) per step, when recorded
     grippers: list = field(default_factory=list)   # (2, 3) per step, when recorded
+    strains: list = field(default_factory=list)    # the simulator's largest edge strain per move, when recorded
 
 
 # Above this strain (relative stretch) the simulator has exploded; below it the cloth was really
@@ -101,6 +102,8 @@ def run_episode(env, controller, task, config, seed, record=False):
             return finish('unsafe', '; '.join(verdict.reasons))
         step = env.move_grippers(targets)
         result.moves += 1
+        if record:
+            result.strains.append(float(getattr(step, 'max_strain', float('nan'))))
         obs = _observe(env)
         remember(obs)
         predicted = decision.info.get('predicted_opening')

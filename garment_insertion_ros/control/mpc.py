@@ -63,7 +63,7 @@ class MPCController(Controller):
         context = self.bodies.get(obs.body)
         candidates = sample_candidates(self.rng, obs.grippers, self.n_candidates, self.delta)
         lap('sampling_ms')
-        safe, rejected = self._safe(context, obs.grippers, candidates, obs.body)
+        safe, rejected = self.safe_mask(context, obs.grippers, candidates, obs.body)
         candidates = candidates[safe]
         lap('filtering_ms')
         info = {'n_candidates': self.n_candidates, 'n_safe': int(len(candidates)), 'rejected': rejected,
@@ -89,7 +89,7 @@ class MPCController(Controller):
             info, cost=float(total[best]), progress_cost=float(costs.progress[best]),
             shape_cost=float(costs.shape[best]), predicted_opening=predicted[best]))
 
-    def _safe(self, context, grippers, candidates, body):
+    def safe_mask(self, context, grippers, candidates, body):
         """Mask of the candidates that pass every guard rule, and the rejection count per rule."""
         violations = rule_violations(context.limits.tightened(FILTER_MARGIN), grippers, candidates, body)
         safe = ~np.logical_or.reduce([violations[rule] for rule in RULES])
@@ -110,7 +110,7 @@ class MPCController(Controller):
             if not np.isfinite(first_costs[i]):
                 continue
             seconds = sample_candidates(self.rng, firsts[i], self.second_step_candidates, self.delta)
-            seconds = seconds[self._safe(context, firsts[i], seconds, body)[0]]
+            seconds = seconds[self.safe_mask(context, firsts[i], seconds, body)[0]]
             if len(seconds):
                 after = np.asarray(self.predictor.predict(predicted[i], body, firsts[i], seconds))
                 values[i] = np.min(self._costs(after, context)[1])
