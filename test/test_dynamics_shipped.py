@@ -7,11 +7,12 @@ Regenerate the expected numbers after replacing the checkpoint (see results/dyna
 """
 import json
 import os
+import shutil
 
 import pytest
 import torch
 
-from garment_insertion_ros.dynamics.evaluation import evaluate
+from garment_insertion_ros.dynamics.evaluation import evaluate, model_labels
 from garment_insertion_ros.dynamics.predictor import Predictor
 from garment_insertion_ros.dynamics.shards import file_sha256, load_shard
 
@@ -43,3 +44,17 @@ def test_shipped_checkpoint_beats_the_no_motion_prediction_on_the_test_shard():
         model += ((prediction - shard['opening_after'][i]) ** 2).sum()
         static += ((shard['opening_before'][i] - shard['opening_after'][i]) ** 2).sum()
     assert model < 0.8 * static
+
+
+def test_two_checkpoints_of_one_kind_get_rows_of_their_own(tmp_path):
+    copy = tmp_path / 'argcn_copy.pt'
+    shutil.copy(CHECKPOINT, copy)
+    results, errors = evaluate([SHARDS], [CHECKPOINT, str(copy)], 0.1, include_static=False)
+    assert [row['model'] for row in results['rows']] == ['ARGCN (argcn)', 'ARGCN (argcn_copy)']
+    assert len(errors) == 2
+    assert results['rows'][0]['mean'] == pytest.approx(results['rows'][1]['mean'])
+
+
+def test_model_labels_stay_plain_when_the_kinds_differ_and_are_numbered_for_one_file_name_twice():
+    assert model_labels([('ARGCN', 'a/argcn.pt'), ('PointNet', 'b/p.pt')]) == ['ARGCN', 'PointNet']
+    assert model_labels([('ARGCN', 'a/argcn.pt'), ('ARGCN', 'b/argcn.pt')]) == ['ARGCN (argcn) #1', 'ARGCN (argcn) #2']

@@ -7,6 +7,7 @@ literal eqs. 1-4, see the tests), with each tuple's own state and action.
 """
 import json
 import os
+from collections import Counter
 
 import numpy as np
 import torch
@@ -49,6 +50,20 @@ def _by_body_kind(errors, body_kind, names, scale_m):
     return out
 
 
+def model_labels(models):
+    """The table's name of each (label, path, ...) entry: the model's display name, with the checkpoint's
+    file name added where two checkpoints of one kind are compared (else their rows and plots merge)."""
+    kinds = [entry[0] for entry in models]
+    labels = [f'{kind} ({os.path.splitext(os.path.basename(entry[1]))[0]})' if kinds.count(kind) > 1 else kind
+              for kind, entry in zip(kinds, models)]
+    counts, seen = Counter(labels), Counter()
+    numbered = []
+    for label in labels:                      # the same file name twice (other folders): number them
+        seen[label] += 1
+        numbered.append(f'{label} #{seen[label]}' if counts[label] > 1 else label)
+    return numbered
+
+
 def evaluate(data_dirs, checkpoints, scale_m, include_static=True):
     """Returns (results dict for JSON, {(dataset, model label): errors})."""
     models = []
@@ -57,6 +72,7 @@ def evaluate(data_dirs, checkpoints, scale_m, include_static=True):
         payload = {'config': payload['config'], 'model': payload['model'], 'epoch': payload.get('epoch'),
                    'sha256': file_sha256(path)}
         models.append((DISPLAY_NAMES.get(payload['model'], payload['model']), path, model, payload))
+    models = [(label, *rest) for label, rest in zip(model_labels(models), (m[1:] for m in models))]
     rows, errors_by_key, datasets = [], {}, []
     for directory in data_dirs:
         paths = shard_paths(directory)
