@@ -74,3 +74,17 @@ def test_garbage_and_wrong_content_give_shard_errors(tmp_path):
         dataset.load_shard(incomplete)
     with pytest.raises(ShardError, match='no such file'):
         dataset.load_shard(tmp_path / 'shard-00009.npz')
+
+
+def test_finished_shard_tells_done_missing_damaged_and_foreign_shards_apart(tmp_path, capsys):
+    path = tmp_path / dataset.shard_name(0)
+    settings = {'seed': 7, 'config_hash': 'abc'}
+    assert not dataset.finished_shard(str(path), 5, settings)                      # missing
+    dataset.write_shard(path, fake_tuples(), dict(settings, tuples=5))
+    assert dataset.finished_shard(str(path), 5, settings)
+    assert not dataset.finished_shard(str(path), 6, settings)                      # a shorter last shard grew
+    with pytest.raises(SystemExit, match=r'other settings \(config_hash, seed\)'):
+        dataset.finished_shard(str(path), 5, {'seed': 8, 'config_hash': 'abd'})
+    path.write_bytes(path.read_bytes()[:100])
+    assert not dataset.finished_shard(str(path), 5, settings)                      # damaged: made again
+    assert 'unusable' in capsys.readouterr().err

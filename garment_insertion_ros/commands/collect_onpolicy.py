@@ -45,18 +45,8 @@ def _settings(args):
 
 
 def _finished(path, expected, seed, digest):
-    from garment_insertion_ros.sim.dataset import ShardError, load_shard
-    if not os.path.exists(path):
-        return False
-    try:
-        meta = load_shard(path)['metadata']
-    except ShardError as exc:
-        print(f'collecting again: {exc}', file=sys.stderr)
-        return False
-    if meta.get('collection_hash') != digest or meta.get('seed') != seed:
-        raise SystemExit(f'{path} was collected with other settings (seed, config, control config or checkpoint); '
-                         'use another --out or remove it')
-    return meta.get('tuples') == expected
+    from garment_insertion_ros.sim.dataset import finished_shard
+    return finished_shard(path, expected, {'collection_hash': digest, 'seed': seed})
 
 
 _worker = {}

@@ -59,20 +59,8 @@ def _plan(args, config):
 
 def _finished(path, expected, args, config):
     """True when ``path`` is a valid shard made with the same settings; raises on a conflicting shard."""
-    from garment_insertion_ros.sim.dataset import ShardError, load_shard
-    if not os.path.exists(path):
-        return False
-    try:
-        meta = load_shard(path)['metadata']
-    except ShardError as exc:
-        print(f'regenerating unusable shard: {exc}', file=sys.stderr)
-        return False
-    same = (meta.get('config_hash') == config.hash() and meta.get('seed') == args.seed
-            and meta.get('objects') == args.objects)
-    if not same:
-        raise SystemExit(f'{path} was generated with other settings (seed/objects/config); '
-                         f'use another --out or remove it')
-    return meta.get('tuples') == expected
+    from garment_insertion_ros.sim.dataset import finished_shard
+    return finished_shard(path, expected, {'config_hash': config.hash(), 'seed': args.seed, 'objects': args.objects})
 
 
 # ---------------------------------------------------------------- workers

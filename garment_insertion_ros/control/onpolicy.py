@@ -25,7 +25,7 @@ from garment_insertion_ros.control.mpc import MPCController
 from garment_insertion_ros.control.sampling import sample_candidates
 from garment_insertion_ros.sim import bodies, geometry
 from garment_insertion_ros.sim.camera import CameraSpec
-from garment_insertion_ros.sim.generator import VARIABLE_RING_FIELDS, tilted_body
+from garment_insertion_ros.sim.generator import check_ring_variants, cloth_config_from_dict, ring_choices, tilted_body
 from garment_insertion_ros.sim.ring import RingParams
 from garment_insertion_ros.sim.scene import ForceInjection, GripperStart, Scene, TaskSpec
 from garment_insertion_ros.sim.world import SimParams
@@ -56,10 +56,7 @@ class OnPolicyConfig:
     tuples_per_shard: int = 250
 
     def __post_init__(self):
-        for variant in self.ring_variants:
-            unknown = set(variant) - VARIABLE_RING_FIELDS
-            if unknown:
-                raise ValueError(f'ring_variants may only change {sorted(VARIABLE_RING_FIELDS)}, not {sorted(unknown)}')
+        check_ring_variants(self.ring_variants)
         unknown_kinds = set(self.kinds) - set(bodies.TRAIN_KINDS)
         if unknown_kinds:
             raise ValueError(f'kinds must be training bodies {bodies.TRAIN_KINDS}, not {sorted(unknown_kinds)}')
@@ -67,26 +64,14 @@ class OnPolicyConfig:
             raise ValueError('explore and horizontal_fraction must lie in [0, 1]')
 
     def rings(self):
-        if not self.ring_variants:
-            return [self.ring]
-        return [dataclasses.replace(self.ring, **variant) for variant in self.ring_variants]
+        return ring_choices(self.ring, self.ring_variants)
 
     def to_dict(self):
         return dataclasses.asdict(self)
 
     @classmethod
     def from_dict(cls, values):
-        values = dict(values or {})
-        ring = RingParams.from_dict(values.pop('ring', {}))
-        sim = SimParams.from_dict(values.pop('sim', {}))
-        known = {f.name for f in dataclasses.fields(cls)}
-        unknown = set(values) - known
-        if unknown:
-            raise ValueError(f'unknown on-policy parameters: {sorted(unknown)}')
-        values = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()}
-        if 'ring_variants' in values:
-            values['ring_variants'] = tuple(dict(variant) for variant in values['ring_variants'])
-        return cls(ring=ring, sim=sim, **values)
+        return cloth_config_from_dict(cls, values, 'on-policy')
 
 
 def collection_hash(config, control_config, checkpoint_sha):

@@ -6,6 +6,7 @@ the final name; reading validates keys, shapes and dtypes and raises ShardError 
 import glob
 import json
 import os
+import sys
 import zipfile
 import zlib
 
@@ -95,6 +96,25 @@ def load_shard(path):
     except (json.JSONDecodeError, TypeError) as exc:
         raise ShardError(path, f'metadata is not JSON ({exc})') from None
     return data
+
+
+def finished_shard(path, expected_tuples, settings):
+    """For resuming a data set: True when ``path`` is a valid shard of ``expected_tuples`` whose metadata
+    has every key of ``settings`` with the same value; False when it is missing, or unusable (it is to be
+    made again; the reason goes to stderr). Raises SystemExit for a shard made with other settings, so
+    a rerun never mixes two data sets in one folder."""
+    if not os.path.exists(path):
+        return False
+    try:
+        meta = load_shard(path)['metadata']
+    except ShardError as exc:
+        print(f'making an unusable shard again: {exc}', file=sys.stderr)
+        return False
+    differing = sorted(key for key, value in settings.items() if meta.get(key) != value)
+    if differing:
+        raise SystemExit(f'{path} was made with other settings ({", ".join(differing)}); '
+                         'use another --out or remove it')
+    return meta.get('tuples') == expected_tuples
 
 
 def shard_paths(directory):

@@ -58,17 +58,11 @@ class GeneratorConfig:
     ring_variants: tuple = ()
 
     def __post_init__(self):
-        for variant in self.ring_variants:
-            unknown = set(variant) - VARIABLE_RING_FIELDS
-            if unknown:
-                raise ValueError(f'ring_variants may only change {sorted(VARIABLE_RING_FIELDS)}, not {sorted(unknown)} '
-                                 '(the node count and the radius are what the model and the scale assume)')
+        check_ring_variants(self.ring_variants)
 
     def rings(self):
         """The cloth parameters a rollout can draw: one per variant, or the ring itself."""
-        if not self.ring_variants:
-            return [self.ring]
-        return [dataclasses.replace(self.ring, **variant) for variant in self.ring_variants]
+        return ring_choices(self.ring, self.ring_variants)
 
     def to_dict(self):
         return dataclasses.asdict(self)
@@ -84,17 +78,7 @@ class GeneratorConfig:
 
     @classmethod
     def from_dict(cls, values):
-        values = dict(values)
-        ring = RingParams.from_dict(values.pop('ring', {}))
-        sim = SimParams.from_dict(values.pop('sim', {}))
-        known = {f.name for f in dataclasses.fields(cls)}
-        unknown = set(values) - known
-        if unknown:
-            raise ValueError(f'unknown generator parameters: {sorted(unknown)}')
-        values = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()}
-        if 'ring_variants' in values:
-            values['ring_variants'] = tuple(dict(variant) for variant in values['ring_variants'])
-        return cls(ring=ring, sim=sim, **values)
+        return cloth_config_from_dict(cls, values, 'generator')
 
     def hash(self):
         text = json.dumps({'config': self.hash_dict(), 'data_version': DATA_VERSION}, sort_keys=True)
@@ -103,6 +87,36 @@ class GeneratorConfig:
 
 _LATER_FIELDS = {'scene_tilt_max': 0.0, 'ring_variants': ()}
 VARIABLE_RING_FIELDS = {'height', 'mass', 'stretch_stiffness', 'bending_stiffness', 'damping', 'friction'}
+
+
+def check_ring_variants(variants):
+    for variant in variants:
+        unknown = set(variant) - VARIABLE_RING_FIELDS
+        if unknown:
+            raise ValueError(f'ring_variants may only change {sorted(VARIABLE_RING_FIELDS)}, not {sorted(unknown)} '
+                             '(the node count and the radius are what the model and the scale assume)')
+
+
+def ring_choices(ring, variants):
+    """The cloths to draw from: ``ring`` with each variant's overrides, or ``ring`` alone without variants."""
+    if not variants:
+        return [ring]
+    return [dataclasses.replace(ring, **variant) for variant in variants]
+
+
+def cloth_config_from_dict(cls, values, what):
+    """A config dataclass with ``ring`` and ``sim`` sections (and optional ``ring_variants``) from a dict
+    as read from YAML (lists become tuples); unknown keys raise ValueError naming ``what``."""
+    values = dict(values or {})
+    ring = RingParams.from_dict(values.pop('ring', {}))
+    sim = SimParams.from_dict(values.pop('sim', {}))
+    unknown = set(values) - {f.name for f in dataclasses.fields(cls)}
+    if unknown:
+        raise ValueError(f'unknown {what} parameters: {sorted(unknown)}')
+    values = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()}
+    if 'ring_variants' in values:
+        values['ring_variants'] = tuple(dict(variant) for variant in values['ring_variants'])
+    return cls(ring=ring, sim=sim, **values)
 
 
 def _unit(v):
