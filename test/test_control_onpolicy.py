@@ -11,8 +11,8 @@ from garment_insertion_ros.control.episode import EpisodeResult
 from garment_insertion_ros.control.guard import CommandGuard
 from garment_insertion_ros.control.interface import Observation
 from garment_insertion_ros.control.mpc import MPCController
-from garment_insertion_ros.control.onpolicy import (ExploringController, OnPolicyConfig, episode_scene, episode_tuples,
-                                                    task_of)
+from garment_insertion_ros.control.evaluate import task_from_scene
+from garment_insertion_ros.control.onpolicy import ExploringController, OnPolicyConfig, episode_scene, episode_tuples
 from garment_insertion_ros.control.predictors import ZeroDisplacementPredictor
 from garment_insertion_ros.dynamics.shards import load_tuples
 from garment_insertion_ros.sim import bodies, dataset
@@ -76,7 +76,7 @@ def started_env():
 
 def test_exploring_moves_pass_the_command_guard_and_leave_the_mpc_choice(started_env):
     scene, env = started_env
-    task, config = task_of(scene), load_control_config(overrides={'mpc': {'n_candidates': 64}})
+    task, config = task_from_scene(scene, scene.name), load_control_config(overrides={'mpc': {'n_candidates': 64}})
     obs = Observation(env.opening_points(), env.body_points(), env.gripper_positions())
     guard = CommandGuard(task_safety_limits(config['guard'], task, obs.body))
     always = ExploringController(MPCController(task, config, ZeroDisplacementPredictor()), explore=1.0)

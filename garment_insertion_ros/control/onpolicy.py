@@ -20,7 +20,8 @@ import json
 import numpy as np
 
 from garment_insertion_ros.control.episode import run_episode
-from garment_insertion_ros.control.interface import Controller, Decision, Task
+from garment_insertion_ros.control.evaluate import task_from_scene
+from garment_insertion_ros.control.interface import Controller, Decision
 from garment_insertion_ros.control.mpc import MPCController
 from garment_insertion_ros.control.sampling import sample_candidates
 from garment_insertion_ros.sim import bodies, geometry
@@ -154,12 +155,6 @@ class ExploringController(Controller):
         return Decision(choice.copy(), {'explored': True})
 
 
-def task_of(scene):
-    t = scene.task
-    return Task(axis_origin=t.axis_origin, axis_direction=t.axis_direction, target_depth=t.target_depth,
-                name=scene.name, scale=1.0, step_budget=int(t.step_budget), delta=float(t.delta))
-
-
 def episode_tuples(env, result, rollout_id):
     """The labelled moves of a recorded episode: every executed move whose result the simulator did not
     flag (strain past the scene's limit, or non-finite); the episode ends at a flagged one."""
@@ -186,7 +181,7 @@ def collect_episode(config, control_config, predictor, seed, shard_index, episod
     from garment_insertion_ros.sim.env import InsertionEnv
     scene_seed, reset_seed = np.random.SeedSequence([int(seed), shard_index, episode_index]).generate_state(2)
     scene = episode_scene(config, np.random.default_rng(int(scene_seed)))
-    task = task_of(scene)
+    task = task_from_scene(scene, scene.name)
     controller = ExploringController(MPCController(task, control_config, predictor), config.explore)
     rollout_id = shard_index * 10000 + episode_index
     with InsertionEnv(scene) as env:
