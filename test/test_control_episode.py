@@ -114,3 +114,14 @@ def test_same_start_for_every_controller_and_summary(config, tmp_path):
     from garment_insertion_ros.control.figures import trajectory_figure
     path = trajectory_figure([r for r in rows if r['trial'] == 0], 'fake', str(tmp_path / 'fig.png'))
     assert (tmp_path / 'fig.png').stat().st_size > 10_000
+
+
+def test_model_runs_repeat_only_the_model_based_controllers_per_checkpoint():
+    from garment_insertion_ros.control.evaluate import model_runs
+    assert model_runs(['mpc', 'visual_feedback'], [None]) == [('mpc', 'mpc', None),
+                                                               ('visual_feedback', 'visual_feedback', None)]
+    runs = model_runs(['mpc', 'mpc_centroid', 'visual_feedback'], ['a/one.pt', 'b/two.pt'])
+    assert [label for label, _, _ in runs] == ['mpc (one)', 'mpc (two)', 'mpc_centroid (one)', 'mpc_centroid (two)',
+                                               'visual_feedback']
+    with pytest.raises(ValueError, match='distinct file names'):
+        model_runs(['mpc'], ['a/argcn.pt', 'b/argcn.pt'])

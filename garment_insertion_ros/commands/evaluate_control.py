@@ -19,8 +19,9 @@ def add_arguments(parser):
     parser.add_argument('--seed', type=int, default=0, help='base seed of the trial starts')
     parser.add_argument('--workers', type=int, default=max(1, (os.cpu_count() or 1)),
                         help='parallel worker processes (1 runs in this process)')
-    parser.add_argument('--checkpoint', default=None,
-                        help='ARGCN checkpoint (default: the shipped one); "zero" = zero-displacement ablation')
+    parser.add_argument('--checkpoint', default=None, nargs='+', metavar='CKPT',
+                        help='ARGCN checkpoint (default: the shipped one); "zero" = zero-displacement ablation. '
+                             'Several: the MPCs run once per checkpoint on the same trials, rows named by file')
     parser.add_argument('--config', default=None, help='control config YAML (default: config/control.yaml)')
     parser.add_argument('--out', default='results/control', help='output folder (table, trials, figures)')
     parser.add_argument('--json', default=None, metavar='PATH', help='summary rows JSON (default: OUT/results.json)')
@@ -39,13 +40,21 @@ def run(args):
     if args.trials < 1:
         print('--trials must be >= 1', file=sys.stderr)
         return 2
+    missing = [c for c in args.checkpoint or [] if c != 'zero' and not os.path.isfile(c)]
+    if missing:
+        print(f'no checkpoint file {", ".join(missing)}', file=sys.stderr)
+        return 2
     scenarios = resolve_scenarios(args.scenarios, args.scene)
     config = load_control_config(args.config)
     command = 'garment-insertion ' + ' '.join(shlex.quote(a) for a in sys.argv[1:])
     print(f'{len(scenarios)} scenario(s) x {len(controllers)} controller(s) x {args.trials} trials, '
           f'{args.workers} worker(s)', file=sys.stderr)
-    _, summary, wall_s = evaluate(scenarios, controllers, args.trials, args.seed, args.checkpoint, config,
-                                  args.workers, args.out, args.json, command)
+    try:
+        _, summary, wall_s = evaluate(scenarios, controllers, args.trials, args.seed, args.checkpoint, config,
+                                      args.workers, args.out, args.json, command)
+    except ValueError as exc:     # e.g. two checkpoints with the same file name
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
     for row in summary:
         print(f'{row["scenario"]:>20} {row["controller"]:>16}: {row["successes"]}/{row["trials"]}  '
               f'failures {row["failures"]}')

@@ -31,6 +31,7 @@ class TrialSpec:
     checkpoint: object   # path, None (shipped) or 'zero'
     config: dict
     record: bool
+    label: str = ''      # the controller's name in the tables (default: ``controller``)
 
 
 def trial_seed(base_seed, scenario, trial):
@@ -96,11 +97,11 @@ def run_trial(spec):
     from garment_insertion_ros.control.episode import run_episode
     scene, env = _env_for(spec.scene)
     task = task_from_scene(scene, spec.scenario)
-    predictor = _predictor_for(spec.checkpoint) if spec.controller.startswith('mpc') else None
+    predictor = _predictor_for(spec.checkpoint) if uses_model(spec.controller) else None
     controller = make_controller(spec.controller, task, spec.config, predictor)
     started = time.perf_counter()
     result = run_episode(env, controller, task, spec.config, spec.seed, record=spec.record)
-    row = {'scenario': spec.scenario, 'controller': spec.controller, 'trial': spec.trial, 'seed': spec.seed,
+    row = {'scenario': spec.scenario, 'controller': spec.label or spec.controller, 'trial': spec.trial, 'seed': spec.seed,
            'success': result.success, 'failure': result.failure, 'steps': result.steps, 'moves': result.moves,
            'holds': result.holds, 'coverage': result.coverage, 'depth_quantile': result.depth_quantile,
            'median_decision_ms': float(np.median(result.decision_ms)) if result.decision_ms else 0.0,
@@ -114,10 +115,39 @@ def run_trial(spec):
 
 
 # ---------------------------------------------------------------- driver side
-def build_specs(scenarios, controllers, trials, seed, checkpoint, config, record_trials=1):
-    return [TrialSpec(label, scene_ref, controller, trial, trial_seed(seed, label, trial), checkpoint, config,
-                      record=trial < record_trials)
-            for label, scene_ref in scenarios for controller in controllers for trial in range(trials)]
+def uses_model(controller):
+    return controller.startswith('mpc')
+
+
+def model_runs(controllers, checkpoints):
+    """[(table label, controller, checkpoint)]: every model-based controller once per checkpoint (labelled
+    by the checkpoint's file name when there are several, e.g. ``mpc (argcn_onpolicy)``), the others once."""
+    names = [checkpoint_name(c) for c in checkpoints]
+    if len(set(names)) < len(names):
+        raise ValueError(f'checkpoints to compare need distinct file names (they label the rows): {names}')
+    runs = []
+    for controller in controllers:
+        if not uses_model(controller) or len(checkpoints) == 1:
+            runs.append((controller, controller, checkpoints[0]))
+        else:
+            runs += [(f'{controller} ({name})', controller, c) for name, c in zip(names, checkpoints)]
+    return runs
+
+
+def checkpoint_name(checkpoint):
+    if checkpoint in (None, 'zero'):
+        return 'shipped' if checkpoint is None else 'zero'
+    return os.path.splitext(os.path.basename(checkpoint))[0]
+
+
+def build_specs(scenarios, controllers, trials, seed, checkpoint, config, record_trials=1, runs=None):
+    """One spec per (scenario, run, trial); ``runs`` as from ``model_runs`` (default: each controller with
+    ``checkpoint``). Trial i of a scenario has the same seed in every run."""
+    runs = runs or [(controller, controller, checkpoint) for controller in controllers]
+    return [TrialSpec(label, scene_ref, controller, trial, trial_seed(seed, label, trial), run_checkpoint, config,
+                      record=trial < record_trials, label=run_label)
+            for label, scene_ref in scenarios for run_label, controller, run_checkpoint in runs
+            for trial in range(trials)]
 
 
 def _progress(done, total, started, row, stream):
@@ -262,16 +292,24 @@ def describe_model(checkpoint, shown_as=None):
 
 def evaluate(scenarios, controllers, trials, seed, checkpoint=None, config=None, workers=1, out_dir=None,
              json_path=None, command=None, stream=sys.stderr):
+    """``checkpoint``: one (path, None for the shipped one, or 'zero') or a list of them; with several, the
+    model-based controllers run once per checkpoint on the same trials, labelled by file name."""
     config = config or load_control_config()
-    snapshot = _snapshot(checkpoint)
-    model = describe_model(snapshot, shown_as=checkpoint)
-    checkpoint = snapshot
-    specs = build_specs(scenarios, controllers, trials, seed, checkpoint, config)
+    checkpoints = list(checkpoint) if isinstance(checkpoint, (list, tuple)) else [checkpoint]
+    snapshots = [_snapshot(c) for c in checkpoints]
+    runs = model_runs(controllers, checkpoints)
+    by_original = dict(zip(map(str, checkpoints), snapshots))
+    runs = [(label, controller, by_original[str(c)]) for label, controller, c in runs]
+    models = [describe_model(snap, shown_as=c) for c, snap in zip(checkpoints, snapshots)]
+    if len(models) > 1:
+        models = [f'`{checkpoint_name(c)}`: {m}' for c, m in zip(checkpoints, models)]
+    specs = build_specs(scenarios, controllers, trials, seed, snapshots[0], config, runs=runs)
     started = time.time()
     rows = run_trials(specs, workers, stream)
     wall_s = time.time() - started
     summary = summarise(rows)
     if out_dir:
-        write_outputs(rows, summary, controllers, out_dir, json_path, command, wall_s, model)
+        write_outputs(rows, summary, [label for label, _, _ in runs], out_dir, json_path, command, wall_s,
+                      '; '.join(models))
     return rows, summary, wall_s
 
