@@ -5,6 +5,7 @@ every controller, so all controllers start from the same varied initial gripper 
 worker processes (spawned, one torch thread each); each worker keeps one simulator per scene and one
 predictor per checkpoint.
 """
+import atexit
 import json
 import multiprocessing
 import os
@@ -119,10 +120,11 @@ def uses_model(controller):
     return controller.startswith('mpc')
 
 
-def model_runs(controllers, checkpoints):
+def model_runs(controllers, checkpoints, names=None):
     """[(table label, controller, checkpoint)]: every model-based controller once per checkpoint (labelled
-    by the checkpoint's file name when there are several, e.g. ``mpc (argcn_onpolicy)``), the others once."""
-    names = [checkpoint_name(c) for c in checkpoints]
+    by ``names``, default the checkpoints' file names, when there are several, e.g. ``mpc (argcn_onpolicy)``),
+    the others once."""
+    names = names or [checkpoint_name(c) for c in checkpoints]
     if len(set(names)) < len(names):
         raise ValueError(f'checkpoints to compare need distinct file names (they label the rows): {names}')
     runs = []
@@ -264,7 +266,9 @@ def _snapshot(checkpoint):
     import shutil
     import tempfile
     from garment_insertion_ros.control.predictors import SHIPPED_CHECKPOINT
-    copy = os.path.join(tempfile.mkdtemp(prefix='evaluate-control-'), 'checkpoint.pt')
+    folder = tempfile.mkdtemp(prefix='evaluate-control-')
+    atexit.register(shutil.rmtree, folder, True)     # one copy per checkpoint per evaluation otherwise stays
+    copy = os.path.join(folder, 'checkpoint.pt')
     shutil.copyfile(checkpoint or SHIPPED_CHECKPOINT, copy)
     return copy
 
@@ -297,9 +301,7 @@ def evaluate(scenarios, controllers, trials, seed, checkpoint=None, config=None,
     config = config or load_control_config()
     checkpoints = list(checkpoint) if isinstance(checkpoint, (list, tuple)) else [checkpoint]
     snapshots = [_snapshot(c) for c in checkpoints]
-    runs = model_runs(controllers, checkpoints)
-    by_original = dict(zip(map(str, checkpoints), snapshots))
-    runs = [(label, controller, by_original[str(c)]) for label, controller, c in runs]
+    runs = model_runs(controllers, snapshots, names=[checkpoint_name(c) for c in checkpoints])
     models = [describe_model(snap, shown_as=c) for c, snap in zip(checkpoints, snapshots)]
     if len(models) > 1:
         models = [f'`{checkpoint_name(c)}`: {m}' for c, m in zip(checkpoints, models)]

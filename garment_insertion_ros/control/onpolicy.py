@@ -193,7 +193,7 @@ def collect_episode(config, control_config, predictor, seed, shard_index, episod
     return tuples, info
 
 
-def collect_shard(config, control_config, predictor, seed, shard_index, count, progress=None):
+def collect_shard(config, control_config, predictor, seed, shard_index, count):
     """Exactly ``count`` tuples from as many episodes as it takes: (arrays dict, metadata dict)."""
     collected, episodes = [], []
     episode_index, empty_in_a_row = 0, 0
@@ -206,8 +206,6 @@ def collect_shard(config, control_config, predictor, seed, shard_index, count, p
                                f'(last: {info["end"]}); check the on-policy config and the checkpoint')
         collected += tuples[:count - len(collected)]
         episodes.append(info)
-        if progress is not None:
-            progress(info)
     arrays = {key: np.stack([t[key] for t in collected]) for key in collected[0]}
     metadata = {'seed': int(seed), 'shard_index': shard_index, 'objects': 'onpolicy', 'tuples': count,
                 'body_kinds': list(bodies.BODY_KINDS), 'rollouts': episodes, 'config': config.to_dict(),
