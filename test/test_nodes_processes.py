@@ -36,3 +36,18 @@ def test_children_die_when_the_parent_is_killed(tmp_path, ros_domain_id):
     if _alive(child_pid):
         os.kill(child_pid, signal.SIGKILL)
         raise AssertionError('node process outlived its killed parent')
+
+
+def test_log_tails_show_why_a_node_exited(tmp_path, ros_domain_id):
+    from garment_insertion_ros.nodes.processes import NodeProcesses, wait_until
+    procs = NodeProcesses(ros_domain_id, tmp_path)
+    try:
+        procs.start('fake_robot_node', parameters={'camera_rate_hz': 5})   # an int for a float parameter
+        assert wait_until(lambda: not procs.alive('fake_robot_node'), timeout_s=60)
+        assert procs.returncode('fake_robot_node') != 0
+        tails = procs.log_tails(['fake_robot_node'], lines=5)
+        assert tails.startswith('--- fake_robot_node log (last lines):\n')
+        assert "camera_rate_hz" in tails and 'DOUBLE' in tails
+        assert len(tails.splitlines()) <= 6
+    finally:
+        procs.stop_all()

@@ -92,9 +92,8 @@ class Demo:
         while time.monotonic() - start < self.args.timeout:
             dead = [name for name in NODES if not self.processes.alive(name)]
             if dead:
-                tails = '\n'.join(f'--- {name} log (last lines):\n' + '\n'.join(
-                    self.processes.log_text(name).splitlines()[-15:]) for name in dead)
-                return {'code': 1, 'line': f'no result: {", ".join(dead)} exited unexpectedly\n{tails}'}
+                return {'code': 1, 'line': f'no result: {", ".join(dead)} exited unexpectedly\n'
+                                           f'{self.processes.log_tails(dead)}'}
             planner, sim = monitor.state(), monitor.sim()
             line = progress_line(planner, sim)
             if line != last_line:

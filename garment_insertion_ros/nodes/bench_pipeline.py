@@ -202,7 +202,7 @@ class Bench:
                     dead = [name for name in NODES if not self.processes.alive(name)]
                     if dead:
                         raise SystemExit(f'{", ".join(dead)} exited during the benchmark; logs in '
-                                         f'{self.processes.log_dir}')
+                                         f'{self.processes.log_dir}\n{self.processes.log_tails(dead)}')
                     state = json.loads(planner['last']).get('state') if 'last' in planner else None
                     held_since = (held_since or time.monotonic()) if state == 'holding' else None
                     # An episode that ended, or that holds for good (e.g. the garment pushed out of the

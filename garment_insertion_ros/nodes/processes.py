@@ -107,6 +107,12 @@ class NodeProcesses:
         path = self.log_dir / f'{name}.log'
         return path.read_text(errors='replace') if path.exists() else ''
 
+    def log_tails(self, names, lines=15):
+        """The last ``lines`` lines of each named process's log, under a header per process: what a user
+        needs to see when a node died (a refused parameter, a traceback) without opening the files."""
+        return '\n'.join(f'--- {name} log (last lines):\n' + '\n'.join(self.log_text(name).splitlines()[-lines:])
+                         for name in names)
+
 
 def wait_until(predicate, timeout_s, period_s=0.05):
     """Poll ``predicate`` until it is truthy (returns its value) or ``timeout_s`` passes (returns None)."""
