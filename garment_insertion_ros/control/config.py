@@ -1,24 +1,14 @@
 """Loading config/control.yaml: defaults live in that file; callers may override sections."""
 import copy
-import os
 
 import yaml
 
-_PACKAGE = 'garment_insertion_ros'
+from garment_insertion_ros.ros.paths import config_file
 
 
 def default_config_path():
-    """config/control.yaml of the source tree, else the installed share/ copy."""
-    here = os.path.dirname(os.path.abspath(__file__))
-    source = os.path.normpath(os.path.join(here, '..', '..', 'config', 'control.yaml'))
-    if os.path.exists(source):
-        return source
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        return os.path.join(get_package_share_directory(_PACKAGE), 'config', 'control.yaml')
-    except Exception:  # noqa: BLE001 - no ament index outside a ROS install
-        import sys
-        return os.path.join(sys.prefix, 'share', _PACKAGE, 'config', 'control.yaml')
+    """config/control.yaml, found by the package's one shipped-file lookup (ros/paths.py)."""
+    return str(config_file('control.yaml'))
 
 
 def _merge(base, override):

@@ -1,30 +1,15 @@
-"""Loads ``config/dynamics.yaml`` (graph radii, model sizes, training hyper-parameters).
-
-The file is looked up in the source tree first, then in the installed share/ folder, so the same code
-works from a checkout and from a colcon/pip install.
+"""Loads ``config/dynamics.yaml`` (graph radii, model sizes, training hyper-parameters), found by the
+package's one shipped-file lookup (ros/paths.py: checkout, colcon install or pip install alike).
 """
 import copy
-import os
 
 import yaml
 
-_PACKAGE = 'garment_insertion_ros'
+from garment_insertion_ros.ros.paths import config_file
 
 
 def default_config_path():
-    here = os.path.dirname(os.path.abspath(__file__))
-    candidates = [os.path.join(here, '..', '..', 'config', 'dynamics.yaml')]
-    try:
-        from ament_index_python.packages import get_package_share_directory  # only on a ROS install
-        candidates.append(os.path.join(get_package_share_directory(_PACKAGE), 'config', 'dynamics.yaml'))
-    except Exception:  # noqa: BLE001 - ament is optional
-        pass
-    import sys
-    candidates.append(os.path.join(sys.prefix, 'share', _PACKAGE, 'config', 'dynamics.yaml'))
-    for path in candidates:
-        if os.path.isfile(path):
-            return os.path.normpath(path)
-    raise FileNotFoundError('config/dynamics.yaml not found; looked in: ' + ', '.join(candidates))
+    return str(config_file('dynamics.yaml'))
 
 
 def load_config(path=None):

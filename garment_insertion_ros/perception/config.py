@@ -4,10 +4,10 @@ These are not a node's ``ros__parameters``: the perception node reads its own pa
 overrides (``PerceptionConfig.from_dict(..., overrides)``).
 """
 from dataclasses import dataclass, field, fields, replace
-import os
-import sys
 
 import yaml
+
+from garment_insertion_ros.ros.paths import config_file
 
 from .errors import InputError
 from .segmentation import HsvRange
@@ -16,15 +16,8 @@ CONFIG_NAME = 'perception.yaml'
 
 
 def default_config_path():
-    """The source tree's config/perception.yaml, else the installed copy under share/."""
-    candidates = [
-        os.path.join(os.path.dirname(__file__), '..', '..', 'config', CONFIG_NAME),
-        os.path.join(sys.prefix, 'share', 'garment_insertion_ros', 'config', CONFIG_NAME),
-    ]
-    for candidate in candidates:
-        if os.path.isfile(candidate):
-            return os.path.normpath(candidate)
-    raise FileNotFoundError(f'{CONFIG_NAME} not found in {candidates}')
+    """config/perception.yaml, found by the package's one shipped-file lookup (ros/paths.py)."""
+    return str(config_file(CONFIG_NAME))
 
 
 @dataclass(frozen=True)

@@ -8,13 +8,12 @@ import os
 import numpy as np
 import yaml
 
+from garment_insertion_ros.ros.paths import package_file_candidates
 from garment_insertion_ros.sim import bodies, geometry
 from garment_insertion_ros.sim.camera import CameraSpec
 from garment_insertion_ros.sim.primitives import Primitive
 from garment_insertion_ros.sim.ring import RingParams
 from garment_insertion_ros.sim.world import SimParams
-
-PACKAGE = 'garment_insertion_ros'
 
 
 @dataclasses.dataclass
@@ -134,17 +133,8 @@ def scene_from_dict(d, base_dir='.', source=''):
 
 
 def scene_directories():
-    """Where scene names are looked up: the source tree's config/scenes, then installed share/ copies."""
-    here = os.path.dirname(os.path.abspath(__file__))
-    candidates = [os.path.join(here, '..', '..', 'config', 'scenes')]
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        candidates.append(os.path.join(get_package_share_directory(PACKAGE), 'config', 'scenes'))
-    except Exception:   # not a ROS install (ament_index missing or the package not installed)
-        pass
-    import sys
-    candidates.append(os.path.join(sys.prefix, 'share', PACKAGE, 'config', 'scenes'))
-    return [os.path.normpath(c) for c in candidates]
+    """Every shipped config/scenes folder, in the package's lookup order (ros/paths.py)."""
+    return [str(path) for path in package_file_candidates('config/scenes')]
 
 
 def available_scenes():
