@@ -1,8 +1,10 @@
 """The package as colcon and pip see it: console scripts, package.xml, setup.cfg/setup.py, data files."""
+import ast
 import configparser
 import importlib
 import os
 import runpy
+import sys
 import xml.etree.ElementTree as ElementTree
 from importlib.metadata import entry_points
 from pathlib import Path
@@ -53,6 +55,62 @@ def test_package_xml_is_format_3_with_the_runtime_depends():
     assert {'rclpy', 'std_msgs', 'sensor_msgs', 'geometry_msgs', 'visualization_msgs', 'std_srvs'} <= exec_depends
     assert 'python3-pytest' in {e.text for e in root.findall('test_depend')}
     assert root.find('export').findtext('build_type') == 'ament_python'
+
+
+# Imported Python libraries that are not ROS packages: their rosdep key, or None where rosdep has none and
+# requirements.txt installs them (package.xml says so in a comment).
+PYTHON_LIBRARY_KEYS = {
+    'numpy': 'python3-numpy', 'yaml': 'python3-yaml', 'cv2': 'python3-opencv',
+    'matplotlib': 'python3-matplotlib', 'open3d': 'python3-open3d-pip', 'pybullet': 'python3-pybullet-pip',
+    'torch': None, 'rosbags': None, 'setuptools': 'python3-setuptools',
+    'pytest': 'python3-pytest', 'hypothesis': 'python3-hypothesis',
+}
+TEST_HELPER_MODULES = {'helpers', 'node_fixtures', 'control_fixtures', 'conftest'}
+
+
+def imported_top_level_modules(paths):
+    """Top-level names of every absolute import in ``paths`` (function-level imports included)."""
+    names = set()
+    for path in paths:
+        for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+            if isinstance(node, ast.Import):
+                names.update(alias.name.split('.')[0] for alias in node.names)
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                names.add(node.module.split('.')[0])
+    return names - set(sys.stdlib_module_names) - {PACKAGE} - TEST_HELPER_MODULES
+
+
+def required_keys(modules):
+    """The package.xml key of each module: its rosdep key, or its own name for a ROS package."""
+    return {PYTHON_LIBRARY_KEYS.get(name, name) for name in modules if PYTHON_LIBRARY_KEYS.get(name, name)}
+
+
+def declared(*tags):
+    root = ElementTree.parse(ROOT / 'package.xml').getroot()
+    return {e.text.strip() for tag in tags for e in root.findall(tag)}
+
+
+def test_package_xml_declares_every_package_the_code_and_the_launch_file_import():
+    """A ROS package (any import that is neither the standard library nor a known Python library) or a
+    library with a rosdep key that is imported but not declared would be missing after `rosdep install`."""
+    sources = sorted((ROOT / PACKAGE).rglob('*.py')) + sorted((ROOT / 'launch').glob('*.py'))
+    modules = imported_top_level_modules(sources)
+    assert {'rclpy', 'launch', 'launch_ros', 'ament_index_python', 'numpy'} <= modules  # the scan sees them
+    missing = required_keys(modules) - declared('exec_depend', 'depend')
+    assert not missing, f'imported but not declared as exec_depend in package.xml: {sorted(missing)}'
+
+
+def test_package_xml_declares_what_the_tests_import():
+    modules = imported_top_level_modules(sorted((ROOT / 'test').rglob('*.py')))
+    assert {'pytest', 'hypothesis'} <= modules
+    missing = required_keys(modules) - declared('exec_depend', 'depend', 'build_depend', 'test_depend')
+    assert not missing, f'imported by the tests but not declared in package.xml: {sorted(missing)}'
+
+
+def test_package_xml_keys_have_no_duplicates():
+    root = ElementTree.parse(ROOT / 'package.xml').getroot()
+    keys = [e.text.strip() for e in root if e.tag.endswith('depend')]
+    assert len(keys) == len(set(keys)), sorted(k for k in keys if keys.count(k) > 1)
 
 
 def test_setup_cfg_puts_executables_where_ros2_run_looks():
