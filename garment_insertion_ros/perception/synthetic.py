@@ -4,12 +4,20 @@ A numpy ray caster with a pinhole camera at the origin (optical frame: x right, 
 renders analytic shapes into a z-buffer: an elliptical cloth band (a short tube like the sim's ring),
 a flat ring or disc, and spheres (a head, the grippers). Depth is the z coordinate in metres; colour is
 the object's colour shaded by the viewing angle so that value varies while hue stays put.
+
+With ``level`` (``sensor.LEVELS``: clean, realistic, harsh) the frame is what a real RGB-D camera would
+deliver instead: the scene is ray cast at ``level.supersample`` times the resolution, garments carry
+their look (``appearance.GarmentLook``: colour, stripes or two tones, a fabric weave on the cloth's own
+coordinates), a floor / wall lies ``level.background_m`` behind, and ``sensor.capture`` reduces it to
+anti-aliased colour and depth with mixed (flying) pixels at discontinuities, z-dependent noise, dropout.
 """
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from .appearance import background_albedo, background_depth, garment_look, skin_albedo
 from .geometry import Intrinsics
+from .sensor import artefact_level, capture, subpixel_offsets
 
 RING_RGB = (217, 38, 26)       # the sim's RING_COLOUR (0.85, 0.15, 0.1)
 BODY_RGB = (64, 115, 217)      # the sim's BODY_COLOUR
@@ -37,6 +45,15 @@ class Band:
     height: float = 0.03
     angle: float = 0.0        # rotation of the ellipse about the axis
     colour: tuple = RING_RGB
+    look: object = None       # appearance.GarmentLook (or its name) for realistic frames; None: plain colour
+
+    def albedo(self, points, contrast=0.0):
+        """(N, 3) RGB of the band at points on it: its look at the cloth coordinates (u around, v across)."""
+        if self.look is None:
+            return np.broadcast_to(np.asarray(self.colour, np.float64), (len(points), 3))
+        local = (np.asarray(points) - np.asarray(self.centre)) @ _frame(self.axis, self.angle).T
+        u = np.arctan2(local[:, 1] / self.semi_axes[1], local[:, 0] / self.semi_axes[0]) / (2 * np.pi)
+        return garment_look(self.look).albedo(u, local[:, 2] / self.height + 0.5, contrast)
 
     def curve(self, count, offset=0.0, phase=0.0):
         """``count`` points around the band at height ``offset`` from its middle (0: the centreline),
@@ -79,6 +96,16 @@ class FlatRing:
     inner: tuple = (0.15, 0.15)
     angle: float = 0.0
     colour: tuple = RING_RGB
+    look: object = None       # appearance.GarmentLook (or its name) for realistic frames
+
+    def albedo(self, points, contrast=0.0):
+        if self.look is None:
+            return np.broadcast_to(np.asarray(self.colour, np.float64), (len(points), 3))
+        local = (np.asarray(points) - np.asarray(self.centre)) @ _frame(self.axis, self.angle).T
+        u = np.arctan2(local[:, 1], local[:, 0]) / (2 * np.pi)
+        radial = np.hypot(local[:, 0] / self.outer[0], local[:, 1] / self.outer[1])
+        inner = 0.0 if self.inner is None else self.inner[0] / self.outer[0]
+        return garment_look(self.look).albedo(u, (radial - inner) / max(1 - inner, 1e-9), contrast)
 
     def curve(self, count, phase=0.0):
         basis = _frame(self.axis, self.angle)
@@ -104,6 +131,12 @@ class Sphere:
     centre: tuple
     radius: float
     colour: tuple = BODY_RGB
+    skin: bool = False        # realistic frames: the colour is a skin tone with a faint texture
+
+    def albedo(self, points, contrast=0.0):
+        if self.skin:
+            return skin_albedo(points, self.colour, contrast)
+        return np.broadcast_to(np.asarray(self.colour, np.float64), (len(points), 3))
 
     def intersect(self, rays):
         centre = np.asarray(self.centre, dtype=np.float64)
@@ -129,9 +162,13 @@ def camera_intrinsics(width, height, fov_deg=60.0):
     return Intrinsics(focal, focal, (width - 1) / 2, (height - 1) / 2, width, height)
 
 
-def render(objects, width=320, height=240, fov_deg=60.0, depth_noise_std=0.0, dropout=0.0, seed=0):
+def render(objects, width=320, height=240, fov_deg=60.0, depth_noise_std=0.0, dropout=0.0, seed=0, level=None):
     """Ray-cast ``objects`` (Band, FlatRing, Sphere) -> SyntheticFrame. Depth noise is Gaussian
-    (metres); ``dropout`` is the fraction of pixels whose depth is lost (0, like a sensor's holes)."""
+    (metres); ``dropout`` is the fraction of pixels whose depth is lost (0, like a sensor's holes).
+    With ``level`` (a name in sensor.LEVELS) the frame has that level's camera artefacts instead (see the
+    module docstring); ``depth_noise_std`` and ``dropout`` are then not used."""
+    if level is not None:
+        return _render_through_sensor(objects, width, height, fov_deg, artefact_level(level), seed)
     intrinsics = camera_intrinsics(width, height, fov_deg)
     v, u = np.mgrid[0:height, 0:width]
     rays = np.stack([(u.ravel() - intrinsics.cx) / intrinsics.fx, (v.ravel() - intrinsics.cy) / intrinsics.fy,
@@ -158,3 +195,54 @@ def render(objects, width=320, height=240, fov_deg=60.0, depth_noise_std=0.0, dr
     return SyntheticFrame(rgb.reshape(height, width, 3).round().astype(np.uint8),
                           depth.reshape(height, width).astype(np.float32), intrinsics,
                           labels.reshape(height, width))
+
+
+def _render_through_sensor(objects, width, height, fov_deg, level, seed):
+    """Supersampled ray casting with looks, shading and a background, then ``sensor.capture``."""
+    intrinsics = camera_intrinsics(width, height, fov_deg)
+    k = level.supersample
+    offsets = subpixel_offsets(k)
+    v, u = np.mgrid[0:height, 0:width]
+    u_hi = (np.repeat(np.repeat(u, k, axis=0), k, axis=1) + np.tile(offsets, (height * k, width))).ravel()
+    v_hi = (np.repeat(np.repeat(v, k, axis=0), k, axis=1) + np.tile(offsets[:, None], (height, width * k))).ravel()
+    rays = np.stack([(u_hi - intrinsics.cx) / intrinsics.fx, (v_hi - intrinsics.cy) / intrinsics.fy,
+                     np.ones(u_hi.size)], axis=1)
+    unit_rays = rays / np.linalg.norm(rays, axis=1, keepdims=True)
+    depth = np.full(u_hi.size, np.inf)
+    labels = np.full(u_hi.size, -1)
+    colour = np.zeros((u_hi.size, 3))
+    for index, obj in enumerate(objects):
+        candidates = _rays_near(rays, unit_rays, obj)     # only the rays that pass near the object
+        t, normals = obj.intersect(rays[candidates])
+        nearer = t < depth[candidates]
+        hit = candidates[nearer]
+        depth[hit] = t[nearer]
+        labels[hit] = index
+        lengths = np.maximum(np.linalg.norm(normals[nearer], axis=1), 1e-12)
+        facing = np.abs(np.einsum('ij,ij->i', normals[nearer], unit_rays[hit])) / lengths
+        albedo = obj.albedo(t[nearer, None] * rays[hit], level.texture_contrast)
+        colour[hit] = albedo * (0.45 + 0.55 * facing)[:, None]
+    if level.background_m > 0:
+        behind = background_depth(rays, level.background_m)
+        empty = ~np.isfinite(depth) & np.isfinite(behind)
+        depth[empty] = behind[empty]
+        colour[empty] = 0.8 * background_albedo(behind[empty, None] * rays[empty], level.texture_contrast)
+    images = capture(colour.reshape(height * k, width * k, 3), depth.reshape(height * k, width * k),
+                     labels.reshape(height * k, width * k), level, np.random.default_rng(seed))
+    return SyntheticFrame(images.rgb, images.depth, intrinsics, images.labels)
+
+
+def _rays_near(rays, unit_rays, obj):
+    """Indices of the rays passing within the object's bounding sphere (all rays for unknown shapes)."""
+    if isinstance(obj, Band):
+        centre, radius = obj.centre, max(obj.semi_axes) + obj.height
+    elif isinstance(obj, FlatRing):
+        centre, radius = obj.centre, max(obj.outer)
+    elif isinstance(obj, Sphere):
+        centre, radius = obj.centre, obj.radius
+    else:
+        return np.arange(len(rays))
+    centre = np.asarray(centre, np.float64)
+    along = unit_rays @ centre
+    off_axis = centre @ centre - along ** 2
+    return np.flatnonzero((off_axis <= radius ** 2 * 1.0001) & (along > -radius))

@@ -1,0 +1,112 @@
+"""Realistic RGB-D frames of the simulator's scenes: what a RealSense-class camera at the scene's camera
+pose would deliver, for the perception tests, the accuracy bench and perception in the closed loop.
+
+The scene is rendered by the simulator's own camera (PyBullet TinyRenderer, ``sim.camera.render``) at
+``level.supersample`` times the resolution, without noise. From that rendering:
+
+* shading: the renderer's light factor per pixel (rendered colour / the object's flat colour);
+* albedo: the garment's look (``appearance.GarmentLook``) at the cloth's own coordinates, found per
+  pixel from the two nearest cloth nodes (column = around the opening, row = across the band), so
+  stripes stay on their piece of cloth; a skin tone on the body; the yellow grippers;
+* a floor / wall ``level.background_m`` behind the camera's view where nothing was hit;
+* then ``sensor.capture`` (anti-aliasing, flying pixels, noise, dropout, quantisation).
+
+Returns a ``sim.camera.CameraFrame`` (rgb, depth m, segmentation, intrinsics, world_T_camera, scale) like
+``InsertionEnv.render()``.
+"""
+import dataclasses
+import functools
+
+import numpy as np
+
+from garment_insertion_ros.sim import camera
+from garment_insertion_ros.sim.bodies import BODY_COLOUR
+from garment_insertion_ros.sim.world import GRIPPER_COLOUR, RING_COLOUR, SEG_BACKGROUND, SEG_BODY, SEG_GARMENT, SEG_GRIPPER
+
+from .appearance import (GRIPPER_RGB, SKIN_TONES, background_albedo, background_depth, garment_look,
+                         skin_albedo)
+from .sensor import artefact_level, capture
+
+_FLAT_COLOURS = {SEG_GARMENT: RING_COLOUR[:3], SEG_BODY: BODY_COLOUR[:3], SEG_GRIPPER: GRIPPER_COLOUR[:3]}
+
+
+def render_realistic(env, level='realistic', garment='red', skin=SKIN_TONES[0], rng=None):
+    """A realistic CameraFrame of ``env``'s (an InsertionEnv after reset) scene camera."""
+    level = artefact_level(level)
+    rng = np.random.default_rng(0) if rng is None else rng
+    world = env._require()
+    spec = env.scene.camera
+    k = level.supersample
+    fine_spec = dataclasses.replace(spec, width=spec.width * k, height=spec.height * k, depth_noise_m=0.0,
+                                    dropout=0.0)
+    fine = camera.render(world.client, fine_spec, env.scene.scale, camera.classes_for(world))
+    _, _, _, _, width, height = fine_spec.intrinsics()
+    rays, behind, behind_colour = _view(fine_spec.intrinsics(), level.background_m, level.texture_contrast)
+    depth = fine.depth.astype(np.float64).ravel()
+    labels = fine.segmentation.ravel()
+    colour = np.zeros((len(depth), 3))
+    contrast = level.texture_contrast
+    for segment, flat in _FLAT_COLOURS.items():
+        mine = np.flatnonzero((labels == segment) & (depth > 0))
+        if not len(mine):
+            continue
+        shade = _shading(fine.rgb.reshape(-1, 3)[mine], flat)
+        points = depth[mine, None] * rays[mine]                # camera frame, metres
+        if segment == SEG_GARMENT:
+            albedo = garment_look(garment).albedo(*_cloth_coordinates(env, fine, points), contrast)
+        elif segment == SEG_BODY:
+            albedo = skin_albedo(points, skin, contrast)
+        else:
+            albedo = np.broadcast_to(np.asarray(GRIPPER_RGB, np.float64), (len(mine), 3))
+        colour[mine] = albedo * shade[:, None]
+    if behind is not None:
+        fill = ~(depth > 0) & np.isfinite(behind) & (behind < spec.far_m)
+        depth[fill] = behind[fill]
+        colour[fill] = behind_colour[fill]
+        labels = np.where(fill, SEG_BACKGROUND, labels)
+    images = capture(colour.reshape(height, width, 3), depth.reshape(height, width), labels.reshape(height, width),
+                     level, rng)
+    return camera.CameraFrame(images.rgb, images.depth, images.labels.astype(np.int32), spec.intrinsics(),
+                              fine.world_T_camera, fine.scale)
+
+
+@functools.lru_cache(maxsize=8)
+def _view(intrinsics, background_m, contrast):
+    """Per pixel of a camera (intrinsics tuple): its ray (z = 1) and the background's depth and colour
+    (None without one); the same for every frame of a scene, so computed once."""
+    fx, fy, cx, cy, width, height = intrinsics
+    v, u = np.mgrid[0:height, 0:width]
+    rays = np.stack([(u.ravel() - cx) / fx, (v.ravel() - cy) / fy, np.ones(u.size)], axis=1)
+    if background_m <= 0:
+        return rays, None, None
+    behind = background_depth(rays, background_m)
+    finite = np.isfinite(behind)
+    colour = np.zeros((len(rays), 3))
+    colour[finite] = 0.8 * background_albedo(behind[finite, None] * rays[finite], contrast)
+    return rays, behind, colour
+
+
+def _shading(rendered, flat):
+    """The renderer's light factor: rendered colour over the object's flat colour (channels > 0.2)."""
+    flat = np.asarray(flat, np.float64)
+    used = flat > 0.2
+    return (rendered[:, used] / (255.0 * flat[used])).mean(axis=1)
+
+
+def _cloth_coordinates(env, frame, points_camera):
+    """(u, v) of garment pixels: u around the opening in [0, 1) (the cloth column), v across the band
+    in [0, 1] (the row), interpolated between the two nearest cloth nodes."""
+    ring = env.scene.ring
+    nodes = env.node_positions() * env.scene.scale
+    camera_T_world = np.linalg.inv(frame.world_T_camera)
+    nodes = nodes @ camera_T_world[:3, :3].T + camera_T_world[:3, 3]
+    index = np.arange(len(nodes))
+    columns, rows = index % ring.columns, index // ring.columns
+    # Squared distances by the expansion |p|^2 - 2 p.n + |n|^2: one matrix product for all pixels.
+    squared = ((points_camera ** 2).sum(1)[:, None] - 2 * points_camera @ nodes.T + (nodes ** 2).sum(1)[None])
+    nearest = np.argpartition(squared, 1, axis=1)[:, :2]
+    weights = 1.0 / np.sqrt(np.maximum(np.take_along_axis(squared, nearest, axis=1), 1e-12))
+    angles = 2 * np.pi * columns[nearest] / ring.columns
+    u = np.arctan2((weights * np.sin(angles)).sum(1), (weights * np.cos(angles)).sum(1)) / (2 * np.pi)
+    v = (weights * rows[nearest]).sum(1) / weights.sum(1) / max(ring.rows - 1, 1)
+    return u % 1.0, v
