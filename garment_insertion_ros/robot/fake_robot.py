@@ -194,6 +194,8 @@ class FakeRobot:
         started = time.perf_counter()
         period = self.config.control_period_s
         self.robot_time += period
+        if self.ready:
+            self.cloth.begin_tick(self.robot_time, period)   # a moving body follows robot time
         moving = self.ready and not self.trajectory.finished(self.trajectory_time)
         steps = 0
         if moving:
@@ -209,6 +211,8 @@ class FakeRobot:
             steps, settled = self.cloth.settle(chunk)
             self._settle_steps += steps
             self.settling = not settled and steps > 0 and self._settle_steps < self.config.settle_max_steps
+        if self.ready:
+            steps += self.cloth.end_tick()   # the cloth is stepped while the body moves, arms at rest or not
         self.sim_steps += steps
         return TickReport(moving=moving, sim_steps=steps, blowup=self.blowup,
                           seconds=time.perf_counter() - started, failure=self.failure)

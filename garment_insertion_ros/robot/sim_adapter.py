@@ -3,7 +3,15 @@
 The fake robot needs finer control than ``InsertionEnv.move_grippers`` (a whole move, then an unbounded
 settle): it moves the grippers a control period's worth at a time and settles in bounded chunks, through
 the env's ClothWorld (``env.world``: ``move_grippers(targets, settle=False)`` and ``settle(max_steps)``).
+
+A moving body (the scene's ``motion:`` or ``open_scene(..., motion=...)``) follows robot time, not the
+simulator's: every tick ``begin_tick(robot_time, period)`` spreads the body's way to its pose at that robot
+time over the tick's simulator steps (one control period's worth, ``period / time_step``), and ``end_tick()``
+takes those steps itself when the arms and the cloth's settling did not (arms at rest), so the cloth keeps
+being pushed while the body moves.
 """
+import math
+
 from garment_insertion_ros.robot.task_status import TaskMonitor
 
 
@@ -12,6 +20,33 @@ class ClothDriver:
 
     def __init__(self, env):
         self.env = env
+        self._episode_world = None       # the world the body clock below belongs to
+        self._time_origin = 0.0          # robot time at which the episode's body motion started
+
+    @property
+    def body_moves(self):
+        world = self.env.world
+        return world is not None and world.kinematic_body.active
+
+    def begin_tick(self, robot_time, period):
+        """The body is to reach its pose at ``robot_time`` (s) by the end of this tick (robot time
+        ``period`` long): its way there is spread over ``period / time_step`` simulator steps."""
+        if not self.body_moves:
+            return
+        world = self.env.world
+        if world is not self._episode_world:     # a new episode: its motion starts with this tick
+            self._episode_world, self._time_origin = world, float(robot_time) - float(period)
+        steps = max(1, int(math.ceil(float(period) / world.sim.time_step - 1e-9)))
+        world.kinematic_body.schedule(float(robot_time) - self._time_origin, steps)
+
+    def end_tick(self):
+        """Take the simulator steps of this tick's body motion that the arms' motion or the settling did not:
+        the number of steps taken (0 without a moving body)."""
+        if not self.body_moves:
+            return 0
+        steps = self.env.world.kinematic_body.pending_steps
+        self.env.world.advance(steps)
+        return steps
 
     def follow(self, targets_sim):
         """Straight-line kinematic move of both grippers to ``targets_sim`` (2, 3): (sim steps, flagged,
@@ -29,12 +64,19 @@ class ClothDriver:
         return self.env.render(rng)
 
 
-def open_scene(name_or_path):
-    """(InsertionEnv, Scene, task monitor factory) for a scene name (config/scenes/) or YAML path."""
+def open_scene(name_or_path, motion=None, motion_speed=0.0):
+    """(InsertionEnv, Scene, task monitor factory) for a scene name (config/scenes/) or YAML path.
+    ``motion``: the body's motion on robot time (MotionSpec, dict or profile name; None or 'scene': the
+    scene's ``motion:``); ``motion_speed`` > 0 replaces its speed (m/s or rad/s; 0: the profile's or scene's own)."""
+    from garment_insertion_ros.sim.body_motion import MotionSpec
     from garment_insertion_ros.sim.env import InsertionEnv
     from garment_insertion_ros.sim.scene import load_scene
     scene = load_scene(name_or_path)
-    env = InsertionEnv(scene)
+    spec = scene.motion if motion is None or motion == 'scene' else (
+        motion if isinstance(motion, MotionSpec) else MotionSpec.from_dict(motion))
+    if motion_speed and float(motion_speed) > 0:
+        spec = spec.with_overrides(speed=float(motion_speed))
+    env = InsertionEnv(scene, motion=spec, body_clock='external')
 
     def task_monitor(current_env):
         task = scene.task

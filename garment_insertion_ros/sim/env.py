@@ -1,10 +1,17 @@
 """The closed-loop environment (docs/architecture.md): a scene's body and opening in PyBullet, driven by
 gripper targets, observed as ground-truth point clouds or rendered RGB-D. Normalised units throughout,
-except CameraFrame (metres)."""
+except CameraFrame (metres).
+
+The body may move (sim/body_motion.py): the scene's ``motion:`` section, ``InsertionEnv(scene, motion=...)``
+or ``set_motion``. Its clock starts at the first observation (the end of ``reset``) and runs with the
+simulated time of every step (gripper moves and settling), or, with ``body_clock='external'``, only as far as
+``world.kinematic_body.schedule`` takes it (the fake robot drives it with robot time).
+"""
+import dataclasses
 
 import numpy as np
 
-from garment_insertion_ros.sim import bodies, camera, geometry
+from garment_insertion_ros.sim import bodies, body_motion, camera, geometry
 from garment_insertion_ros.sim.ring import opposite_column
 from garment_insertion_ros.sim.scene import Scene, load_scene
 from garment_insertion_ros.sim.world import ClothWorld, InjectedForce, MoveResult
@@ -28,12 +35,30 @@ def sample_forces(spec, ring, held_columns, rng):
     return forces
 
 
+def _motion_spec(motion, default):
+    if motion is None:
+        return default
+    if isinstance(motion, body_motion.MotionSpec):
+        return motion
+    return body_motion.MotionSpec.from_dict(motion)
+
+
 class InsertionEnv:
-    def __init__(self, scene):
+    """``motion``: a MotionSpec, a ``motion:``-style dict or a profile name (None: the scene's own).
+    ``body_clock``: 'sim' (the body moves with simulated time) or 'external' (see the module docstring)."""
+
+    def __init__(self, scene, motion=None, body_clock='sim'):
         self.scene = scene if isinstance(scene, Scene) else load_scene(scene)
+        if body_clock not in ('sim', 'external'):
+            raise ValueError(f"body_clock must be 'sim' or 'external', got {body_clock!r}")
+        self.body_clock = body_clock
+        self.motion_spec = _motion_spec(motion, self.scene.motion)
+        self.motion = None              # the episode's BodyMotion (from reset)
         self.world = None
         self._body_points = bodies.surface_points(self.scene.body, self.scene.body_points, seed=0)
         self._rng = np.random.default_rng(0)
+        self._seed = 0
+        self._start_steps = 0           # world steps at the first observation
         self.forces = []
 
     def reset(self, seed=0):
@@ -58,7 +83,77 @@ class InsertionEnv:
         self.world = ClothWorld(scene.ring, scene.sim, scene.body, tuple(centre), tuple(orientation),
                                 start.grasp_column, forces=self.forces)
         self.world.settle(start.settle_steps)
+        self._seed = int(seed)
+        self._start_steps = self.world.steps
+        self._start_motion()
         return {'opening': self.opening_points(), 'body': self.body_points(), 'grippers': self.gripper_positions()}
+
+    # ---- the body's motion ------------------------------------------------------------------------------
+    def _start_motion(self):
+        self.motion = body_motion.motion_for_scene(self.motion_spec, self.scene, seed=self._seed)
+        self.world.kinematic_body.set_motion(self.motion, self.body_clock)
+
+    def set_motion(self, profile=None, speed=None, **params):
+        """Switch the body's motion (``profile`` name or a MotionSpec, ``speed`` and MotionSpec keywords).
+        It applies to every later reset and, mid-episode, at once: the new motion starts from where the
+        body is now, its clock at 0."""
+        if isinstance(profile, body_motion.MotionSpec):
+            self.motion_spec = profile
+        else:
+            self.motion_spec = self.motion_spec.with_overrides(profile, speed, **params)
+        if self.world is not None:
+            self._start_motion()
+        return self.motion_spec
+
+    @property
+    def sim_time(self):
+        """Simulated seconds since the first observation of the episode."""
+        return (self._require().steps - self._start_steps) * self.scene.sim.time_step
+
+    @property
+    def body_time(self):
+        """The body clock (s) of its current motion (with body_clock 'sim': simulated time since it was set)."""
+        return self._require().kinematic_body.time
+
+    def body_displacement(self):
+        """(4, 4) rigid transform from the body's rest pose (the scene's) to where it is now: rest points p
+        are now at ``R p + t`` (normalised units)."""
+        return self._require().kinematic_body.displacement()
+
+    def body_pose(self):
+        """(4, 4) world_T_body: the body frame (the scene's body position and orientation) where it is now."""
+        spec = self.scene.body
+        rest = np.eye(4)
+        rest[:3, :3] = geometry.quat_to_matrix(spec.orientation)
+        rest[:3, 3] = spec.position
+        return self.body_displacement() @ rest
+
+    def body_velocity(self):
+        """(linear (3,), angular (3,)) velocity of the body now: its centre (the body position) in normalised
+        units per simulated second and the angular velocity in rad/s, world frame. Zero when static."""
+        world = self._require()
+        driver = world.kinematic_body
+        if driver.motion is None:
+            return np.zeros(3), np.zeros(3)
+        # A central difference of the body clock; with body_clock 'external' its rate is set from outside,
+        # so this is the velocity along the motion's own time (the fake robot: robot time).
+        before = driver.displacement(driver.time - 0.5e-3)
+        after = driver.displacement(driver.time + 0.5e-3)
+        return body_motion.twist_between(before, after, 1e-3, self.scene.body.position)
+
+    def body_point_velocities(self):
+        """(N_b, 3) velocity of every body surface point now (normalised units per simulated second)."""
+        linear, angular = self.body_velocity()
+        centre = body_motion.transform(self.body_displacement(), self.scene.body.position)
+        return linear + np.cross(angular, self.body_points() - centre)
+
+    def body_spec(self):
+        """The scene's BodySpec placed where the body is now (``within`` and ``world_primitives`` use it)."""
+        spec = self.scene.body
+        displacement = self.body_displacement()
+        position = body_motion.transform(displacement, spec.position)
+        orientation = geometry.quat_multiply(geometry.matrix_to_quat(displacement[:3, :3]), spec.orientation)
+        return dataclasses.replace(spec, position=tuple(position), orientation=tuple(orientation))
 
     def _require(self):
         if self.world is None:
@@ -69,7 +164,12 @@ class InsertionEnv:
         return self._require().opening_points()
 
     def body_points(self):
-        return self._body_points.astype(np.float64)
+        """(N_b, 3) body surface points where the body is now (the rest cloud before the first reset)."""
+        rest = self._body_points.astype(np.float64)
+        if self.world is None:
+            return rest
+        displacement = self.body_displacement()
+        return rest if np.array_equal(displacement, np.eye(4)) else body_motion.transform(displacement, rest)
 
     def gripper_positions(self):
         return self._require().gripper_positions()

@@ -10,6 +10,7 @@ import yaml
 
 from garment_insertion_ros.ros.paths import package_file_candidates
 from garment_insertion_ros.sim import bodies, geometry
+from garment_insertion_ros.sim.body_motion import MotionSpec
 from garment_insertion_ros.sim.camera import CameraSpec
 from garment_insertion_ros.sim.primitives import Primitive
 from garment_insertion_ros.sim.ring import RingParams
@@ -62,6 +63,7 @@ class Scene:
     body_points: int = 512
     description: str = ''
     source: str = ''
+    motion: MotionSpec = dataclasses.field(default_factory=MotionSpec)   # the body's motion (sim/body_motion.py)
 
     def to_dict(self):
         out = dataclasses.asdict(self)
@@ -129,6 +131,7 @@ def scene_from_dict(d, base_dir='.', source=''):
         body_points=int(d.get('body_points', 512)),
         description=d.get('description', ''),
         source=source,
+        motion=MotionSpec.from_dict(d.get('motion')),
     )
 
 

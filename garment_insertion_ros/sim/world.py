@@ -1,12 +1,16 @@
 """One PyBullet deformable world: the ring cloth, two kinematic grippers, force-injection helpers and a
-static body. Knows how to move the grippers and settle; knows nothing about data sets or scenes.
+body, static or moved kinematically along a BodyMotion (sim/body_motion.py). Knows how to move the grippers
+and the body and settle; knows nothing about data sets or scenes.
 
 Measured PyBullet behaviour this relies on (see /work/shared/NOTES.md):
 - mass-spring cloth from an .obj keeps the vertex order as node order;
 - soft-body applyExternalForce is ignored, so forces go through small dynamic helper spheres anchored to
   the nodes (mass >= node mass, gravity compensated, filtered out of collisions);
 - sleeping must be disabled or a gripper drags only its anchored nodes;
-- blow-ups never give NaN: the edge strain is what reveals them.
+- blow-ups never give NaN: the edge strain is what reveals them;
+- a mass-0 body given a base velocity is integrated by stepSimulation and its velocity enters the contacts:
+  a moving body set to its pose and velocity before every step pushes the cloth (measured: a head moved
+  at 0.3 units/s by pose resets alone left 6 ring nodes inside it, with the velocity 1).
 """
 import dataclasses
 import os
@@ -15,7 +19,7 @@ import tempfile
 import numpy as np
 import pybullet as p
 
-from garment_insertion_ros.sim import geometry, ring as ringmod
+from garment_insertion_ros.sim import body_motion, geometry, ring as ringmod
 from garment_insertion_ros.sim.bodies import spawn
 
 RING_COLOUR = (0.85, 0.15, 0.1, 1.0)
@@ -81,7 +85,9 @@ class ClothWorld:
         self._rest_edges = ringmod.ring_edges(ring_params)
         rest = ringmod.ring_vertices(ring_params)
         self._rest_lengths = np.linalg.norm(rest[self._rest_edges[:, 0]] - rest[self._rest_edges[:, 1]], axis=1)
+        self.steps = 0                   # simulator steps since the world was built
         self._build(ring_position, ring_orientation, gripper_column, initial_nodes, forces)
+        self.kinematic_body = KinematicBody(self.client, self.body_ids, self.sim.time_step)
 
     # ------------------------------------------------------------ construction
     def _build(self, ring_position, ring_orientation, gripper_column, initial_nodes, forces):
@@ -155,12 +161,19 @@ class ClothWorld:
         return len(p.getContactPoints(bodyA=self.cloth, physicsClientId=self.client))
 
     # ------------------------------------------------------------ actions
+    @property
+    def sim_time(self):
+        """Simulated seconds since the world was built."""
+        return self.steps * self.sim.time_step
+
     def _step(self):
+        self.kinematic_body.before_step()
         for helper, force in self._helpers:
             # World frame at the helper's centre: the direction must not turn if the helper spins.
             where, _ = p.getBasePositionAndOrientation(helper, physicsClientId=self.client)
             p.applyExternalForce(helper, -1, force, where, p.WORLD_FRAME, physicsClientId=self.client)
         p.stepSimulation(physicsClientId=self.client)
+        self.steps += 1
 
     def advance(self, steps):
         """Step a fixed number of times (grippers held where they are)."""
@@ -231,6 +244,90 @@ class ClothWorld:
 
     def __exit__(self, *exc):
         self.close()
+
+
+class KinematicBody:
+    """Moves the world's body (its PyBullet parts) along a displacement over time.
+
+    Before every simulator step the parts are set to the displacement at the body clock's time and given
+    the velocity that carries them to the next step's pose, so the cloth is pushed, never passed through.
+    The clock either follows the simulation (``clock='sim'``: one time step per step) or is driven from
+    outside (``clock='external'``: ``schedule(t, steps)`` spreads the way to time ``t`` over the next
+    ``steps`` steps and the body stands still afterwards), e.g. by the fake robot's own time.
+
+    With no motion (or a static one) it does nothing at all: results are exactly those of a static body."""
+
+    def __init__(self, client, body_ids, time_step):
+        self.client, self.ids, self.dt = client, list(body_ids), float(time_step)
+        self.rest = [p.getBasePositionAndOrientation(i, physicsClientId=client) for i in self.ids]
+        self.rest = [(np.asarray(position, float), geometry.quat_to_matrix(q)) for position, q in self.rest]
+        self.motion = None
+        self.clock = 'sim'
+        self.time = 0.0                  # body clock (s) since the current motion was set
+        self._base = np.eye(4)           # displacement when the current motion was set
+        self._schedule = None            # external clock: [target time, steps left]
+        self._still = True               # parts at rest with zero velocity
+
+    @property
+    def active(self):
+        return self.motion is not None
+
+    def set_motion(self, motion, clock='sim'):
+        """Follow ``motion`` (BodyMotion or None) from the current pose, its clock restarting at 0."""
+        if clock not in ('sim', 'external'):
+            raise ValueError(f"body clock must be 'sim' or 'external', got {clock!r}")
+        self._base = self.displacement()
+        self.motion = None if motion is None or motion.is_static or not self.ids else motion
+        self.clock, self.time, self._schedule = clock, 0.0, None
+        if not self._still:
+            self._place(self._base, self._base)       # stop where it is
+            self._still = True
+
+    def schedule(self, time, steps):
+        """External clock: reach body time ``time`` (s) over the next ``steps`` simulator steps."""
+        self._schedule = [max(float(time), self.time), max(1, int(steps))]
+
+    @property
+    def pending_steps(self):
+        return self._schedule[1] if self._schedule is not None else 0
+
+    def displacement(self, time=None):
+        """4x4 from the rest pose (world built) to the pose at body time ``time`` (default: now)."""
+        if self.motion is None:
+            return self._base.copy()
+        return self._base @ self.motion.displacement(self.time if time is None else time)
+
+    def _next_time(self):
+        if self.clock == 'sim':
+            return self.time + self.dt
+        if self._schedule is None:
+            return self.time
+        target, left = self._schedule
+        following = self.time + (target - self.time) / left
+        self._schedule = [target, left - 1] if left > 1 else None
+        return target if left == 1 else following
+
+    def before_step(self):
+        following = self._next_time()
+        if self.motion is None:
+            self.time = following        # the clock runs; nothing in PyBullet is touched
+            return
+        if following == self.time and self._still:
+            return
+        now, then = self.displacement(), self.displacement(following)
+        self._place(now, then)
+        self._still = following == self.time
+        self.time = following
+
+    def _place(self, now, then):
+        delta = then @ np.linalg.inv(now)
+        angular = body_motion.rotation_vector(delta[:3, :3]) / self.dt
+        for part, (position, rotation) in zip(self.ids, self.rest):
+            here, there = body_motion.transform(now, position), body_motion.transform(then, position)
+            quaternion = geometry.matrix_to_quat(now[:3, :3] @ rotation)
+            p.resetBasePositionAndOrientation(part, here.tolist(), quaternion.tolist(), physicsClientId=self.client)
+            p.resetBaseVelocity(part, ((there - here) / self.dt).tolist(), angular.tolist(),
+                                physicsClientId=self.client)
 
 
 def hanging_template(ring_params, sim_params, max_settle_steps=6000):
