@@ -24,4 +24,6 @@ fake_robot_node:
     settle_chunk_steps: 20         # cloth settling steps per control period after a motion: 20 x 1 ms = the
                                    # 20 ms period, so the cloth settles in real time (when the CPU keeps up)
     settle_max_steps: 1500         # ... and at most this many in all (the simulator's own settle cap)
+    max_target_age_s: 1.0          # s: a target stamped earlier than this before it starts is refused
+    deadman_timeout_s: 1.0         # s: a motion halts without a target or /robot/heartbeat for this long
     log_period_s: 2.0

@@ -1,6 +1,7 @@
 """Helpers for the node-level tests (test_nodes_*, test_faults_*, test_demo): starting package nodes as
 real processes on the test's ROS domain, collecting messages, making an untrained checkpoint."""
 import dataclasses
+import json
 import threading
 import time
 
@@ -8,6 +9,7 @@ import numpy as np
 import pytest
 from geometry_msgs.msg import PoseArray
 from sensor_msgs.msg import PointCloud2
+from std_msgs.msg import Header, String
 
 from garment_insertion_ros.nodes.episode_monitor import EpisodeMonitor, unsafe_targets
 from garment_insertion_ros.nodes.processes import ros_args
@@ -111,8 +113,14 @@ class RigWorld:
         self.speed, self.period = speed, 1.0 / rate_hz
         self.publish_opening = True
         self.follow = True
+        self.confirm_halts = True
         self.targets = Collector(node, PoseArray, '/bimanual_target', command_qos(depth=100))
         node.create_subscription(PoseArray, '/bimanual_target', self._on_target, command_qos(depth=100))
+        # a halt stops the arms where they are and is confirmed on a latched motion status, as the robot does
+        self.halts = Collector(node, String, '/robot/halt', command_qos(depth=100))
+        node.create_subscription(String, '/robot/halt', self._on_halt, command_qos(depth=100))
+        self.heartbeats = Collector(node, Header, '/robot/heartbeat', command_qos(depth=100))
+        self.motion_pub = node.create_publisher(String, '/robot/motion_status', latched_qos())
         self.node = node
         self.opening_pub = node.create_publisher(PointCloud2, '/perception/opening_points', sensor_data_qos())
         self.body_pub = node.create_publisher(PointCloud2, '/perception/body_points', latched_qos())
@@ -129,6 +137,14 @@ class RigWorld:
     def _on_target(self, msg):
         with self.lock:
             self.goal = np.array([[p.position.x, p.position.y, p.position.z] for p in msg.poses])
+        self.motion_pub.publish(String(data=json.dumps({'phase': 'moving', 'halted': False})))
+
+    def _on_halt(self, msg):
+        with self.lock:
+            self.goal = self.grippers.copy()
+        if self.confirm_halts:
+            self.motion_pub.publish(String(data=json.dumps({'phase': 'idle', 'halted': True,
+                                                            'halt_reason': msg.data})))
 
     def _tick(self):
         with self.lock:

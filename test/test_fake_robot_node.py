@@ -2,14 +2,16 @@
 reset and start/pause services."""
 import json
 import math
+import time
 
 import numpy as np
 import pytest
 from geometry_msgs.msg import Pose, PoseArray, PoseStamped
 from sensor_msgs.msg import CameraInfo, Image, JointState, PointCloud2
-from std_msgs.msg import String
+from std_msgs.msg import Header, String
 from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
+from rclpy.time import Time
 from std_srvs.srv import SetBool, Trigger
 
 from garment_insertion_ros.ros.image import depth_to_metres, image_to_numpy
@@ -27,8 +29,10 @@ def positions(msg):
 
 
 def pose_array(points, frame_id='base'):
+    """Stamped now: the robot refuses a target older than max_target_age_s or not stamped."""
     msg = PoseArray()
     msg.header.frame_id = frame_id
+    msg.header.stamp = Time(nanoseconds=time.time_ns()).to_msg()
     for point in points:
         pose = Pose()
         pose.position.x, pose.position.y, pose.position.z = (float(v) for v in point)
@@ -61,6 +65,8 @@ def test_fake_robot_node_end_to_end(robot_process, ros_node):
     verdicts = Collector(node, String, '/robot/command_status', 10)
     target_pub = node.create_publisher(PoseArray, '/bimanual_target', command_qos())
     left_target_pub = node.create_publisher(PoseStamped, '/left_arm/target_pose', command_qos())
+    heartbeat_pub = node.create_publisher(Header, '/robot/heartbeat', command_qos())   # as a planner does
+    node.create_timer(0.1, lambda: heartbeat_pub.publish(Header(stamp=node.get_clock().now().to_msg())))
 
     def latest_status():
         return json.loads(status.last().data) if status.count() else {}
@@ -138,6 +144,7 @@ def test_fake_robot_node_end_to_end(robot_process, ros_node):
     # --- a per-arm target moves that arm only -------------------------------------------------------------
     arm_target = PoseStamped()
     arm_target.header.frame_id = 'base'
+    arm_target.header.stamp = node.get_clock().now().to_msg()
     arm_target.pose = pose_array([here[0] + [0.0, 0.01, -0.01]]).poses[0]
     wait_until(lambda: left_target_pub.get_subscription_count() > 0, 10.0, message='per-arm target subscriber')
     left_target_pub.publish(arm_target)

@@ -1,16 +1,19 @@
 """The whole system as real processes over DDS: fake_robot_node, perception_node, dynamics_node and
 mpc_node. Every published target is recorded and re-checked against the guard's rules (0 unsafe)."""
+import json
 import time
 
 import numpy as np
 import pytest
+from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from garment_insertion_ros.nodes.dynamics_node import SHIPPED_CHECKPOINT
 from garment_insertion_ros.nodes.episode_monitor import EpisodeMonitor, unsafe_targets
 from garment_insertion_ros.nodes.scenario_task import scenario_task
+from garment_insertion_ros.ros.qos import latched_qos
 from helpers.polling import wait_until
-from node_fixtures import call_service, guard_limits_for, start_node, untrained_checkpoint
+from node_fixtures import Collector, call_service, guard_limits_for, start_node, untrained_checkpoint
 
 ARRIVAL = 0.005
 
@@ -52,7 +55,8 @@ def test_controller_by_parameter_and_emergency_stop_mid_motion_on_the_full_stack
     _wait_targets(monitor, 2, 120)
     assert monitor.state()['controller'] == 'visual_feedback'
 
-    # E-stop while the arms move: a stop-in-place target within a cycle, then nothing.
+    # E-stop while the arms move: the robot reports a halt (sent by the planner on /robot/halt), then nothing.
+    motion = Collector(node, String, '/robot/motion_status', latched_qos(depth=10))
     restarts = []
 
     def moving():
@@ -70,15 +74,20 @@ def test_controller_by_parameter_and_emergency_stop_mid_motion_on_the_full_stack
     except AssertionError as exc:  # say what the planner was doing
         raise AssertionError(f'{exc}; planner {monitor.state()}, episodes restarted after {restarts}') from exc
     before = monitor.target_count()
-    asked = time.monotonic()
+    asked_ns = time.time_ns()
     assert call_service(node, Trigger, '/mpc/emergency_stop', Trigger.Request()).success
-    wait_until(lambda: monitor.target_count() > before, 5, interval_s=0.01, message='the stop-in-place target')
-    assert time.monotonic() - asked < 0.1 + 1.0  # one control cycle plus transport on a loaded machine
-    stop = monitor.targets_since(asked)[0]
-    assert np.linalg.norm(stop.targets - stop.grippers, axis=1).max() < 0.01, 'stop target is not where the arms are'
+
+    def halted():
+        hits = [json.loads(m.data) for m in motion.messages]
+        hits = [h for h in hits if h.get('halted') and h['stamp_ns'] >= asked_ns]
+        return hits[0] if hits else None
+    wait_until(halted, 5, interval_s=0.01, message='the robot reporting halted')
+    assert 'halt requested' in halted()['halt_reason']
+    assert (halted()['stamp_ns'] - asked_ns) * 1e-9 < 1.0, 'halted within a bound (robot stamp - request)'
+    here = monitor.grippers.copy()
     time.sleep(1.5)
-    assert monitor.target_count() == before + 1, 'motion published during the e-stop'
-    assert np.linalg.norm(monitor.grippers - stop.targets, axis=1).max() < 0.005, 'arms did not stop'
+    assert monitor.target_count() == before, 'motion published during the e-stop'
+    assert np.linalg.norm(monitor.grippers - here, axis=1).max() < 1e-4, 'arms did not stop'
     assert monitor.state()['state'] == 'estopped'
     assert call_service(node, Trigger, '/mpc/restart', Trigger.Request()).success
     _wait_targets(monitor, 1, 30)

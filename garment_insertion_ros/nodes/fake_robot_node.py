@@ -11,8 +11,16 @@ Subscribes (reliable):
   /left_arm/target_pose     geometry_msgs/PoseStamped, frame base: moves the left arm only
   /right_arm/target_pose    geometry_msgs/PoseStamped, frame base: moves the right arm only
   Orientations are ignored unless ``track_orientation``. A target that is unreachable (IK + FK check),
-  too far, NaN/inf, in another frame or of the wrong length is refused as a whole: the robot keeps its
-  current motion, the reason goes to /robot/command_status and a rate-limited warning.
+  too far, NaN/inf, in another frame or of the wrong length, stamped more than ``max_target_age_s`` before
+  it would start (or not stamped) is refused as a whole: the robot keeps its current motion, the reason
+  goes to /robot/command_status and a rate-limited warning.
+  /emergency_stop           std_msgs/Bool: True halts the arms at once and refuses every target while it
+                            stays True; False accepts new targets again (nothing resumes by itself)
+  /robot/halt               std_msgs/String (the reason): stop the current motion where the arms are now;
+                            never checked, repeated by the planner until /robot/motion_status says halted
+  /robot/heartbeat          std_msgs/Header from the commander (mpc_node): with the targets, it feeds the
+                            dead-man, which halts a motion after ``deadman_timeout_s`` without either
+  These rules live in robot/stop.py and robot/runner.py, and hold with no planner running.
 Publishes:
   /joint_states             sensor_msgs/JointState (14 joints, left_s0 .. right_w2) every control period
   /left_arm/ee_pose, /right_arm/ee_pose  geometry_msgs/PoseStamped tool poses, frame base
@@ -24,7 +32,8 @@ Publishes:
                             tf2 on PyPI, so this pose stands in for the static transform
   /sim/opening_points       sensor_msgs/PointCloud2 ground-truth ordered opening (x, y, z float32), frame base,
                             stamped like the camera frame it goes with
-  /sim/body_points          sensor_msgs/PointCloud2 ground-truth body surface, frame base (latched + periodic)
+  /sim/body_points          sensor_msgs/PointCloud2 ground-truth body surface where the body is now (it moves
+                            with ``body_motion``), frame base, stamped like the camera frame (latched + periodic)
   /sim/task_status          std_msgs/String JSON at status_rate_hz: seed, step (commands executed), ready,
                             moving, settling, commands_accepted, commands_refused, last_refusal, sim_steps,
                             robot_time_s, phase (moving, settling or idle), failure (sticky per episode: None,
@@ -32,7 +41,8 @@ Publishes:
                             'caught_on_body' or 'overstretched', as control/episode.py reports it),
                             failure_detail, failure_strain, blowup (failure == 'blowup'), depth_m (mean opening
                             depth along the task axis), depth_quantile_m, target_depth_m, coverage,
-                            depth_reached, success, touching (control/success.py's rule), sim_steps_per_s,
+                            depth_reached, success, touching (control/success.py's rule), heartbeat_age_s
+                            (s since the last /robot/heartbeat, None before the first), sim_steps_per_s,
                             tick_ms_median, tick_ms_max, real_time_factor, running, error (only when not ready)
   /robot/command_status     std_msgs/String JSON per command: accepted, reason, source, stamp_ns (the
                             target's header stamp), ik_ms, duration_s
@@ -41,7 +51,9 @@ Publishes:
                             command), stamp_ns (node clock when this phase began: every /ee_poses, camera frame
                             and cloud stamped at or after it shows that state), commands_accepted,
                             last_command_stamp_ns (header stamp of the last accepted target; None since the
-                            reset), seed. The planner's lock-step handshake (mpc_node wait_for_robot_settled).
+                            reset), seed, halted (stopped by a halt, e-stop or the dead-man, until the next
+                            accepted command or reset), halt_reason, halts, estop. The planner's lock-step
+                            handshake (mpc_node wait_for_robot_settled) and its proof that a stop arrived.
 Services (std_srvs):
   /sim/reset        Trigger: rebuild the scene at parameter ``seed`` (the seeded initial state)
   /sim/set_running  SetBool: true runs the simulation and the arms, false pauses both (the camera keeps
@@ -54,18 +66,20 @@ import threading
 import numpy as np
 import rclpy
 from geometry_msgs.msg import Pose, PoseArray, PoseStamped
-from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image, JointState, PointCloud2
-from std_msgs.msg import String
+from std_msgs.msg import Bool, Header, String
 from std_srvs.srv import SetBool, Trigger
 
 from garment_insertion_ros.nodes.watchdog import RateLimitedLogger
 from garment_insertion_ros.robot.fake_robot import FakeRobot, FakeRobotConfig
 from garment_insertion_ros.robot.frames import scene_frame_for
+from garment_insertion_ros.sim.body_motion import PROFILES as MOTION_PROFILES
 from garment_insertion_ros.sim.geometry import matrix_to_quat
 from garment_insertion_ros.robot.runner import RobotRunner
+from garment_insertion_ros.robot.stop import StopConfig
 from garment_insertion_ros.ros.camera_info import Intrinsics, intrinsics_to_camera_info
 from garment_insertion_ros.ros.header import make_header, time_msg_to_ns
 from garment_insertion_ros.ros.image import metres_to_depth_image, numpy_to_image
@@ -78,6 +92,10 @@ PARAMETERS = (
     ParamSpec('scene', 'scarf_head', 'scenario: a name in config/scenes/ (e.g. scarf_head) or a scene YAML path',
               read_only=True),
     ParamSpec('seed', 0, 'seed of the initial state that /sim/reset rebuilds', min=0, max=2 ** 31 - 1),
+    ParamSpec('body_motion', 'scene', "motion of the body on robot time (sim/body_motion.py); scene: the scene's "
+              'motion section (static without one)', choices=('scene',) + MOTION_PROFILES, read_only=True),
+    ParamSpec('body_motion_speed', 0.0, 'speed of body_motion (m/s for drifts and translations, rad/s for nod and '
+              "turn); 0: the profile's (or scene's) own", min=0.0, max=10.0, read_only=True),
     ParamSpec('scene_origin_in_base', [], 'position [x, y, z] (m, base frame) of the simulator origin (its axes '
               'are parallel to the base axes); empty: the default placement in front of the robot '
               '(robot.frames.default_scene_origin)', list_type='double', read_only=True),
@@ -113,6 +131,11 @@ PARAMETERS = (
               'motion (bounds the work per tick)', min=1, max=5000, read_only=True),
     ParamSpec('settle_max_steps', 1500, 'cloth settling after a motion stops after this many simulator steps',
               min=0, max=100000, read_only=True),
+    ParamSpec('max_target_age_s', 1.0, 'a target stamped longer than this (s) before it would start is refused '
+              '(it was planned from a world that has moved on); must exceed the planner\'s frame-to-target '
+              'latency', min=0.01, max=3600.0, read_only=True),
+    ParamSpec('deadman_timeout_s', 1.0, 'a motion is halted when neither a target nor a heartbeat '
+              '(/robot/heartbeat) arrived for this long (s)', min=0.05, max=60.0, read_only=True),
     ParamSpec('log_period_s', 2.0, 'the same kind of refusal or error is logged at most once per this period',
               min=0.1, max=600.0),
 )
@@ -121,7 +144,7 @@ PARAMETERS = (
 def build_robot(params):
     """The FakeRobot for the node's parameters (scene loaded, arms ready, not yet reset)."""
     from garment_insertion_ros.robot.sim_adapter import open_scene
-    env, scene, task_monitor_factory = open_scene(params['scene'])
+    env, scene, task_monitor_factory = open_scene(params['scene'], params['body_motion'], params['body_motion_speed'])
     frame = scene_frame_for(scene, params['scene_origin_in_base'])
     config = FakeRobotConfig(
         control_period_s=1.0 / params['control_rate_hz'], speed_scale=params['speed_scale'],
@@ -177,12 +200,22 @@ class FakeRobotNode(Node):
 
         robot = build_robot(self.params)
         self.scene_frame = robot.frame
+        stops = StopConfig(max_target_age_s=self.params['max_target_age_s'],
+                           deadman_timeout_s=self.params['deadman_timeout_s'])
         self.runner = RobotRunner(robot, listener=self, camera_period_s=1.0 / self.params['camera_rate_hz'],
-                                  status_period_s=1.0 / self.params['status_rate_hz'])
+                                  status_period_s=1.0 / self.params['status_rate_hz'], stop_config=stops,
+                                  clock_ns=lambda: self.get_clock().now().nanoseconds)
         outcome = robot.reset(self.params['seed'])  # before the thread starts: no race
         self._report_reset(outcome)
         self.runner.set_running(self.params['start_running'])
 
+        # The stop inputs have a group of their own and only set flags for the simulation thread, so neither a
+        # reset (which waits for that thread) nor a burst of targets can delay them.
+        stops_group = MutuallyExclusiveCallbackGroup()
+        self.create_subscription(Bool, '/emergency_stop', self._on_estop, command_qos(), callback_group=stops_group)
+        self.create_subscription(String, '/robot/halt', self._on_halt, command_qos(), callback_group=stops_group)
+        self.create_subscription(Header, '/robot/heartbeat', self._on_heartbeat, command_qos(),
+                                 callback_group=stops_group)
         group = ReentrantCallbackGroup()  # a reset waits for the simulation thread; targets keep flowing
         self.create_subscription(PoseArray, '/bimanual_target', self._on_bimanual_target, command_qos(),
                                  callback_group=group)
@@ -205,6 +238,20 @@ class FakeRobotNode(Node):
                    f'given in the robot base frame)'
         return None
 
+    def _on_estop(self, msg):
+        self.runner.set_estop(bool(msg.data), 'e-stop asserted on /emergency_stop')
+        if msg.data:
+            self.get_logger().error('EMERGENCY STOP asserted on /emergency_stop: arms halted, targets refused')
+        else:
+            self.get_logger().warning('e-stop released: new targets are accepted again (nothing resumes)')
+
+    def _on_halt(self, msg):
+        self.runner.request_halt(f'halt requested on /robot/halt: {msg.data}' if msg.data else
+                                 'halt requested on /robot/halt')
+
+    def _on_heartbeat(self, msg):
+        self.runner.alive()
+
     def _on_bimanual_target(self, msg):
         problem = self._check_frame(msg.header, '/bimanual_target')
         if problem is None and len(msg.poses) != 2:
@@ -214,7 +261,8 @@ class FakeRobotNode(Node):
             return
         positions = [_position_of(pose) for pose in msg.poses]
         orientations = [_orientation_of(pose) for pose in msg.poses]
-        self.runner.submit_target(positions, orientations, 'bimanual_target', tag=time_msg_to_ns(msg.header.stamp))
+        stamp_ns = time_msg_to_ns(msg.header.stamp)
+        self.runner.submit_target(positions, orientations, 'bimanual_target', tag=stamp_ns, stamp_ns=stamp_ns)
 
     def _on_arm_target(self, index, msg):
         arm = ('left', 'right')[index]
@@ -224,8 +272,8 @@ class FakeRobotNode(Node):
             return
         positions, orientations = [None, None], [None, None]
         positions[index], orientations[index] = _position_of(msg.pose), _orientation_of(msg.pose)
-        self.runner.submit_target(positions, orientations, f'{arm}_arm/target_pose',
-                                  tag=time_msg_to_ns(msg.header.stamp))
+        stamp_ns = time_msg_to_ns(msg.header.stamp)
+        self.runner.submit_target(positions, orientations, f'{arm}_arm/target_pose', tag=stamp_ns, stamp_ns=stamp_ns)
 
     def _on_reset(self, request, response):
         seed = int(self.get_parameter('seed').value)
@@ -267,13 +315,15 @@ class FakeRobotNode(Node):
     def _publish_motion_status(self, state, stamp):
         """On every change of phase or command: what the robot is doing, since ``stamp`` (the same stamp as
         the poses just published; the camera frames of this state come later in the same thread)."""
-        key = (state.phase, state.commands_accepted, state.command_tag, self.runner.robot.seed)
+        key = (state.phase, state.commands_accepted, state.command_tag, self.runner.robot.seed, state.halted,
+               state.halts, state.estop)
         if key == self._motion_key:
             return
         self._motion_key = key
         status = {'phase': state.phase, 'settled': state.phase == 'idle', 'stamp_ns': time_msg_to_ns(stamp),
                   'commands_accepted': state.commands_accepted, 'last_command_stamp_ns': state.command_tag,
-                  'seed': self.runner.robot.seed}
+                  'seed': self.runner.robot.seed, 'halted': state.halted, 'halt_reason': state.halt_reason,
+                  'halts': state.halts, 'estop': state.estop}
         self.motion_status_pub.publish(String(data=json.dumps(status)))
 
     def on_camera(self, frame, opening_base, body_base):
@@ -348,7 +398,7 @@ def main(args=None):
         print(f'{NODE_NAME}: {exc}', file=sys.stderr)
         rclpy.try_shutdown()
         return 2
-    executor = MultiThreadedExecutor(num_threads=2)
+    executor = MultiThreadedExecutor(num_threads=3)  # one thread stays free for the stop inputs during a reset
     executor.add_node(node)
     try:
         executor.spin()

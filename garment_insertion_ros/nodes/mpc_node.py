@@ -9,7 +9,10 @@ the controller (``mpc``, ``mpc_centroid`` or ``visual_feedback``) -> pass the ta
 CommandGuard -> publish it on /bimanual_target only if the guard accepts. Any watchdog reason, a guard
 refusal, a missing dynamics reply or an e-stop makes it hold: it publishes no new motion and says why in
 /mpc/status; it resumes by itself once the inputs are healthy again (after an e-stop only /mpc/restart
-resumes). A decision that fails for want of a dynamics reply leaves the controller's random state as it
+resumes). An e-stop (topic or service) also sends a halt to the robot on /robot/halt at once, never
+guard-checked, and again every cycle until /robot/motion_status reports the robot halted. Every cycle
+publishes a heartbeat on /robot/heartbeat for the robot's dead-man. Restart and e-stop bump an episode
+counter that a target must still match when it is published, so nothing planned before them goes out. A decision that fails for want of a dynamics reply leaves the controller's random state as it
 was, so the retry samples the same candidates: with the lock-step and the controller seeded on reset, the
 same seed gives the same decisions whatever the timing of the processes.
 
@@ -20,7 +23,8 @@ Subscribes: /perception/opening_points, /perception/body_points (latched) (or /s
 hold and plan again from the unchanged state, and evaluation.max_consecutive_holds refusals in a row end the
 episode as 'robot_refused'), /emergency_stop (std_msgs/Bool, True stops), /dynamics/reply.
 Publishes: /bimanual_target (geometry_msgs/PoseArray [left, right], frame base, stamped with the camera
-frame the target was planned from), /dynamics/request,
+frame the target was planned from), /robot/halt (std_msgs/String, the reason), /robot/heartbeat
+(std_msgs/Header), /dynamics/request,
 /mpc/markers (visualization_msgs/MarkerArray), /mpc/status (std_msgs/String JSON).
 Services: /mpc/emergency_stop, /mpc/restart (std_srvs/Trigger; the new episode is planned from openings
 received after the restart, not from a frame taken before it).
@@ -36,7 +40,7 @@ from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 from rclpy.time import Time
 from sensor_msgs.msg import PointCloud2
-from std_msgs.msg import Bool, String
+from std_msgs.msg import Bool, Header, String
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
@@ -155,14 +159,18 @@ class MpcNode(Node):
         self.inputs = Inputs()
         self.gate = StepGate(self.params['arrival_tolerance'], self.params['settle_time_s'])
         self.settled_gate = SettledGate() if self.params['wait_for_robot_settled'] else None
-        self._publish_lock = threading.Lock()   # e-stop and publication exclude each other
+        self._publish_lock = threading.Lock()   # e-stop, restart and publication exclude each other
+        self._controller_lock = threading.Lock()  # act() and reset() never overlap
+        self.episode_id = 0        # bumped by every e-stop and restart; a target carries the id it was planned in
+        self.restart_pending = False
+        self.halt_confirmed = True
         self.estopped = False
         self.estop_asserted = False
         self.estop_reason = None
         self.episode = {'step': 0, 'done': False, 'result': None}
         self.status = {}
         self._status_lock = threading.Lock()
-        self.counts = {'published': 0, 'guard_rejections': 0, 'holds': 0, 'robot_refusals': 0}
+        self.counts = {'published': 0, 'guard_rejections': 0, 'holds': 0, 'robot_refusals': 0, 'halts_sent': 0}
         self.consecutive_controller_holds = 0
         self.consecutive_refusals = 0   # targets of ours the robot refused in a row (lock-step only)
         self.fresh_after_s = None   # /mpc/restart: plan only from an opening received after it (node clock)
@@ -177,13 +185,16 @@ class MpcNode(Node):
         self.create_subscription(PointCloud2, f'{prefix}/body_points', self._on_body,
                                  latched_qos() if source == 'perception' else sensor_data_qos())
         self.create_subscription(PoseArray, '/ee_poses', self._on_ee_poses, sensor_data_qos())
+        # the motion status also confirms that a halt arrived, so it is read with or without the lock-step
+        self.create_subscription(String, '/robot/motion_status', self._on_robot_motion, latched_qos(depth=10))
         if self.settled_gate is not None:
-            self.create_subscription(String, '/robot/motion_status', self._on_robot_motion, latched_qos(depth=10))
             self.create_subscription(String, '/robot/command_status', self._on_robot_command, 10)
         self.create_subscription(Bool, '/emergency_stop', self._on_estop_topic, command_qos())
         self.create_service(Trigger, '/mpc/emergency_stop', self._on_estop_service)
         self.create_service(Trigger, '/mpc/restart', self._on_restart)
         self.target_pub = self.create_publisher(PoseArray, '/bimanual_target', command_qos())
+        self.halt_pub = self.create_publisher(String, '/robot/halt', command_qos())
+        self.heartbeat_pub = self.create_publisher(Header, '/robot/heartbeat', command_qos())
         self.marker_pub = self.create_publisher(MarkerArray, '/mpc/markers', 10)
         self.status_pub = self.create_publisher(String, '/mpc/status', 10)
 
@@ -286,25 +297,30 @@ class MpcNode(Node):
         with self._publish_lock:  # no target can be published after this returns
             first = not self.estopped
             self.estopped, self.estop_reason = True, why
+            self.episode_id += 1   # a decision in flight belongs to the stopped episode: it is never published
+            self.halt_confirmed = False
             self.gate.clear()
             if self.settled_gate is not None:
                 self.settled_gate.clear()
-            if first:
-                self._publish_stop_in_place()
+        self._send_halt(why)   # at once; the planner thread repeats it until the robot reports halted
         if first:
-            self.get_logger().error(f'EMERGENCY STOP: {why}; motion stopped, /mpc/restart resumes')
+            self.get_logger().error(f'EMERGENCY STOP: {why}; robot halted, /mpc/restart resumes')
         self._publish_status('estopped', why)
 
-    def _publish_stop_in_place(self):
-        """Command the grippers where they are now, so a robot still moving to the last target stops."""
-        with self.inputs.lock:
-            grippers, orientations, body = self.inputs.grippers, self.inputs.gripper_orientations, self.inputs.body
-        if grippers is None:
+    def _send_halt(self, why):
+        """Ask the robot to stop where it is. Never guard-checked: a stop must reach the robot from any state
+        (a gripper inside the clearance distance or outside the workspace included)."""
+        self.halt_pub.publish(String(data=why))
+        self.counts['halts_sent'] += 1
+
+    def _confirm_halt(self, motion):
+        """While e-stopped: repeat the halt every cycle until /robot/motion_status says halted (at rest)."""
+        if self.halt_confirmed:
             return
-        verdict = self._guard(body).check(grippers, grippers, body) if body is not None else None
-        if verdict is not None and verdict.ok:
-            self.target_pub.publish(self._pose_array(grippers, orientations))
-            self.counts['published'] += 1
+        if motion is not None and motion.get('halted') and motion.get('phase') != 'moving':
+            self.halt_confirmed = True
+            return
+        self._send_halt(self.estop_reason)
 
     def _on_estop_topic(self, msg):
         self.estop_asserted = bool(msg.data)
@@ -323,13 +339,8 @@ class MpcNode(Node):
             return response
         with self._publish_lock:
             self.estopped, self.estop_reason = False, None
-            self.gate.clear()
-            if self.settled_gate is not None:
-                self.settled_gate.clear()
-            self.controller.reset(self.params['seed'])
-            self.episode = {'step': 0, 'done': False, 'result': None}
-            self.consecutive_controller_holds = 0
-            self.consecutive_refusals = 0
+            self.episode_id += 1           # a decision planned before this is never published
+            self.restart_pending = True    # the planner thread resets the controller (it alone calls act())
             self.fresh_after_s = self._now_s()  # the current state: a frame from before the restart is stale
         self.get_logger().info('restarted: new episode from the current state')
         response.success, response.message = True, 'restarted'
@@ -345,6 +356,7 @@ class MpcNode(Node):
             if not rclpy.ok(context=self.context):
                 break
             try:
+                self.heartbeat_pub.publish(Header(stamp=self.get_clock().now().to_msg(), frame_id=self.get_name()))
                 self._cycle()
             except Exception as exc:  # a bug must not leave the robot with a silent planner
                 if not rclpy.ok(context=self.context):
@@ -383,9 +395,29 @@ class MpcNode(Node):
                                        self.gate.seconds_since_command(now), p['motion_timeout_s']))
         return [r for r in reasons if r]
 
+    def _start_new_episode(self):
+        """After /mpc/restart, in the planner thread: no act() can be running while the controller resets."""
+        with self._publish_lock:
+            if not self.restart_pending:
+                return
+            self.restart_pending = False
+            self.gate.clear()
+            if self.settled_gate is not None:
+                self.settled_gate.clear()
+            self.episode = {'step': 0, 'done': False, 'result': None}
+            self.consecutive_controller_holds = 0
+            self.consecutive_refusals = 0
+        with self._controller_lock:
+            self.controller.reset(self.params['seed'])
+
     def _cycle(self):
         if self.estopped:
+            with self.inputs.lock:
+                motion = self.inputs.robot_motion
+            self._confirm_halt(motion)
             return self._publish_status('estopped', self.estop_reason)
+        self._start_new_episode()
+        episode_id = self.episode_id   # a target planned in this cycle is published only in this episode
         if self.episode['done']:
             return self._publish_status('done', None)
         now = self._now_s()
@@ -416,7 +448,8 @@ class MpcNode(Node):
         rng_state = _random_state(self.controller)
         try:
             observation = Observation(opening, body, grippers)
-            decision = self.controller.act(observation)
+            with self._controller_lock:
+                decision = self.controller.act(observation)
         except DynamicsUnavailable as exc:
             _restore_random_state(self.controller, rng_state)  # the retry samples the same candidates
             return self._hold(str(exc))
@@ -427,8 +460,9 @@ class MpcNode(Node):
         if not verdict.ok:
             self.counts['guard_rejections'] += 1
             return self._controller_hold('guard refused the target: ' + '; '.join(verdict.reasons), assessment)
-        if not self._publish_target(decision.targets, orientations, now, source_stamp_ns=stamp_ns):
-            return self._publish_status('estopped', self.estop_reason)
+        if not self._publish_target(decision.targets, orientations, now, stamp_ns, episode_id):
+            return self._publish_status('estopped' if self.estopped else 'holding',
+                                        self.estop_reason or 'the episode restarted while this target was planned')
         self.consecutive_controller_holds = 0
         timings = {k: round(v, 2) for k, v in decision.info.get('timings', {}).items()}
         frame_to_target_ms = (self._now_s() - stamp) * 1e3
@@ -498,9 +532,10 @@ class MpcNode(Node):
                                f'{assessment.coverage:.2f})')
         self._publish_status('done', None)
 
-    def _publish_target(self, targets, orientations, now, source_stamp_ns):
+    def _publish_target(self, targets, orientations, now, source_stamp_ns, episode_id):
+        """Publish unless an e-stop or a restart came after the cycle that planned the target began."""
         with self._publish_lock:
-            if self.estopped:
+            if self.estopped or episode_id != self.episode_id:
                 return False
             self.target_pub.publish(self._pose_array(targets, orientations, source_stamp_ns))
             self.gate.commanded(targets, now)
@@ -510,15 +545,12 @@ class MpcNode(Node):
             self.counts['published'] += 1
         return True
 
-    def _pose_array(self, positions, orientations, source_stamp_ns=None):
-        """PoseArray [left, right]; stamped with the camera frame it was planned from (so anyone can
-        measure frame-to-command latency), or now for a stop-in-place."""
+    def _pose_array(self, positions, orientations, source_stamp_ns):
+        """PoseArray [left, right], stamped with the camera frame it was planned from (the robot refuses
+        a target that is too old by this stamp; anyone can measure frame-to-command latency with it)."""
         msg = PoseArray()
         msg.header.frame_id = self.params['base_frame']
-        if source_stamp_ns is None:
-            msg.header.stamp = self.get_clock().now().to_msg()
-        else:
-            msg.header.stamp = Time(nanoseconds=int(source_stamp_ns)).to_msg()
+        msg.header.stamp = Time(nanoseconds=int(source_stamp_ns)).to_msg()
         for position, orientation in zip(positions, orientations or [None, None]):
             pose = Pose()
             pose.position.x, pose.position.y, pose.position.z = (float(v) for v in position)

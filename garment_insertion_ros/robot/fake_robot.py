@@ -14,6 +14,10 @@ refused ones leave the robot where it is and say why.
 ``phase`` is 'moving' (along a trajectory), 'settling' (the cloth settles after a motion) or 'idle' (nothing
 changes until the next command: the robot and the cloth are at rest).
 
+``halt(reason)`` stops a motion where the arms are now (robot/stop.py says when): the arms hold, the cloth
+settles from there, and ``halted`` stays true, with the reason, until the next accepted command or reset.
+The simulated arms stop at once; a real arm's controller brings them to rest within its own limits.
+
 A move that passes the scene's strain limit is reported like the closed-loop evaluation does
 (control/episode.py): ``failure`` 'blowup' only for a real explosion (non-finite, or strain >=
 control.episode.EXPLOSION_STRAIN), else 'caught_on_body' (the opening touches the body) or 'overstretched'.
@@ -90,6 +94,7 @@ class FakeRobot:
         self._clear_failure()
         self.settling = False
         self._settle_steps = 0
+        self.halted, self.halt_reason, self.halts = False, '', 0
         self.seed = None
         self._episodes = 0               # resets so far: part of the key of the last rendered frame
         self._last_frame = None          # (key, CameraFrame)
@@ -105,6 +110,7 @@ class FakeRobot:
         self._episodes += 1          # a new scene: no frame of the previous one is reused
         self.env.reset(seed=self.seed)
         self.settling, self.sim_steps = False, 0
+        self.halted, self.halt_reason = False, ''
         self._clear_failure()
         self.commands_accepted = self.commands_refused = 0
         self.last_refusal = ''
@@ -147,6 +153,17 @@ class FakeRobot:
             self.last_refusal = outcome.reason
         return outcome
 
+    def halt(self, reason):
+        """Stop where the arms are now (never refused). Returns True if a motion was cut short."""
+        was_moving = self.moving
+        self._hold(self.joints)
+        self.settling = self.settling or was_moving   # the cloth comes to rest from where the arms stopped
+        if not self.halted or was_moving:
+            self.halts += 1
+            self.halt_reason = str(reason)
+        self.halted = True
+        return was_moving
+
     def refuse(self, reason):
         """Count a target refused before it got here (e.g. a message in the wrong frame)."""
         self.commands_refused += 1
@@ -185,6 +202,7 @@ class FakeRobot:
         self.trajectory = plan.trajectory
         self.trajectory_time = 0.0
         self.settling = False
+        self.halted, self.halt_reason = False, ''
         return Outcome(True, details={'ik_seconds': plan.ik_seconds, 'duration_s': plan.trajectory.duration,
                                       'waypoints': plan.waypoint_count})
 
@@ -303,7 +321,8 @@ class FakeRobot:
         once a move passed the scene's strain limit, with ``failure_detail`` and ``failure_strain``;
         ``blowup`` is true only for a real simulator explosion."""
         status = {'seed': self.seed, 'step': self.commands_accepted, 'ready': self.ready, 'moving': self.moving,
-                  'settling': self.settling, 'phase': self.phase,
+                  'settling': self.settling, 'phase': self.phase, 'halted': self.halted,
+                  'halt_reason': self.halt_reason, 'halts': self.halts,
                   'commands_accepted': self.commands_accepted, 'commands_refused': self.commands_refused,
                   'last_refusal': self.last_refusal,
                   'sim_steps': self.sim_steps, 'robot_time_s': round(self.robot_time, 3), 'blowup': self.blowup,

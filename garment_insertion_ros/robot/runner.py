@@ -12,6 +12,12 @@ the listener's methods, called from the thread itself:
   ``submit_target``, None for a message that could not be read),
 - ``on_error(text)`` when a step raised: the loop carries on.
 
+Stops (robot/stop.py) come before everything else in the thread's loop: ``set_estop`` and ``request_halt``
+halt the arms at the next pass of the loop, whatever else is waiting, and drop a target still waiting to be
+planned; while the e-stop is asserted every target is refused. ``alive()`` (a heartbeat) and every target
+feed the dead-man, which halts a motion when both fall silent. A target whose stamp (``submit_target``'s
+``stamp_ns``, on the ``clock_ns`` clock) is too old when its turn comes is refused.
+
 Time never runs faster than the wall clock; when a period's work takes longer, the robot falls behind
 (slow motion) instead of skipping ahead, and ``real_time_factor`` in the status says by how much.
 """
@@ -23,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from garment_insertion_ros.robot.fake_robot import Outcome
+from garment_insertion_ros.robot.stop import StopConfig, deadman_reason, target_age_refusal
 
 
 @dataclass(frozen=True)
@@ -35,15 +42,22 @@ class RobotState:
     phase: str = 'idle'       # FakeRobot.phase: 'moving', 'settling' or 'idle' (at rest until the next command)
     commands_accepted: int = 0
     command_tag: object = None  # ``tag`` of the last accepted submit_target (None since the reset)
+    halted: bool = False      # stopped by a halt, e-stop or the dead-man (until the next accepted command or reset)
+    halt_reason: str = ''
+    halts: int = 0            # halts that stopped a motion or began a halted state, since start-up
+    estop: bool = False       # the e-stop is asserted: every target is refused
 
 
 class _PendingTarget:
-    def __init__(self, positions, orientations, source, tag=None):
+    def __init__(self, positions, orientations, source, tag=None, stamp_ns=None):
         self.positions, self.orientations, self.source, self.tag = positions, orientations, source, tag
+        self.stamp_ns = stamp_ns
 
 
 class RobotRunner:
-    def __init__(self, robot, listener, camera_period_s=0.1, status_period_s=0.5, render=None):
+    def __init__(self, robot, listener, camera_period_s=0.1, status_period_s=0.5, render=None, stop_config=None,
+                 clock_ns=time.time_ns):
+        """``clock_ns``: the clock target stamps are read on (the ROS node's clock in the node)."""
         self.robot = robot
         self.listener = listener
         self.control_period_s = robot.config.control_period_s
@@ -56,6 +70,12 @@ class RobotRunner:
         self._pending_target = None
         self._input_refusals = []            # (reason, source) of messages refused by the ROS side
         self._pending_reset = None           # (seed, done Event, result holder)
+        self._pending_halt = None            # reason of a halt not yet carried out
+        self._estop = False
+        self._last_alive_s = None            # monotonic time of the last target or heartbeat
+        self._last_heartbeat_s = None
+        self.stop_config = stop_config or StopConfig()
+        self._clock_ns = clock_ns
         self._running = True
         self._thread = threading.Thread(target=self._loop, name='fake_robot_sim', daemon=True)
         self._tick_seconds = []              # recent tick durations, for the status
@@ -73,16 +93,42 @@ class RobotRunner:
         if self._thread.is_alive():
             self._thread.join(timeout)
 
-    def submit_target(self, positions, orientations=None, source='bimanual_target', tag=None):
+    def submit_target(self, positions, orientations=None, source='bimanual_target', tag=None, stamp_ns=None):
         """Queue a target for the simulation thread; one still waiting there is dropped (and reported).
-        ``tag`` (e.g. the message's stamp) is reported in RobotState.command_tag once the target is accepted."""
+        ``tag`` (e.g. the message's stamp) is reported in RobotState.command_tag once the target is accepted.
+        ``stamp_ns``: when the data it was planned from was taken (its age is checked before it starts)."""
+        pending = _PendingTarget(positions, orientations, source, tag, stamp_ns)
         with self._lock:
-            superseded, self._pending_target = self._pending_target, _PendingTarget(positions, orientations, source,
-                                                                                    tag)
+            superseded, self._pending_target = self._pending_target, pending
+            self._last_alive_s = time.monotonic()
         if superseded is not None:
             self.listener.on_command(Outcome(False, 'superseded by a newer target before it was planned'),
                                      superseded.source, superseded.tag)
         self._wake.set()
+
+    def request_halt(self, reason):
+        """Halt the arms where they are at the next pass of the simulation thread (any thread may call)."""
+        with self._lock:
+            self._pending_halt = str(reason)
+        self._wake.set()
+
+    def set_estop(self, asserted, reason='e-stop asserted'):
+        """Assert (halt now, refuse every target) or release (accept new targets; nothing resumes)."""
+        with self._lock:
+            self._estop = bool(asserted)
+            if asserted:
+                self._pending_halt = str(reason)
+        self._wake.set()
+
+    @property
+    def estop(self):
+        with self._lock:
+            return self._estop
+
+    def alive(self):
+        """A heartbeat from the commander: keeps a motion in progress going (the dead-man)."""
+        with self._lock:
+            self._last_alive_s = self._last_heartbeat_s = time.monotonic()
 
     def refuse_input(self, reason, source):
         """A target message that could not even be read (wrong frame, wrong length): counted and reported
@@ -117,17 +163,24 @@ class RobotRunner:
         next_tick = next_camera = next_status = time.monotonic()
         while not self._stop.is_set():
             with self._lock:
+                halt, self._pending_halt = self._pending_halt, None
                 reset, self._pending_reset = self._pending_reset, None
                 target, self._pending_target = self._pending_target, None
                 refusals, self._input_refusals = self._input_refusals, []
-                running = self._running
+                running, estop, last_alive = self._running, self._estop, self._last_alive_s
+            if halt is None:
+                halt = deadman_reason(running and self.robot.moving, last_alive, time.monotonic(),
+                                      self.stop_config.deadman_timeout_s)
+            if halt is not None:  # first: no reset, target or tick may come between a stop and the arms
+                self._guarded(self._do_halt, halt, target)
+                target = None
             if reset is not None:
                 self._do_reset(*reset)
                 next_camera = next_status = time.monotonic()
             for reason, source in refusals:
                 self.listener.on_command(self.robot.refuse(reason), source, None)
             if target is not None:
-                self._guarded(self._do_command, target)
+                self._guarded(self._do_command, target, estop)
             now = time.monotonic()
             if now >= next_tick:  # a wake-up by a new target is served at once but never adds a tick
                 if running:
@@ -169,7 +222,19 @@ class RobotRunner:
         self._clock_window.clear()
         done.set()
 
-    def _do_command(self, target):
+    def _do_halt(self, reason, dropped_target):
+        self.robot.halt(reason)
+        self._publish_state()   # the halted state goes out at once, not at the next tick
+        if dropped_target is not None:
+            self.listener.on_command(self.robot.refuse(f'dropped by a halt ({reason})'), dropped_target.source,
+                                     dropped_target.tag)
+
+    def _do_command(self, target, estop):
+        refusal = 'e-stop asserted: every target is refused until it is released' if estop else \
+            target_age_refusal(target.stamp_ns, self._clock_ns(), self.stop_config.max_target_age_s)
+        if refusal is not None:
+            self.listener.on_command(self.robot.refuse(refusal), target.source, target.tag)
+            return
         outcome = self.robot.command(target.positions, target.orientations)
         if outcome.accepted:
             self.command_tag = target.tag
@@ -186,7 +251,8 @@ class RobotRunner:
         robot = self.robot
         velocities = robot.joint_velocities() if self.running else np.zeros(len(robot.joint_names))  # paused: still
         self.listener.on_state(RobotState(robot.joint_names, robot.joints, velocities, robot.tool_poses(),
-                                          robot.moving, robot.phase, robot.commands_accepted, self.command_tag))
+                                          robot.moving, robot.phase, robot.commands_accepted, self.command_tag,
+                                          robot.halted, robot.halt_reason, robot.halts, self.estop))
 
     def _publish_camera(self):
         if not self.robot.ready:
@@ -201,10 +267,13 @@ class RobotRunner:
         self.listener.on_status(status)
 
     def statistics(self):
-        """Measured rates: cloth sim steps per second of tick time (recent ticks that stepped the cloth), tick
+        """Seconds since the last heartbeat (None: none yet). Measured rates: cloth sim steps per second of tick time (recent ticks that stepped the cloth), tick
         durations, and robot time over wall time across the recent running ticks (1.0 = keeping up with real
         time; below 1 the robot runs in slow motion because the cloth physics cannot keep up)."""
         stats = {}
+        with self._lock:
+            heartbeat = self._last_heartbeat_s
+        stats['heartbeat_age_s'] = None if heartbeat is None else round(time.monotonic() - heartbeat, 3)
         seconds = sum(s for s, _ in self._stepping_ticks)
         if seconds > 0:
             stats['sim_steps_per_s'] = round(sum(n for _, n in self._stepping_ticks) / seconds, 1)
