@@ -18,6 +18,12 @@ mpc:                      # Sec. VI: random shooting, C = C_prog + w * C_cov (eq
   horizon_branches: 16    # horizon 2: the cheapest first steps that get a second step
   second_step_candidates: 64   # horizon 2: random second steps per branch
   cross_section_samples: 300
+  # Garment-aware stretch check (control/mpc.py), for tasks that name a garment's permitted strain:
+  strain_gain: 2.0        # the cloth's largest edge strain per unit of half stretch of the opening: the slope of
+                          # the simulator's strain on the observed half stretch over 446 MPC moves (sleeves, scarves,
+                          # gowns; about 2, as the band's diagonal edges stretch more than its centre line)
+  stretch_reject_fraction: 0.7   # candidates predicted past this fraction of the permitted strain are dropped
+  relief_share: 0.1       # when every candidate is past it: only this share, the least stretching, remain
 
 mpc_centroid:             # Sec. VII-B baseline: coverage term replaced by the centroid distance
   n_candidates: 512       # as the MPC's, so the two costs are compared on the same candidates
@@ -42,10 +48,24 @@ visual_feedback:          # Sec. VII-B baseline after [12]: align, then a straig
 guard:                    # issue 7 command guard; the MPC's candidate filter applies the same rules
   delta_max: 0.35         # max motion of each gripper per command (>= every controller's delta)
   clearance: 0.15         # min distance from each gripper (and its straight path) to the body cloud
-  gripper_distance_min: 0.8
+  gripper_distance_min: 0.8   # without a garment in the task (no permitted strain): this fixed range
   gripper_distance_max: 2.4   # the grasped points are 2 apart on the relaxed ring
+  # With a garment the range follows from it (control/context.guard_config_for): at most rest diameter x
+  # (1 + permitted strain), at least this share of the rest diameter
+  garment_distance_min: 0.4
   workspace_box: null     # [[xmin, ymin, zmin], [xmax, ymax, zmax]] in cloud units; set it on a robot
   workspace_margin: 3.0   # without a box: the body's bounding box grown by this margin
+
+motion:                   # a person who moves (control/motion.py); speeds in opening radii per second
+  max_body_speed: 0.25    # faster (3 cm/s for the gown's 0.13 m radius): hold, no new motion
+  resume_speed: 0.1       # the body counts as still below this speed ...
+  still_time_s: 0.5       # ... for this long; then planning resumes
+  withdraw_speed: 0.15    # away from the opening along the task axis faster than this: back the opening out
+  reaction_time_s: 0.5    # the clearance grows by the body's fastest point speed x this (a planning cycle
+                          # plus one command's execution)
+  retreat_step: 0.3       # one back-out move along the axis (<= guard.delta_max)
+  max_hold_s: 20.0        # a body that keeps moving this long ends the episode (body_moving)
+  wait_s: 0.1             # closed-loop evaluation: simulated time that passes per wait
 
 success:                  # control/success.py
   coverage_threshold: 0.95   # share of the body's cross-section at the target level enclosed by the opening

@@ -14,6 +14,15 @@ def add_arguments(parser):
                         help='"all" (the paper\'s four: gown_head, scarf_head, sleeve_hand, jacket_hand) or a comma '
                              'list of scene names from config/scenes')
     parser.add_argument('--scene', default=None, metavar='FILE', help='evaluate this scene YAML instead')
+    parser.add_argument('--family', default=None, metavar='NAME',
+                        help='evaluate a body family instead (head, hand, forearm, leg or all; sim/families.py): '
+                             'a new seeded body per trial, one table row per garment the family wears')
+    parser.add_argument('--motion', default='static', metavar='PROFILE[,PROFILE...]',
+                        help='body motion during the trials (sim/body_motion.py): static, slow, nod, turn, '
+                             'step_back, withdraw, random, a comma list of them, "all", or "scene" (each '
+                             'scene\'s own motion section)')
+    parser.add_argument('--motion-speed', type=float, default=0.0, metavar='SPEED',
+                        help='speed of the motion profile (m/s, or rad/s for nod and turn); 0: its default')
     parser.add_argument('--controllers', default='mpc,mpc_centroid,visual_feedback')
     parser.add_argument('--trials', type=int, default=10, help='trials per scenario and controller')
     parser.add_argument('--seed', type=int, default=0, help='base seed of the trial starts')
@@ -44,19 +53,35 @@ def run(args):
     if missing:
         print(f'no checkpoint file {", ".join(missing)}', file=sys.stderr)
         return 2
-    scenarios = resolve_scenarios(args.scenarios, args.scene)
+    try:
+        scenarios = resolve_scenarios(args.scenarios, args.scene, args.family)
+    except ValueError as exc:     # an unknown family
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+    from garment_insertion_ros.sim.body_motion import PROFILES
+    motions = list(PROFILES) if args.motion == 'all' else [m.strip() for m in args.motion.split(',') if m.strip()]
+    unknown = [m for m in motions if m not in PROFILES + ('scene',)]
+    if unknown or not motions:
+        print(f'unknown motion profile(s) {unknown}; choose from {", ".join(PROFILES)}, all or scene', file=sys.stderr)
+        return 2
+    if args.motion_speed < 0:
+        print('--motion-speed must be >= 0', file=sys.stderr)
+        return 2
     config = load_control_config(args.config)
     command = 'garment-insertion ' + ' '.join(shlex.quote(a) for a in sys.argv[1:])
     print(f'{len(scenarios)} scenario(s) x {len(controllers)} controller(s) x {args.trials} trials, '
           f'{args.workers} worker(s)', file=sys.stderr)
     try:
         _, summary, wall_s = evaluate(scenarios, controllers, args.trials, args.seed, args.checkpoint, config,
-                                      args.workers, args.out, args.json, command)
+                                      args.workers, args.out, args.json, command, motions=motions,
+                                      motion_speed=args.motion_speed)
     except ValueError as exc:     # e.g. two checkpoints with the same file name
         print(f'error: {exc}', file=sys.stderr)
         return 2
     for row in summary:
-        print(f'{row["scenario"]:>20} {row["controller"]:>16}: {row["successes"]}/{row["trials"]}  '
-              f'failures {row["failures"]}')
+        clearance = row['min_clearance_m']
+        print(f'{row["scenario"]:>20} {row["motion"]:>9} {row["controller"]:>16}: {row["successes"]}/{row["trials"]}  '
+              f'min clearance {"-" if clearance is None else f"{clearance * 1e3:.1f} mm"}, robot-caused '
+              f'violations {row["robot_caused_clearance_violations"]}, failures {row["failures"]}')
     print(f'wall time {wall_s:.0f} s; wrote {args.out}/results.md')
     return 0

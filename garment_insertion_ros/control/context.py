@@ -1,6 +1,6 @@
 """Everything a controller derives from the (static) body cloud, computed once per body: its cross-section
 for the costs and the safety limits whose workspace may be placed around it."""
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -9,10 +9,21 @@ from garment_insertion_ros.control.guard import SafetyLimits, finite_body
 
 
 def guard_config_for(guard_config, task):
-    """The ``guard`` config section with the task's own gripper distance limit, where it sets one."""
+    """The ``guard`` config section with the task's gripper distance range.
+
+    With a garment (``task.permitted_strain`` > 0) the range follows from it: the grasped points are a rest
+    diameter apart on the relaxed opening, and may be pulled at most ``1 + permitted_strain`` times that
+    apart (a gown 2.4 radii, a stiff ring 2.3, an elastic scarf 3.0) or pushed to ``garment_distance_min``
+    times it together. The task's explicit ``gripper_distance_max`` wins over both; without either, the
+    config's fixed range applies."""
+    config = dict(guard_config)
+    if task.permitted_strain > 0:
+        diameter = 2.0 * float(task.rest_radius)
+        config['gripper_distance_min'] = float(guard_config['garment_distance_min']) * diameter
+        config['gripper_distance_max'] = diameter * (1.0 + float(task.permitted_strain))
     if task.gripper_distance_max > 0:
-        return dict(guard_config, gripper_distance_max=float(task.gripper_distance_max))
-    return guard_config
+        config['gripper_distance_max'] = float(task.gripper_distance_max)
+    return config
 
 
 def task_safety_limits(guard_config, task, body_points=None):
@@ -59,7 +70,8 @@ class BodyContextCache:
         self._key = None
         self._context = None
 
-    def get(self, body):
+    def get(self, body, extra_clearance=0.0):
+        """The context of ``body``; its limits' clearance grown by ``extra_clearance`` (a moving body)."""
         key = (body.shape, hash(np.ascontiguousarray(body).tobytes()))
         if key != self._key:
             cross_section = body_cross_section(body, self.task.frame, max_depth=self.task.target_depth,
@@ -67,4 +79,6 @@ class BodyContextCache:
             limits = task_safety_limits(self.guard_config, self.task, body)
             self._context = BodyContext(body, cross_section, limits)
             self._key = key
+        if extra_clearance:
+            return replace(self._context, limits=self._context.limits.with_extra_clearance(extra_clearance))
         return self._context

@@ -33,6 +33,8 @@ class TrialSpec:
     config: dict
     record: bool
     label: str = ''      # the controller's name in the tables (default: ``controller``)
+    motion: str = 'static'   # body motion profile (sim/body_motion.py); 'scene': the scene's own
+    motion_speed: float = 0.0    # its speed (m/s or rad/s); 0: the profile's default
 
 
 def trial_seed(base_seed, scenario, trial):
@@ -45,8 +47,12 @@ def trial_seed(base_seed, scenario, trial):
 PAPER_SCENARIOS = ('gown_head', 'scarf_head', 'sleeve_hand', 'jacket_hand')
 
 
-def resolve_scenarios(scenarios, scene_file=None):
-    """[(label, scene name or path)] for ``all`` (the paper's four scenarios), a comma list, or --scene."""
+def resolve_scenarios(scenarios, scene_file=None, family=None):
+    """[(label, scene name or path)] for ``all`` (the paper's four scenarios), a comma list, --scene, or a
+    body family (sim/families.py: one scenario per garment, a new body drawn for every trial)."""
+    if family:
+        from garment_insertion_ros.sim.families import family_scenarios
+        return family_scenarios(family)
     if scene_file:
         return [(os.path.splitext(os.path.basename(scene_file))[0], scene_file)]
     if scenarios in (None, '', 'all'):
@@ -60,11 +66,13 @@ def resolve_scenarios(scenarios, scene_file=None):
 
 def task_from_scene(scene, label):
     """Task of a Scene (normalised units: the simulator's clouds have scale 1)."""
+    from garment_insertion_ros.sim.garments import task_garment_fields
     task = scene.task
     return Task(axis_origin=task.axis_origin, axis_direction=task.axis_direction,
                 target_depth=task.target_depth, name=label, scale=1.0, step_budget=int(task.step_budget),
                 delta=float(getattr(task, 'delta', 0.0) or 0.0),
-                gripper_distance_max=float(getattr(task, 'gripper_distance_max', 0.0) or 0.0))
+                gripper_distance_max=float(getattr(task, 'gripper_distance_max', 0.0) or 0.0),
+                **task_garment_fields(scene))
 
 
 # ---------------------------------------------------------------- worker side
@@ -77,10 +85,14 @@ def _init_worker():
 
 
 def _env_for(scene_ref):
+    from garment_insertion_ros.sim.families import REF_PREFIX
     if scene_ref not in _WORKER['envs']:
         from garment_insertion_ros.sim.env import InsertionEnv
-        from garment_insertion_ros.sim.scene import load_scene
-        scene = load_scene(scene_ref)
+        from garment_insertion_ros.sim.families import load_scene_ref
+        if scene_ref.startswith(REF_PREFIX):   # a new body every trial: keep one family world open at a time
+            for ref in [r for r in _WORKER['envs'] if r.startswith(REF_PREFIX)]:
+                _WORKER['envs'].pop(ref)[1].close()
+        scene = load_scene_ref(scene_ref)
         _WORKER['envs'][scene_ref] = (scene, InsertionEnv(scene))
     return _WORKER['envs'][scene_ref]
 
@@ -96,15 +108,24 @@ def _predictor_for(checkpoint):
 def run_trial(spec):
     """One episode -> a JSON-able result row (plus the trajectory when recorded)."""
     from garment_insertion_ros.control.episode import run_episode
-    scene, env = _env_for(spec.scene)
+    from garment_insertion_ros.sim.families import trial_scene_ref
+    scene, env = _env_for(trial_scene_ref(spec.scene, spec.seed))
     task = task_from_scene(scene, spec.scenario)
     predictor = _predictor_for(spec.checkpoint) if uses_model(spec.controller) else None
     controller = make_controller(spec.controller, task, spec.config, predictor)
+    from garment_insertion_ros.sim.body_motion import MotionSpec
+    motion = scene.motion if spec.motion == 'scene' else MotionSpec(profile=spec.motion)
+    env.set_motion(motion.with_overrides(speed=spec.motion_speed) if spec.motion_speed else motion)
     started = time.perf_counter()
     result = run_episode(env, controller, task, spec.config, spec.seed, record=spec.record)
     row = {'scenario': spec.scenario, 'controller': spec.label or spec.controller, 'trial': spec.trial, 'seed': spec.seed,
+           'motion': env.motion_spec.profile,
            'success': result.success, 'failure': result.failure, 'steps': result.steps, 'moves': result.moves,
-           'holds': result.holds, 'coverage': result.coverage, 'depth_quantile': result.depth_quantile,
+           'holds': result.holds, 'retreats': result.retreats, 'motion_waits': result.motion_waits,
+           'guard_rejections': result.guard_rejections,
+           'min_clearance_m': float(result.min_clearance) * float(scene.scale),
+           'robot_caused_clearance_violations': int(result.robot_caused_clearance_violations),
+           'coverage': result.coverage, 'depth_quantile': result.depth_quantile,
            'median_decision_ms': float(np.median(result.decision_ms)) if result.decision_ms else 0.0,
            'decision_ms': [float(v) for v in result.decision_ms], 'detail': result.detail,
            'prediction_errors': [float(v) for v in result.prediction_errors],
@@ -142,13 +163,14 @@ def checkpoint_name(checkpoint):
     return os.path.splitext(os.path.basename(checkpoint))[0]
 
 
-def build_specs(scenarios, controllers, trials, seed, checkpoint, config, record_trials=1, runs=None):
-    """One spec per (scenario, run, trial); ``runs`` as from ``model_runs`` (default: each controller with
-    ``checkpoint``). Trial i of a scenario has the same seed in every run."""
+def build_specs(scenarios, controllers, trials, seed, checkpoint, config, record_trials=1, runs=None,
+                motions=('static',), motion_speed=0.0):
+    """One spec per (scenario, motion, run, trial); ``runs`` as from ``model_runs`` (default: each controller
+    with ``checkpoint``). Trial i of a scenario has the same seed in every run and under every motion."""
     runs = runs or [(controller, controller, checkpoint) for controller in controllers]
     return [TrialSpec(label, scene_ref, controller, trial, trial_seed(seed, label, trial), run_checkpoint, config,
-                      record=trial < record_trials, label=run_label)
-            for label, scene_ref in scenarios for run_label, controller, run_checkpoint in runs
+                      record=trial < record_trials, label=run_label, motion=motion, motion_speed=motion_speed)
+            for label, scene_ref in scenarios for motion in motions for run_label, controller, run_checkpoint in runs
             for trial in range(trials)]
 
 
@@ -189,13 +211,18 @@ def summarise(rows):
     """One row per (scenario, controller): trials, successes, steps, time per decision, failure reasons."""
     groups = {}
     for row in rows:
-        groups.setdefault((row['scenario'], row['controller']), []).append(row)
+        groups.setdefault((row['scenario'], row['controller'], row.get('motion', 'static')), []).append(row)
     table = []
-    for (scenario, controller), group in groups.items():
+    for (scenario, controller, motion), group in groups.items():
         decisions = np.concatenate([r['decision_ms'] for r in group if r['decision_ms']] or [np.zeros(0)])
         wins = [r for r in group if r['success']]
+        clearances = [r['min_clearance_m'] for r in group if r.get('min_clearance_m') is not None]
         table.append({
-            'scenario': scenario, 'controller': controller, 'trials': len(group), 'successes': len(wins),
+            'scenario': scenario, 'controller': controller, 'motion': motion, 'trials': len(group),
+            'successes': len(wins),
+            'min_clearance_m': float(min(clearances)) if clearances else None,
+            'robot_caused_clearance_violations': int(sum(r.get('robot_caused_clearance_violations', 0)
+                                                         for r in group)),
             'mean_steps_success': float(np.mean([r['steps'] for r in wins])) if wins else None,
             'mean_steps': float(np.mean([r['steps'] for r in group])),
             'median_decision_ms': float(np.median(decisions)) if len(decisions) else None,
@@ -206,9 +233,15 @@ def summarise(rows):
     return table
 
 
+def _column(row):
+    """A table column: the scenario, with its body motion when the body moves."""
+    motion = row.get('motion', 'static')
+    return row['scenario'] if motion == 'static' else f'{row["scenario"]} ({motion})'
+
+
 def markdown_table(summary, controllers, command=None, wall_s=None, model=None):
-    scenarios = list(dict.fromkeys(row['scenario'] for row in summary))
-    cell = {(r['scenario'], r['controller']): r for r in summary}
+    scenarios = list(dict.fromkeys(_column(row) for row in summary))
+    cell = {(_column(r), r['controller']): r for r in summary}
     lines = ['# Closed-loop insertion results (simulation)', '']
     if command:
         lines += [f'Command: `{command}`', '']
@@ -226,15 +259,19 @@ def markdown_table(summary, controllers, command=None, wall_s=None, model=None):
                      + f' | {wins}/{trials} |')
     lines += ['', '## Details', '',
               '| scenario | controller | successes | mean steps (successes) | mean steps (all) | '
-              'decision ms (median / p95) | model error (median, R) | failure reasons |',
-              '|---|---|---|---|---|---|---|---|']
+              'decision ms (median / p95) | model error (median, R) | min clearance mm | robot-caused clearance '
+              'violations | failure reasons |',
+              '|---|---|---|---|---|---|---|---|---|---|']
     fmt = lambda v, spec='.1f': '-' if v is None else format(v, spec)  # noqa: E731
     for r in summary:
         failures = ', '.join(f'{k} {v}' for k, v in sorted(r['failures'].items())) or '-'
-        lines.append(f'| {r["scenario"]} | {r["controller"]} | {r["successes"]}/{r["trials"]} | '
+        clearance = r.get('min_clearance_m')
+        lines.append(f'| {_column(r)} | {r["controller"]} | {r["successes"]}/{r["trials"]} | '
                      f'{fmt(r["mean_steps_success"])} | {fmt(r["mean_steps"])} | '
                      f'{fmt(r["median_decision_ms"])} / {fmt(r["p95_decision_ms"])} | '
-                     f'{fmt(r.get("median_prediction_error"), ".3f")} | {failures} |')
+                     f'{fmt(r.get("median_prediction_error"), ".3f")} | '
+                     f'{fmt(None if clearance is None else clearance * 1e3)} | '
+                     f'{r.get("robot_caused_clearance_violations", "-")} | {failures} |')
     return '\n'.join(lines) + '\n'
 
 
@@ -295,7 +332,7 @@ def describe_model(checkpoint, shown_as=None):
 
 
 def evaluate(scenarios, controllers, trials, seed, checkpoint=None, config=None, workers=1, out_dir=None,
-             json_path=None, command=None, stream=sys.stderr):
+             json_path=None, command=None, stream=sys.stderr, motions=('static',), motion_speed=0.0):
     """``checkpoint``: one (path, None for the shipped one, or 'zero') or a list of them; with several, the
     model-based controllers run once per checkpoint on the same trials, labelled by file name."""
     config = config or load_control_config()
@@ -305,7 +342,8 @@ def evaluate(scenarios, controllers, trials, seed, checkpoint=None, config=None,
     models = [describe_model(snap, shown_as=c) for c, snap in zip(checkpoints, snapshots)]
     if len(models) > 1:
         models = [f'`{checkpoint_name(c)}`: {m}' for c, m in zip(checkpoints, models)]
-    specs = build_specs(scenarios, controllers, trials, seed, snapshots[0], config, runs=runs)
+    specs = build_specs(scenarios, controllers, trials, seed, snapshots[0], config, runs=runs, motions=motions,
+                        motion_speed=motion_speed)
     started = time.time()
     rows = run_trials(specs, workers, stream)
     wall_s = time.time() - started

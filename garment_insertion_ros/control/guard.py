@@ -43,6 +43,13 @@ class SafetyLimits:
             raise ValueError('gripper distance range needs 0 <= min < max, got '
                              f'[{self.gripper_distance_min}, {self.gripper_distance_max}]')
 
+    def with_extra_clearance(self, extra):
+        """The same limits with the clearance grown by ``extra`` (a moving body: its speed x reaction time)."""
+        extra = float(extra)
+        if not (np.isfinite(extra) and extra >= 0):
+            raise ValueError(f'extra clearance must be finite and >= 0, got {extra}')
+        return self if extra == 0 else replace(self, clearance=self.clearance + extra)
+
     def tightened(self, margin):
         """Limits shrunk by a relative margin, so float rounding can never turn a pass into a guard failure."""
         inset = margin * (self.workspace_max - self.workspace_min)

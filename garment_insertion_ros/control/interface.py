@@ -26,11 +26,16 @@ class Observation:
     opening: np.ndarray     # (N_o, 3) ordered opening points
     body: np.ndarray        # (N_b, 3) body points of uniform density
     grippers: np.ndarray    # (2, 3) gripper (end-effector) positions
+    extra_clearance: float = 0.0   # cloud units added to the guard's clearance (a moving body: control/motion.py)
 
     def __post_init__(self):
         object.__setattr__(self, 'opening', _points('opening', self.opening))
         object.__setattr__(self, 'body', _points('body', self.body))
         object.__setattr__(self, 'grippers', _points('grippers', self.grippers, rows=2))
+        extra = float(self.extra_clearance)
+        if not (np.isfinite(extra) and extra >= 0):
+            raise ValueError(f'extra_clearance must be finite and >= 0, got {self.extra_clearance}')
+        object.__setattr__(self, 'extra_clearance', extra)
 
 
 @dataclass(frozen=True)
@@ -42,7 +47,13 @@ class Task:
     scale: float = 1.0           # cloud units per normalised unit (real opening radius; 1 in the simulator)
     step_budget: int = 0         # decisions allowed per episode (0: not set)
     delta: float = 0.0           # controller step length, normalised (0: the controller config's delta)
-    gripper_distance_max: float = 0.0  # guard's largest gripper distance, normalised (0: the guard config's)
+    gripper_distance_max: float = 0.0  # guard's largest gripper distance, normalised (0: from the garment)
+    # The garment (sim/garments.py): its kind, its opening's rest radius (normalised: 1 when the scale is
+    # that radius) and the relative stretch it may take (0: not given; then the guard's fixed gripper
+    # distance range applies and the MPC does not check stretch).
+    garment_kind: str = ''
+    rest_radius: float = 1.0
+    permitted_strain: float = 0.0
 
     def __post_init__(self):
         frame = AxisFrame.from_axis(self.axis_origin, self.axis_direction)
@@ -51,6 +62,10 @@ class Task:
         object.__setattr__(self, 'target_depth', float(self.target_depth))
         if not (np.isfinite(self.scale) and self.scale > 0):
             raise ValueError(f'scale must be positive, got {self.scale}')
+        if not (np.isfinite(self.rest_radius) and self.rest_radius > 0):
+            raise ValueError(f'rest_radius must be positive, got {self.rest_radius}')
+        if not (np.isfinite(self.permitted_strain) and 0 <= self.permitted_strain < 5):
+            raise ValueError(f'permitted_strain must be in [0, 5), got {self.permitted_strain}')
         object.__setattr__(self, '_frame', frame)
 
     @property

@@ -12,7 +12,10 @@ Failure reasons, first that applies:
 - ``blowup``: the simulator exploded (non-finite opening, or strain >= 100 %);
 - ``caught_on_body`` / ``overstretched``: the simulator flagged a move because the cloth passed the scene's
   strain limit - while touching the body (caught and pulled), or away from it (pulled apart);
-- ``unsafe``: the command guard rejected a controller's target (it was not executed; the trial ends);
+- ``unsafe``: the command guard refused the last of ``evaluation.max_consecutive_holds`` holds in a row
+  (a refused target is never executed; control/episode.py);
+- ``body_moving``: the body moved too fast for the robot to go on for ``motion.max_hold_s`` (control/motion.py);
+- ``robot_refused``: the robot refused that many targets in a row (the ROS planner only);
 - ``caught_on_body``: out of steps (or holding) with part of the opening touching the body
   (within ``contact_distance``) while the opening has not come down to the target depth;
 - ``step_budget``: out of steps (or holding) otherwise (e.g. never aligned, or slid past the body).
@@ -24,7 +27,8 @@ import numpy as np
 from garment_insertion_ros.control.costs import coverage_fraction
 from garment_insertion_ros.control.cross_section import body_cross_section
 
-FAILURE_REASONS = ('blowup', 'unsafe', 'caught_on_body', 'overstretched', 'step_budget')
+FAILURE_REASONS = ('blowup', 'unsafe', 'caught_on_body', 'overstretched', 'step_budget', 'body_moving',
+                   'robot_refused')
 
 
 @dataclass(frozen=True)

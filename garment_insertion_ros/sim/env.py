@@ -181,6 +181,11 @@ class InsertionEnv:
     def node_positions(self):
         return self._require().node_positions()
 
+    def wait(self, seconds):
+        """Let ``seconds`` of simulated time pass with the grippers held (the body goes on moving)."""
+        world = self._require()
+        world.advance(int(round(float(seconds) / self.scene.sim.time_step)))
+
     def move_grippers(self, targets):
         """Kinematic move of both grippers to ``targets`` (2, 3), then settle: a StepResult."""
         return self._require().move_grippers(np.asarray(targets, float).reshape(2, 3))

@@ -1,0 +1,161 @@
+"""A person who moves (the paper assumes a static manikin): what the planner does about the body's motion.
+
+``BodyState`` says where the body is relative to the cloud captured before the task (a rigid displacement,
+from perception's body tracking or the simulator) and how fast it moves. From it, before every decision:
+
+- the guard's clearance grows by the fastest body point's speed times ``reaction_time_s``: the body may come
+  that much closer before the robot can react to it;
+- a body faster than ``max_body_speed``: hold (no new motion) until it has been slower than
+  ``resume_speed`` for ``still_time_s``;
+- a body moving away along the task axis faster than ``withdraw_speed`` (a hand pulled back out of a
+  sleeve, a head moving away): back the opening out along the axis by ``retreat_step`` (guard-checked like
+  any target, never into the body), then hold until the body is still;
+- otherwise the controller plans in the body's frame (``to_body_frame``): the axis and the target depth move
+  with the body, and the controllers themselves need not know that it moved.
+
+Speeds are in opening radii per second and lengths in opening radii, like the rest of config/control.yaml
+(times the task's scale: metres on the robot).
+"""
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+def _rigid(matrix):
+    matrix = np.asarray(matrix, dtype=np.float64)
+    if matrix.shape != (4, 4) or not np.all(np.isfinite(matrix)):
+        raise ValueError(f'a body displacement must be a finite (4, 4) matrix, got shape {matrix.shape}')
+    return matrix
+
+
+def transform_points(matrix, points):
+    points = np.asarray(points, dtype=np.float64)
+    return points @ matrix[:3, :3].T + matrix[:3, 3]
+
+
+def inverse_rigid(matrix):
+    inverse = np.eye(4)
+    inverse[:3, :3] = matrix[:3, :3].T
+    inverse[:3, 3] = -matrix[:3, :3].T @ matrix[:3, 3]
+    return inverse
+
+
+@dataclass(frozen=True)
+class BodyState:
+    """The body relative to its captured cloud: points captured at p are now at R p + t (``displacement``),
+    moving with ``linear`` velocity at ``centre`` and ``angular`` velocity (rad/s), in cloud units."""
+    displacement: np.ndarray = field(default_factory=lambda: np.eye(4))
+    linear: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    angular: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    centre: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    def __post_init__(self):
+        object.__setattr__(self, 'displacement', _rigid(self.displacement))
+        for name in ('linear', 'angular', 'centre'):
+            value = np.asarray(getattr(self, name), dtype=np.float64).reshape(3)
+            if not np.all(np.isfinite(value)):
+                raise ValueError(f'body state {name} is not finite: {value}')
+            object.__setattr__(self, name, value)
+
+    @property
+    def moved(self):
+        return not np.array_equal(self.displacement, np.eye(4))
+
+    def point_velocities(self, points):
+        return self.linear + np.cross(self.angular, np.asarray(points, dtype=np.float64) - self.centre)
+
+    def max_speed(self, points):
+        """The fastest of ``points`` (where the body is now), cloud units per second."""
+        points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        if len(points) == 0:
+            return float(np.linalg.norm(self.linear))
+        return float(np.linalg.norm(self.point_velocities(points), axis=1).max())
+
+    def to_body_frame(self, points):
+        """Points where the body is now -> the frame of the captured cloud (where the task is defined)."""
+        return transform_points(inverse_rigid(self.displacement), points)
+
+    def from_body_frame(self, points):
+        return transform_points(self.displacement, points)
+
+
+@dataclass(frozen=True)
+class MotionLimits:
+    max_body_speed: float       # radii/s: faster, and the robot holds
+    resume_speed: float         # radii/s: the body counts as still below this ...
+    still_time_s: float         # ... for this long, then the robot resumes
+    withdraw_speed: float       # radii/s along the task axis, away from the opening: back out
+    reaction_time_s: float      # clearance grows by speed x this
+    retreat_step: float         # radii: how far one back-out move goes along the axis
+
+    @classmethod
+    def from_config(cls, section, scale):
+        """From config/control.yaml's ``motion`` section, lengths times ``scale``."""
+        limits = cls(max_body_speed=float(section['max_body_speed']) * scale,
+                     resume_speed=float(section['resume_speed']) * scale,
+                     still_time_s=float(section['still_time_s']),
+                     withdraw_speed=float(section['withdraw_speed']) * scale,
+                     reaction_time_s=float(section['reaction_time_s']),
+                     retreat_step=float(section['retreat_step']) * scale)
+        if not (0 < limits.resume_speed <= limits.max_body_speed and limits.withdraw_speed > 0
+                and limits.still_time_s >= 0 and limits.reaction_time_s >= 0 and limits.retreat_step > 0):
+            raise ValueError(f'motion limits need 0 < resume_speed <= max_body_speed, withdraw_speed > 0, '
+                             f'retreat_step > 0 and non-negative times, got {limits}')
+        return limits
+
+
+@dataclass(frozen=True)
+class MotionVerdict:
+    action: str                 # 'proceed', 'hold' or 'retreat'
+    reason: str = ''
+    extra_clearance: float = 0.0   # cloud units to add to the guard's clearance for this decision
+    speed: float = 0.0          # fastest body point, cloud units/s
+    withdraw_rate: float = 0.0  # body speed away from the opening along the task axis, cloud units/s
+
+
+class MotionRules:
+    """Per decision: proceed, hold or retreat, from the body's state (one instance per episode)."""
+
+    def __init__(self, limits, axis_direction):
+        self.limits = limits
+        self.axis_direction = np.asarray(axis_direction, dtype=np.float64) / np.linalg.norm(axis_direction)
+        self._still_since_s = None
+        self._unsettled = False     # held or retreated since the body was last still for still_time_s
+
+    def assess(self, state, body_points, now_s):
+        if state is None:
+            return MotionVerdict('proceed')
+        limits = self.limits
+        speed = state.max_speed(body_points)
+        axis_now = state.displacement[:3, :3] @ self.axis_direction
+        # The insertion goes along +axis: a body moving along +axis (the hand pulled back, the head moving
+        # away under the opening) leaves the opening behind, towards the body part's end.
+        withdraw_rate = float(state.linear @ axis_now)
+        extra = speed * limits.reaction_time_s
+        verdict = dict(extra_clearance=extra, speed=speed, withdraw_rate=withdraw_rate)
+        if speed < limits.resume_speed:
+            if self._still_since_s is None:
+                self._still_since_s = now_s
+        else:
+            self._still_since_s = None
+        if withdraw_rate > limits.withdraw_speed:
+            self._unsettled = True
+            return MotionVerdict('retreat', f'body withdrawing along the axis at {withdraw_rate:.3g}/s '
+                                 f'(withdraw_speed {limits.withdraw_speed:.3g}/s): backing the opening out',
+                                 **verdict)
+        if speed > limits.max_body_speed:
+            self._unsettled = True
+            return MotionVerdict('hold', f'body moving at {speed:.3g}/s (max_body_speed '
+                                 f'{limits.max_body_speed:.3g}/s)', **verdict)
+        if self._unsettled:
+            still_for = 0.0 if self._still_since_s is None else now_s - self._still_since_s
+            if still_for < limits.still_time_s:
+                return MotionVerdict('hold', f'waiting for the body to be still for {limits.still_time_s:g} s '
+                                     f'(still for {still_for:.2f} s, moving at {speed:.3g}/s)', **verdict)
+            self._unsettled = False
+        return MotionVerdict('proceed', **verdict)
+
+    def retreat_targets(self, state, grippers):
+        """Both grippers one retreat step back along the task axis (as the body is oriented now)."""
+        axis_now = state.displacement[:3, :3] @ self.axis_direction
+        return np.asarray(grippers, dtype=np.float64) - self.limits.retreat_step * axis_now

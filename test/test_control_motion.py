@@ -1,0 +1,182 @@
+"""A person who moves: the motion rules (hold, retreat, resume, clearance grown by the body's speed), planning
+in the body's frame, and the episode rules that apply them, on the analytic fake world and in PyBullet."""
+import numpy as np
+import pytest
+
+from control_fixtures import FakeRingEnv, RingPredictor, cylinder_cloud, head_task, ring_through
+from garment_insertion_ros.control.config import load_control_config
+from garment_insertion_ros.control.episode import EpisodeRules, run_episode
+from garment_insertion_ros.control.interface import Decision, Observation, make_controller
+from garment_insertion_ros.control.motion import BodyState, MotionLimits, MotionRules
+
+BODY = cylinder_cloud(radius=0.5)
+LIMITS = MotionLimits(max_body_speed=0.25, resume_speed=0.1, still_time_s=0.5, withdraw_speed=0.15,
+                      reaction_time_s=0.5, retreat_step=0.3)
+
+
+def translation(offset):
+    matrix = np.eye(4)
+    matrix[:3, 3] = offset
+    return matrix
+
+
+def rotation_z(angle):
+    matrix = np.eye(4)
+    c, s = np.cos(angle), np.sin(angle)
+    matrix[:2, :2] = [[c, -s], [s, c]]
+    return matrix
+
+
+@pytest.fixture(scope='module')
+def config():
+    return load_control_config(overrides={'mpc': {'n_candidates': 96}})
+
+
+def test_body_state_frames_and_point_speeds():
+    state = BodyState(rotation_z(0.3) @ translation([0.2, 0.0, 0.1]), linear=[0.1, 0, 0], angular=[0, 0, 1.0],
+                      centre=[0, 0, 0])
+    points = np.random.default_rng(0).normal(size=(20, 3))
+    np.testing.assert_allclose(state.to_body_frame(state.from_body_frame(points)), points, atol=1e-12)
+    # A point 2 from the centre on the spin axis' perpendicular moves at |v + w x r|.
+    assert state.max_speed([[0, 2.0, 0]]) == pytest.approx(np.linalg.norm([0.1 - 2.0, 0, 0]))
+    with pytest.raises(ValueError):
+        BodyState(np.full((4, 4), np.nan))
+
+
+def test_motion_rules_hold_while_fast_resume_after_still_time_and_retreat_on_withdraw():
+    rules = MotionRules(LIMITS, axis_direction=[0, 0, -1])
+    still = BodyState()
+    assert rules.assess(still, BODY, 0.0).action == 'proceed'
+    sideways = BodyState(linear=[0.4, 0, 0])
+    verdict = rules.assess(sideways, BODY, 1.0)
+    assert verdict.action == 'hold' and 'max_body_speed' in verdict.reason
+    assert verdict.extra_clearance == pytest.approx(0.4 * LIMITS.reaction_time_s)
+    assert rules.assess(BodyState(linear=[0.05, 0, 0]), BODY, 1.2).action == 'hold', 'not still long enough yet'
+    assert rules.assess(BodyState(linear=[0.05, 0, 0]), BODY, 1.8).action == 'proceed'
+    # Insertion goes along -z: a body moving down (+axis) leaves the opening behind it: back out (up).
+    down = BodyState(linear=[0, 0, -0.2])
+    verdict = rules.assess(down, BODY, 2.0)
+    assert verdict.action == 'retreat' and verdict.withdraw_rate == pytest.approx(0.2)
+    grippers = np.array([[-1.0, 0, 1.0], [1.0, 0, 1.0]])
+    np.testing.assert_allclose(rules.retreat_targets(down, grippers), grippers + [0, 0, LIMITS.retreat_step])
+    assert rules.assess(BodyState(), BODY, 2.1).action == 'hold', 'after a retreat: wait for the body to be still'
+    assert rules.assess(None, BODY, 0.0).action == 'proceed', 'no body state: the static case'
+
+
+def _world(offset_xy, height=0.8, theta=0.0):
+    centre = np.array([offset_xy[0], offset_xy[1], height])
+    direction = np.array([np.cos(theta), np.sin(theta), 0.0])
+    return np.array([centre - direction, centre + direction])
+
+
+def test_the_controller_plans_in_the_body_frame_so_the_task_moves_with_the_body(config):
+    """A body shifted sideways: the controller is asked with everything expressed in the captured body's
+    frame, and its target comes back into the world (it aims at the moved body, not at where it was)."""
+    task = head_task()
+    rules = EpisodeRules(task, config, BODY)
+    shift = translation([0.6, 0.0, 0.0])
+    state = BodyState(shift)
+    grippers = _world((0.6, 0.0))
+    moved_body = state.from_body_frame(BODY)
+    obs = Observation(ring_through(grippers[None])[0], moved_body, grippers)
+    step = rules.next_step(obs, state, 0.0)
+    assert step.kind == 'decide'
+    np.testing.assert_allclose(step.observation.grippers, grippers - [0.6, 0, 0], atol=1e-12)
+    np.testing.assert_array_equal(step.observation.body, BODY)   # the captured cloud: the controller's cache holds
+    down = Decision(step.observation.grippers + [0, 0, -0.3])
+    move = rules.review(obs, down, step, state)
+    assert move.kind == 'move'
+    np.testing.assert_allclose(move.targets, grippers + [0, 0, -0.3], atol=1e-12)
+    # Success is judged in the body frame: a ring around the moved body at the target depth succeeds.
+    around = ring_through(_world((0.6, 0.0), height=-task.target_depth)[None])[0]
+    assert rules.assess(around, state).success and not rules.assess(around, None).success
+
+
+def test_a_fast_body_grows_the_clearance_of_the_guard_and_of_the_controllers_filter(config):
+    task = head_task()
+    rules = EpisodeRules(task, config, BODY)
+    grippers = np.array([[-0.45, 0.0, 0.4], [0.45, 0.0, 0.4]])   # above the cylinder's cap (z = 0)
+    obs = Observation(ring_through(grippers[None])[0], BODY, grippers)
+    slow = BodyState(linear=[0.2, 0, 0])    # under max_body_speed: proceed, with a bigger clearance
+    step = rules.next_step(obs, slow, 0.0)
+    assert step.kind == 'decide'
+    extra = 0.2 * config['motion']['reaction_time_s']
+    assert step.observation.extra_clearance == pytest.approx(extra)
+    # Down to 0.2 above the cap: clear by the guard's clearance (0.15), not by 0.15 + 0.1.
+    down = Decision(grippers + [0, 0, -0.2])
+    assert rules.guard(BODY).check(grippers, down.targets, BODY).ok
+    refused = rules.review(obs, down, step, slow)
+    assert refused.kind == 'wait' and 'clearance 0.25' in refused.reason
+    # The controllers' own safety filter sees the same grown clearance (their body context).
+    from garment_insertion_ros.control.context import BodyContextCache
+    cache = BodyContextCache(task, config['guard'])
+    assert cache.get(BODY, extra).limits.clearance == pytest.approx(cache.get(BODY).limits.clearance + extra)
+
+
+def test_episode_waits_for_a_fast_body_and_ends_as_body_moving_when_it_never_stops(config):
+    task = head_task()
+    rules = EpisodeRules(task, dict(config, motion=dict(config['motion'], max_hold_s=1.0)), BODY)
+    grippers = _world((0.8, 0.3))
+    obs = Observation(ring_through(grippers[None])[0], BODY, grippers)
+    fast = BodyState(linear=[1.0, 0, 0])
+    assert rules.next_step(obs, fast, 0.0).kind == 'wait'
+    assert rules.next_step(obs, fast, 0.9).kind == 'wait'
+    end = rules.next_step(obs, fast, 1.1)
+    assert end.kind == 'end' and end.failure == 'body_moving' and rules.decisions == 0
+
+
+def test_holds_and_guard_refusals_end_the_episode_after_max_consecutive_holds(config):
+    task = head_task()
+    rules = EpisodeRules(task, config, BODY)
+    grippers = _world((0.8, 0.3))
+    obs = Observation(ring_through(grippers[None])[0], BODY, grippers)
+    for index in range(config['evaluation']['max_consecutive_holds']):
+        step = rules.next_step(obs, None, 0.0)
+        outcome = rules.review(obs, Decision(grippers + [0, 0, -1.0]), step)   # too far: the guard refuses
+    assert outcome.kind == 'end' and outcome.failure == 'unsafe' and 'delta_max' in outcome.reason
+    assert rules.guard_rejections == rules.decisions == config['evaluation']['max_consecutive_holds']
+
+
+def test_robot_refusals_in_a_row_end_the_episode_as_robot_refused(config):
+    rules = EpisodeRules(head_task(), config, BODY)
+    for _ in range(config['evaluation']['max_consecutive_holds'] - 1):
+        assert rules.robot_refused('unreachable').kind == 'wait'
+    rules.robot_accepted()
+    assert rules.robot_refused('unreachable').kind == 'wait', 'an accepted target ends the run of refusals'
+    for _ in range(config['evaluation']['max_consecutive_holds'] - 1):
+        step = rules.robot_refused('unreachable')
+    assert step.kind == 'end' and step.failure == 'robot_refused'
+
+
+def test_a_static_trial_is_unchanged_by_the_motion_rules(config):
+    """No body state (the fake world) and a static body state give the same episode."""
+    task = head_task()
+    runs = []
+    for observe_body in (lambda env: None, lambda env: BodyState()):
+        controller = make_controller('mpc', task, config, RingPredictor())
+        result = run_episode(FakeRingEnv(), controller, task, config, seed=3, record=True, observe_body=observe_body)
+        runs.append(result)
+    assert runs[0].success and runs[0].steps == runs[1].steps
+    np.testing.assert_array_equal(np.asarray(runs[0].grippers), np.asarray(runs[1].grippers))
+
+
+@pytest.mark.parametrize('profile', ['slow', 'withdraw'])
+def test_simulated_moving_head_trial_counts_safety_from_the_ground_truth(config, profile):
+    """gown_head with the body moving in PyBullet: the trial ends, every move keeps the grippers out of
+    the clearance zone of the body as it was when the move was commanded, and a withdrawing body makes the
+    robot back out rather than follow it."""
+    from garment_insertion_ros.control.evaluate import task_from_scene
+    from garment_insertion_ros.sim.env import InsertionEnv
+    from garment_insertion_ros.sim.scene import load_scene
+    scene = load_scene('gown_head')
+    task = task_from_scene(scene, 'gown_head')
+    controller = make_controller('visual_feedback', task, config)
+    with InsertionEnv(scene, motion=profile) as env:
+        result = run_episode(env, controller, task, config, seed=0)
+    assert result.robot_caused_clearance_violations == 0
+    assert np.isfinite(result.min_clearance) and result.min_clearance > 0
+    if profile == 'withdraw':
+        assert result.retreats >= 1 and result.motion_waits >= 1
+        # never a drag: no move took the cloth past its strain limit, none was refused as unsafe
+        assert result.failure not in ('overstretched', 'blowup', 'unsafe'), result.detail
+        assert 'strain' not in result.detail, result.detail
