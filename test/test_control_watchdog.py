@@ -1,7 +1,7 @@
 """Pure watchdog helpers: staleness, tracking, step gating, reply deadlines, rate-limited logging."""
 import numpy as np
 
-from garment_insertion_ros.nodes import watchdog
+from garment_insertion_ros.control import watchdog
 
 
 def test_staleness_reports_never_received_and_too_old_with_the_limit():
