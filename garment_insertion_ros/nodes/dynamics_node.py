@@ -35,7 +35,7 @@ import garment_insertion_ros
 from garment_insertion_ros.dynamics.checkpoint import CheckpointError
 from garment_insertion_ros.dynamics.process_pool import PredictorProcesses, WorkerError
 from garment_insertion_ros.dynamics.predictor import Predictor
-from garment_insertion_ros.nodes.watchdog import RateLimitedLogger, StepGate
+from garment_insertion_ros.control.watchdog import RateLimitedLogger, StepGate
 from garment_insertion_ros.ros import prediction_msgs
 from garment_insertion_ros.ros.header import time_msg_to_ns
 from garment_insertion_ros.nodes.node_main import run_node

@@ -73,7 +73,7 @@ from sensor_msgs.msg import CameraInfo, Image, JointState, PointCloud2
 from std_msgs.msg import Bool, Header, String
 from std_srvs.srv import SetBool, Trigger
 
-from garment_insertion_ros.nodes.watchdog import RateLimitedLogger
+from garment_insertion_ros.control.watchdog import RateLimitedLogger
 from garment_insertion_ros.robot.fake_robot import FakeRobot, FakeRobotConfig
 from garment_insertion_ros.robot.frames import scene_frame_for
 from garment_insertion_ros.sim.body_motion import PROFILES as MOTION_PROFILES

@@ -34,7 +34,7 @@ from sensor_msgs.msg import CameraInfo, Image, PointCloud2
 from std_msgs.msg import Float32, String
 from std_srvs.srv import Trigger
 
-from garment_insertion_ros.nodes.watchdog import RateLimitedLogger
+from garment_insertion_ros.control.watchdog import RateLimitedLogger
 from garment_insertion_ros.perception.config import PerceptionConfig
 from garment_insertion_ros.perception.errors import OpeningNotFound, PerceptionError
 from garment_insertion_ros.perception.geometry import Intrinsics, transform_points
