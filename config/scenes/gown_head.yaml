@@ -8,6 +8,8 @@ body:
   position: [0.0, 0.0, 0.0] # skull centre; the face looks along +x
   rpy_deg: [0.0, 0.0, 0.0]
 body_points: 512
+garment:                    # sim/garments.py: the kind's permitted strain sets the guard's gripper range
+  kind: gown                # permitted strain 0.2: grippers at most 2.4 radii apart
 opening:
   height: 0.25              # hem band width
   columns: 32

@@ -7,6 +7,8 @@ body:
   position: [0.0, 0.0, 0.0]
   rpy_deg: [0.0, 0.0, 0.0]
 body_points: 512
+garment:                    # sim/garments.py: the kind's permitted strain sets the guard's gripper range
+  kind: jacket              # permitted strain 0.15: grippers at most 2.3 radii apart
 opening:
   height: 0.2
   columns: 32

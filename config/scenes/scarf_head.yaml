@@ -12,6 +12,11 @@ body:
   position: [0.0, 0.0, 0.0]
   rpy_deg: [0.0, 0.0, 0.0]
 body_points: 512
+garment:                    # sim/garments.py: the kind's permitted strain sets the guard's gripper range
+  kind: scarf
+  permitted_strain: 0.5     # held stretched by up to 50 % across the grasp: grippers up to 3.0 radii
+                            # apart, as the head at ear level is 2.8 wide with the clearances (the
+                            # knit itself survives 0.9, the simulator's damage threshold below)
 opening:
   height: 0.35              # a wide knitted band
   columns: 32
@@ -49,6 +54,4 @@ task:
   axis_direction: [0.0, 0.0, -1.0]
   target_depth: 1.53                # ears' height: 0.13 m below the top
   step_budget: 50
-  gripper_distance_max: 3.0         # guard: the scarf may be held stretched by 50 % across the grasp; the
-                                    # head at ear level is 2.8 wide with the clearances, more than 2.4
   delta: 0.3

@@ -8,6 +8,8 @@ body:
   position: [0.0, 0.0, 0.0] # palm centre
   rpy_deg: [0.0, 0.0, 0.0]
 body_points: 512
+garment:                    # sim/garments.py: the kind's permitted strain sets the guard's gripper range
+  kind: sleeve              # permitted strain 0.25: grippers at most 2.5 radii apart
 opening:
   height: 0.25
   columns: 32

@@ -9,6 +9,12 @@ normalised units (opening radius 1) whatever units the clouds come in, and one w
   cross_section.py) outside the predicted opening projected on the same plane (nonzero winding).
 - eq. 5  C = C_prog + w * C_cov.
 - centroid baseline (Sec. VII-B): C = C_prog + w_c * |centroid(projected opening) - centroid(cross-section)|.
+
+Predicted stretch (not in the paper; the garment-aware MPC's check, mpc.py): each ordered opening is two
+halves of cloth between the grasped points. A half's stretch is its summed edge lengths against the same
+edges on the rest circle; the larger of the two halves is the opening's stretch. Summing a half's edges
+averages out the model's per-point error, which the largest single edge does not: on 446 executed MPC
+moves the largest predicted edge read 0.09 more than the observed one (median), the halves 0.003.
 """
 from dataclasses import dataclass
 
@@ -72,3 +78,25 @@ def centroid_total_cost(openings, cross_section, target_depth, weight, scale=1.0
 
 
 COST_FUNCTIONS = {'coverage': coverage_total_cost, 'centroid': centroid_total_cost}
+
+
+def grasped_indices(opening, grippers):
+    """(2,) indices of the opening points nearest to each gripper: where the two halves meet."""
+    opening = np.asarray(opening, dtype=np.float64)
+    distance = np.linalg.norm(opening[None] - np.asarray(grippers, dtype=np.float64)[:, None], axis=-1)
+    return distance.argmin(axis=1)
+
+
+def half_stretch(openings, grasped, rest_radius=1.0, scale=1.0):
+    """(B,) relative stretch of the more stretched half of each ordered opening between the grasped points
+    (the whole ring when both grippers hold the same point); rest_radius in normalised units."""
+    openings = _as_batch(openings)
+    n = openings.shape[1]
+    edges = np.linalg.norm(np.roll(openings, -1, axis=1) - openings, axis=-1)     # edge k: point k -> k + 1
+    rest_edge = 2.0 * rest_radius * scale * np.sin(np.pi / n)
+    first, last = sorted(int(i) % n for i in grasped)
+    total = edges.sum(axis=-1)
+    if first == last:
+        return total / (n * rest_edge) - 1.0
+    one = edges[:, first:last].sum(axis=-1)
+    return np.maximum(one / ((last - first) * rest_edge), (total - one) / ((n - last + first) * rest_edge)) - 1.0

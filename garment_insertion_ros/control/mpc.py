@@ -10,13 +10,20 @@ Horizon 1 (the default, the paper's: it found longer horizons no better and much
 ``horizon: 2`` the ``horizon_branches`` cheapest first steps are each followed by
 ``second_step_candidates`` safe random second steps, predicted from the first step's predicted opening
 (one batched call per branch), and the first step whose best second step costs least is executed.
+
+Garment-aware (when the task names a garment's permitted strain and the section sets
+``stretch_reject_fraction``): every candidate's predicted opening gives a predicted garment strain,
+``strain_gain`` x the stretch of its more stretched half between the grasped points (costs.half_stretch),
+all candidates at once. Candidates predicted past ``stretch_reject_fraction`` of the permitted strain are
+dropped; when every candidate is past it (the garment is already stretched or caught), only the
+``relief_share`` that stretch it least remain, so the MPC eases the pull instead of holding.
 """
 import time
 
 import numpy as np
 
 from garment_insertion_ros.control.context import BodyContextCache
-from garment_insertion_ros.control.costs import COST_FUNCTIONS
+from garment_insertion_ros.control.costs import COST_FUNCTIONS, grasped_indices, half_stretch
 from garment_insertion_ros.control.guard import RULES, rule_violations
 from garment_insertion_ros.control.interface import Controller, Decision, step_length
 from garment_insertion_ros.control.sampling import sample_candidates
@@ -46,6 +53,15 @@ class MPCController(Controller):
         self.weight = float(section['cost_weight'])
         self.bodies = BodyContextCache(task, config['guard'], section.get('cross_section_samples', 300))
         self.rng = np.random.default_rng()
+        self.strain_gain = float(section.get('strain_gain', 0.0))
+        fraction = float(section.get('stretch_reject_fraction', 0.0))
+        self.relief_share = float(section.get('relief_share', 0.1))
+        # Largest predicted half stretch a candidate may have (None: no stretch check for this task).
+        self.stretch_limit = None
+        if task.permitted_strain > 0 and fraction > 0:
+            if not self.strain_gain > 0 or not 0 < self.relief_share <= 1:
+                raise ValueError(f'{name}: the stretch check needs strain_gain > 0 and relief_share in (0, 1]')
+            self.stretch_limit = fraction * float(task.permitted_strain) / self.strain_gain
 
     def reset(self, seed=None):
         self.rng = np.random.default_rng(seed)
@@ -60,7 +76,7 @@ class MPCController(Controller):
             timings[stage] = (now - clock) * 1e3
             clock = now
 
-        context = self.bodies.get(obs.body)
+        context = self.bodies.get(obs.body, obs.extra_clearance)
         candidates = sample_candidates(self.rng, obs.grippers, self.n_candidates, self.delta)
         lap('sampling_ms')
         safe, rejected = self.safe_mask(context, obs.grippers, candidates, obs.body)
@@ -74,6 +90,13 @@ class MPCController(Controller):
         predicted = np.asarray(self.predictor.predict(obs.opening, obs.body, obs.grippers, candidates))
         lap('prediction_ms')
         costs, total = self._costs(predicted, context)
+        stretch = None
+        if self.stretch_limit is not None:
+            stretch = half_stretch(predicted, grasped_indices(obs.opening, obs.grippers), self.task.rest_radius,
+                                   self.task.scale)
+            allowed = self._stretch_allowed(stretch)
+            info['n_overstretched'] = int(np.sum(~(stretch <= self.stretch_limit)))
+            total = np.where(allowed, total, np.inf)
         lap('cost_ms')
         choice = total
         if self.horizon == 2:
@@ -85,9 +108,21 @@ class MPCController(Controller):
         timings['total_ms'] = sum(timings.values())
         if not np.isfinite(total[best]):
             return Decision(None, dict(info, reason='no finite prediction for any safe candidate'))
+        if stretch is not None:
+            info['predicted_strain'] = float(self.strain_gain * stretch[best])
         return Decision(candidates[best].copy(), dict(
             info, cost=float(total[best]), progress_cost=float(costs.progress[best]),
             shape_cost=float(costs.shape[best]), predicted_opening=predicted[best]))
+
+    def _stretch_allowed(self, stretch):
+        """(B,) candidates within the stretch limit; when none is, the relief_share least stretching."""
+        allowed = stretch <= self.stretch_limit
+        if allowed.any():
+            return allowed
+        finite = np.isfinite(stretch)
+        if not finite.any():
+            return allowed
+        return finite & (stretch <= np.quantile(stretch[finite], self.relief_share))
 
     def safe_mask(self, context, grippers, candidates, body):
         """Mask of the candidates that pass every guard rule, and the rejection count per rule."""

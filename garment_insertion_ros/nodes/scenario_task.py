@@ -12,23 +12,35 @@ TASK_PARAMETER_DOCS = {
     'target_depth': 'depth (m) along the axis where the opening should end up (ears, wrist)',
     'scale': 'real opening radius (m): the unit of the model and of the control config lengths',
     'step_budget': 'commands allowed per episode (0: unlimited)',
+    'garment_kind': 'garment held (gown, scarf, sleeve, jacket, stiff_ring, trouser): its permitted strain sets '
+                    "the guard's gripper distance range and the MPC's stretch check; empty: the fixed range",
+    'garment_permitted_strain': "relative stretch the garment may take (0: the garment kind's default)",
 }
 
 
-def explicit_task(name, axis_origin, axis_direction, target_depth, scale, step_budget):
+def explicit_task(name, axis_origin, axis_direction, target_depth, scale, step_budget, garment_kind='',
+                  permitted_strain=0.0):
     if len(axis_origin) != 3 or len(axis_direction) != 3:
         raise ValueError(f'axis_origin and axis_direction need 3 values each, got {list(axis_origin)} and '
                          f'{list(axis_direction)}')
     if not target_depth > 0 or not scale > 0:
         raise ValueError(f'target_depth and scale must be > 0 m, got {target_depth} and {scale}')
+    if permitted_strain and not garment_kind:
+        raise ValueError('garment_permitted_strain needs a garment_kind')
+    if garment_kind:
+        from garment_insertion_ros.sim.garments import garment_defaults
+        permitted_strain = float(permitted_strain) or garment_defaults(garment_kind)['permitted_strain']
+    # The opening's rest radius is the scale (the model's unit), so normalised it is 1.
     return Task(axis_origin=np.asarray(axis_origin, float), axis_direction=np.asarray(axis_direction, float),
-                target_depth=float(target_depth), name=name, scale=float(scale), step_budget=int(step_budget))
+                target_depth=float(target_depth), name=name, scale=float(scale), step_budget=int(step_budget),
+                garment_kind=garment_kind, permitted_strain=float(permitted_strain))
 
 
 def scenario_task(name, scene_origin_in_base=None):
     """The base-frame Task of a simulated scenario (config/scenes/<name>.yaml), placed like the fake robot
     places it (the same ``scene_origin_in_base``; empty = the default placement)."""
     from garment_insertion_ros.robot.frames import scene_frame_for
+    from garment_insertion_ros.sim.garments import task_garment_fields
     from garment_insertion_ros.sim.scene import load_scene
     scene = load_scene(name)
     frame = scene_frame_for(scene, scene_origin_in_base)
@@ -38,12 +50,14 @@ def scenario_task(name, scene_origin_in_base=None):
                 target_depth=float(task.target_depth) * frame.scale, name=name, scale=frame.scale,
                 step_budget=int(getattr(task, 'step_budget', 0) or 0),
                 delta=float(getattr(task, 'delta', 0.0) or 0.0),   # normalised, like the control config's
-                gripper_distance_max=float(getattr(task, 'gripper_distance_max', 0.0) or 0.0))
+                gripper_distance_max=float(getattr(task, 'gripper_distance_max', 0.0) or 0.0),
+                **task_garment_fields(scene))
 
 
 def task_from_parameters(params):
     """Explicit task parameters win; otherwise the scenario's."""
     if params['axis_origin']:
         return explicit_task(params['scenario'], params['axis_origin'], params['axis_direction'],
-                             params['target_depth'], params['scale'], params['step_budget'])
+                             params['target_depth'], params['scale'], params['step_budget'],
+                             params.get('garment_kind', ''), params.get('garment_permitted_strain', 0.0))
     return scenario_task(params['scenario'], params['scene_origin_in_base'])

@@ -28,6 +28,9 @@ class BodySpec:
     mesh_path: str = ''             # user mesh (OBJ/STL), body frame before ``mesh_scale``
     mesh_scale: float = 1.0
     concave: bool = True            # user mesh collides as a triangle mesh, not its convex hull
+    # how a concave user mesh collides (meshio.COLLISION_MODES): through convex hulls of its simplified
+    # form ('decomposed'), its simplified form ('simplified') or as given ('exact'); made once, cached
+    mesh_collision: str = 'decomposed'
 
     @property
     def kind_code(self):
@@ -36,7 +39,8 @@ class BodySpec:
     def to_dict(self):
         return {'kind': self.kind, 'primitives': [p.to_dict() for p in self.primitives],
                 'position': list(self.position), 'orientation': list(self.orientation),
-                'mesh_path': self.mesh_path, 'mesh_scale': self.mesh_scale, 'concave': self.concave}
+                'mesh_path': self.mesh_path, 'mesh_scale': self.mesh_scale, 'concave': self.concave,
+                'mesh_collision': self.mesh_collision}
 
     @classmethod
     def from_dict(cls, d):
@@ -146,13 +150,18 @@ def spawn(client, spec, colour=BODY_COLOUR):
     # collision_shape_arguments hands the ellipsoid hulls over as files too.
     ids = []
     if spec.mesh_path:
-        vertices, tris = meshio.load_mesh(spec.mesh_path)
-        flags = p.GEOM_FORCE_CONCAVE_TRIMESH if spec.concave else 0
-        path = meshio.cached_obj(vertices * spec.mesh_scale, tris)
-        col = p.createCollisionShape(p.GEOM_MESH, fileName=path, flags=flags, physicsClientId=client)
-        vis = p.createVisualShape(p.GEOM_MESH, fileName=path, rgbaColor=colour, physicsClientId=client)
-        ids.append(p.createMultiBody(0, col, vis, list(spec.position), list(spec.orientation),
-                                     physicsClientId=client))
+        if spec.concave:
+            stand_in = meshio.collision_mesh(spec.mesh_path, spec.mesh_collision)
+            parts, flags = stand_in.parts, 0 if stand_in.convex else p.GEOM_FORCE_CONCAVE_TRIMESH
+        else:   # one convex hull of the whole mesh (PyBullet's own)
+            parts, flags = [meshio.load_mesh(spec.mesh_path)], 0
+        # One static body per part, like the primitives: every convex hull is its own collision shape.
+        for vertices, tris in parts:
+            path = meshio.cached_obj(vertices * spec.mesh_scale, tris)
+            col = p.createCollisionShape(p.GEOM_MESH, fileName=path, flags=flags, physicsClientId=client)
+            vis = p.createVisualShape(p.GEOM_MESH, fileName=path, rgbaColor=colour, physicsClientId=client)
+            ids.append(p.createMultiBody(0, col, vis, list(spec.position), list(spec.orientation),
+                                         physicsClientId=client))
         return ids
     for prim in spec.world_primitives():
         args = collision_shape_arguments(prim)
@@ -260,9 +269,11 @@ def hand_body(opening_radius_m, position=(0, 0, 0), orientation=(0, 0, 0, 1)):
     return BodySpec('hand', hand_parts(opening_radius_m), tuple(position), tuple(orientation))
 
 
-def mesh_body(path, scale=1.0, position=(0, 0, 0), orientation=(0, 0, 0, 1), concave=True):
+def mesh_body(path, scale=1.0, position=(0, 0, 0), orientation=(0, 0, 0, 1), concave=True, collision='decomposed'):
+    if collision not in meshio.COLLISION_MODES:
+        raise ValueError(f'unknown mesh collision {collision!r}; choose from {", ".join(meshio.COLLISION_MODES)}')
     return BodySpec('mesh', [], tuple(position), tuple(orientation), mesh_path=str(path), mesh_scale=scale,
-                    concave=concave)
+                    concave=concave, mesh_collision=collision)
 
 
 def sample_body(kind, rng):

@@ -12,6 +12,7 @@ from garment_insertion_ros.ros.paths import package_file_candidates
 from garment_insertion_ros.sim import bodies, geometry
 from garment_insertion_ros.sim.body_motion import MotionSpec
 from garment_insertion_ros.sim.camera import CameraSpec
+from garment_insertion_ros.sim.garments import GarmentSpec, garment_from_dict
 from garment_insertion_ros.sim.primitives import Primitive
 from garment_insertion_ros.sim.ring import RingParams
 from garment_insertion_ros.sim.world import SimParams
@@ -64,6 +65,7 @@ class Scene:
     description: str = ''
     source: str = ''
     motion: MotionSpec = dataclasses.field(default_factory=MotionSpec)   # the body's motion (sim/body_motion.py)
+    garment: GarmentSpec = dataclasses.field(default_factory=GarmentSpec)   # kind, permitted strain, rest size
 
     def to_dict(self):
         out = dataclasses.asdict(self)
@@ -93,7 +95,7 @@ def _orientation(d):
 def body_from_dict(d, scale, base_dir='.'):
     """Body section -> BodySpec. ``kind``: head (``ears``: true by default) | hand (real manikin sizes / scale), cylinder | sphere |
     box (``size`` as in Primitive), primitives (a list), mesh (``path``, ``mesh_scale``: mesh units to
-    normalised, ``concave``)."""
+    normalised, ``concave``, ``collision``: decomposed | simplified | exact, see sim/meshio.py)."""
     d = dict(d)
     kind = d.get('kind')
     position = tuple(d.get('position', (0, 0, 0)))
@@ -108,7 +110,8 @@ def body_from_dict(d, scale, base_dir='.'):
         return bodies.BodySpec('compound', [Primitive(**_tuples(p)) for p in d['parts']], position, orientation)
     if kind == 'mesh':
         path = d['path'] if os.path.isabs(d['path']) else os.path.join(base_dir, d['path'])
-        return bodies.mesh_body(path, d.get('mesh_scale', 1.0), position, orientation, d.get('concave', True))
+        return bodies.mesh_body(path, d.get('mesh_scale', 1.0), position, orientation, d.get('concave', True),
+                                d.get('collision', 'decomposed'))
     raise ValueError(f'unknown body kind {kind!r}')
 
 
@@ -132,6 +135,7 @@ def scene_from_dict(d, base_dir='.', source=''):
         description=d.get('description', ''),
         source=source,
         motion=MotionSpec.from_dict(d.get('motion')),
+        garment=garment_from_dict(d.get('garment')),
     )
 
 
