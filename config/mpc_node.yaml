@@ -26,6 +26,7 @@ mpc_node:
     wait_for_robot_settled: true    # lock-step on /robot/motion_status (fake_robot_node); false on a robot without it
     arrival_tolerance: 0.005        # m; the fake robot's IK lands within 2 mm (used without wait_for_robot_settled)
     settle_time_s: 0.2              # used without wait_for_robot_settled: wait this long after arrival
+    body_max_age_s: 1.0             # s: hold on an older body cloud (perception tracks the body every frame)
     body_max_offset: 0.15           # m from the task axis; a head or a hand is well within this
     seed: 0
     error_log_period_s: 2.0

@@ -112,6 +112,7 @@ class RigWorld:
         self.body = cylinder_body(tuple(self.CENTRE))
         self.speed, self.period = speed, 1.0 / rate_hz
         self.publish_opening = True
+        self.publish_body = True
         self.follow = True
         self.confirm_halts = True
         self.targets = Collector(node, PoseArray, '/bimanual_target', command_qos(depth=100))
@@ -158,6 +159,8 @@ class RigWorld:
             grippers, opening = self.grippers.copy(), self.opening.copy()
         stamp = self.node.get_clock().now().to_msg()
         self.ee_pub.publish(pose_array(grippers))
+        if self.publish_body:   # every frame, as perception's body tracking does (the planner's body_max_age_s)
+            self.body_pub.publish(xyz_to_pointcloud2(self.body.astype(np.float32), 'base', stamp))
         if self.publish_opening:
             self.opening_pub.publish(xyz_to_pointcloud2(opening.astype(np.float32), 'base', stamp))
 

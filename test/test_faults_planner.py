@@ -173,10 +173,11 @@ def test_garbage_clouds_and_poses_at_full_rate_neither_crash_nor_move_unsafely(p
     # A far-away body cloud (finite, so not rejected as malformed) makes it hold: a body far from the
     # expected place is never planned around. Sent once more on its own, because in the burst above the
     # subscriber's queue may have kept only the malformed clouds that followed it.
+    rig.publish_body = False   # the far cloud is the newest body cloud, not replaced by the rig's next one
     body_pub.publish(garbage[4])
     wait_state(rig, 'holding', 10, reason_part='from the expected body axis')
     # Perception re-captures the body; the planner goes on.
-    rig.body_pub.publish(xyz_to_pointcloud2(rig.body.astype(np.float32), 'base'))
+    rig.publish_body = True
     wait_targets(rig, 1, 30)
     assert_all_targets_safe(rig)
 

@@ -159,3 +159,64 @@ class MotionRules:
         """Both grippers one retreat step back along the task axis (as the body is oriented now)."""
         axis_now = state.displacement[:3, :3] @ self.axis_direction
         return np.asarray(grippers, dtype=np.float64) - self.limits.retreat_step * axis_now
+
+
+def rigid_fit(reference, current):
+    """(4, 4) least-squares rigid transform taking ``reference`` points onto ``current`` (same order, Kabsch)."""
+    reference = np.asarray(reference, dtype=np.float64)
+    current = np.asarray(current, dtype=np.float64)
+    ref_centre, cur_centre = reference.mean(axis=0), current.mean(axis=0)
+    u, _, vt = np.linalg.svd((reference - ref_centre).T @ (current - cur_centre))
+    d = np.sign(np.linalg.det(vt.T @ u.T)) or 1.0
+    rotation = vt.T @ np.diag([1.0, 1.0, d]) @ u.T
+    matrix = np.eye(4)
+    matrix[:3, :3] = rotation
+    matrix[:3, 3] = cur_centre - rotation @ ref_centre
+    return matrix
+
+
+def _rotation_vector(rotation):
+    angle = np.arccos(np.clip((np.trace(rotation) - 1.0) / 2.0, -1.0, 1.0))
+    if angle < 1e-9:
+        return np.zeros(3)
+    axis = np.array([rotation[2, 1] - rotation[1, 2], rotation[0, 2] - rotation[2, 0], rotation[1, 0] - rotation[0, 1]])
+    return axis / (2.0 * np.sin(angle)) * angle
+
+
+class BodyStateEstimator:
+    """The body's state from stamped body clouds that keep the captured cloud's point order (perception's
+    tracked cloud, the simulator's ground truth): each cloud's rigid fit to the first one, and the velocity
+    between the oldest and the newest fit within ``window_s``. A cloud with another number of points is a
+    new capture and starts again (velocity zero until a second cloud arrives)."""
+
+    def __init__(self, window_s=0.3):
+        self.window_s = float(window_s)
+        self.reset()
+
+    def reset(self):
+        self.captured = None
+        self._history = []      # (stamp_s, displacement, centre)
+        self.state = None
+
+    def update(self, cloud, stamp_s):
+        cloud = np.asarray(cloud, dtype=np.float64)
+        if self.captured is None or len(cloud) != len(self.captured):
+            self.captured, self._history = cloud.copy(), []
+        if self._history and stamp_s <= self._history[-1][0]:
+            return self.state      # the same or an older cloud again: nothing new
+        # the captured cloud itself (a static body): exactly no motion, not a fit's rounding
+        displacement = np.eye(4) if np.array_equal(cloud, self.captured) else rigid_fit(self.captured, cloud)
+        centre = cloud.mean(axis=0)
+        self._history = [h for h in self._history if stamp_s - h[0] <= self.window_s] + \
+            [(float(stamp_s), displacement, centre)]
+        first_stamp, first, first_centre = self._history[0]
+        dt = stamp_s - first_stamp
+        linear, angular = np.zeros(3), np.zeros(3)
+        if dt > 0:
+            linear = (centre - first_centre) / dt
+            angular = _rotation_vector(displacement[:3, :3] @ first[:3, :3].T) / dt
+        if np.array_equal(displacement, np.eye(4)) and not linear.any() and not angular.any():
+            self.state = BodyState(centre=centre)
+        else:
+            self.state = BodyState(displacement, linear, angular, centre)
+        return self.state

@@ -1,0 +1,242 @@
+"""The planner's cycle without ROS (mpc_node converts messages and publishes; this decides).
+
+Each cycle, from the newest inputs (``PlannerInputs``):
+1. watchdogs (control/watchdog.py): stale opening, gripper pose or body cloud, no body, a body far from the
+   task's axis, grippers that do not follow the last command -> hold (not an episode decision);
+2. a refusal of the last target by the robot (lock-step) -> EpisodeRules.robot_refused;
+3. the step gate: wait until the robot executed the last command and came to rest, and an opening observed
+   after that came in (``SettledGate`` with a robot that reports it, else ``StepGate``);
+4. the episode's rules (control/episode.py) with the body's state (control/motion.py) estimated from the
+   body clouds: success or budget ends it, a fast body waits, a withdrawing one gets a back-out move, else
+   the controller decides (under a lock: a restart resets it only between decisions) and the rules review
+   its target through the command guard.
+``cycle`` returns a ``CycleResult``; a target in it goes out only if the caller calls ``published`` (an
+e-stop or restart in between discards it).
+"""
+import threading
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from garment_insertion_ros.control.episode import EpisodeRules
+from garment_insertion_ros.control.interface import Observation
+from garment_insertion_ros.control.motion import BodyStateEstimator
+from garment_insertion_ros.control.watchdog import SettledGate, StepGate, staleness_reason, tracking_reason
+
+
+@dataclass
+class PlannerInputs:
+    """The newest of every input; ``*_received_s`` on the planner's clock, ``*_stamp_ns`` the messages'."""
+    opening: np.ndarray = None
+    opening_stamp_ns: int = None
+    opening_received_s: float = None
+    body: np.ndarray = None
+    body_stamp_ns: int = None
+    body_received_s: float = None
+    grippers: np.ndarray = None
+    grippers_stamp_ns: int = None
+    grippers_received_s: float = None
+    robot_motion: dict = None      # the robot's latest motion status (lock-step)
+    robot_command: dict = None     # the robot's latest command status (lock-step)
+
+
+@dataclass
+class PlannerLimits:
+    perception_max_age_s: float = 1.0
+    body_max_age_s: float = 0.0          # 0: a body cloud of any age (a body captured once)
+    body_max_offset: float = 0.15
+    tracking_tolerance: float = 0.02
+    motion_timeout_s: float = 5.0
+    arrival_tolerance: float = 0.005
+    settle_time_s: float = 0.2
+
+
+@dataclass
+class CycleResult:
+    """``state``: 'moving' (a target to publish, or waiting for the robot), 'holding' or 'done'."""
+    state: str
+    reason: str = None
+    targets: np.ndarray = None
+    stamp_ns: int = None          # the opening's stamp: the target was planned from it
+    decision: object = None
+    step: object = None
+    retreat: bool = False
+    status: dict = field(default_factory=dict)
+
+
+def axis_offset(points, task):
+    """Distance of the cloud's centroid from the task's body axis line."""
+    relative = points.mean(axis=0) - task.axis_origin
+    along = relative @ task.axis_direction
+    return float(np.linalg.norm(relative - along * task.axis_direction))
+
+
+class PlanningCycle:
+    def __init__(self, task, config, controller, limits, lock_step=True, seed=0, retry_errors=()):
+        """``retry_errors``: exceptions of ``controller.act`` that mean "ask again later" (a dynamics reply
+        missed): the cycle holds and the controller's random state is put back, so the retry samples the
+        same candidates."""
+        self.task, self.config, self.controller, self.limits = task, config, controller, limits
+        self.seed = seed
+        self.retry_errors = tuple(retry_errors)
+        self.lock = threading.Lock()          # act() and reset() never overlap
+        self.gate = StepGate(limits.arrival_tolerance, limits.settle_time_s)
+        self.settled_gate = SettledGate() if lock_step else None
+        self.bodies = BodyStateEstimator()
+        self.counts = {'published': 0, 'guard_rejections': 0, 'holds': 0, 'robot_refusals': 0, 'retreats': 0,
+                       'motion_waits': 0}
+        self.rules = None
+        self.result = None
+        self.fresh_after_s = None
+        with self.lock:
+            controller.reset(seed)
+
+    def restart(self, now_s):
+        """A new episode from the current state (call between cycles, in the planner's thread)."""
+        with self.lock:
+            self.controller.reset(self.seed)
+        self.gate.clear()
+        if self.settled_gate is not None:
+            self.settled_gate.clear()
+        self.bodies.reset()
+        self.rules, self.result = None, None
+        self.fresh_after_s = now_s     # plan only from an opening received after this
+
+    def stop_motion(self):
+        """An e-stop: forget the command the gates wait on (the robot halted short of it)."""
+        self.gate.clear()
+        if self.settled_gate is not None:
+            self.settled_gate.clear()
+
+    # ---- the cycle --------------------------------------------------------------------------------------
+    def hold_reasons(self, inputs, now_s):
+        limits, reasons = self.limits, []
+        reasons.append(staleness_reason('opening', inputs.opening_received_s, now_s, limits.perception_max_age_s))
+        reasons.append(staleness_reason('gripper pose', inputs.grippers_received_s, now_s,
+                                        limits.perception_max_age_s))
+        if inputs.body is None:
+            reasons.append('no body cloud received yet')
+        else:
+            if limits.body_max_age_s > 0:
+                reasons.append(staleness_reason('body cloud', inputs.body_received_s, now_s, limits.body_max_age_s))
+            offset = axis_offset(inputs.body, self.task)
+            if offset > limits.body_max_offset:
+                reasons.append(f'body cloud centroid is {offset:.3f} m from the expected body axis '
+                               f'(body_max_offset {limits.body_max_offset:.3f} m)')
+        if self.settled_gate is not None and inputs.robot_motion is None:
+            reasons.append('no /robot/motion_status received yet (a robot that does not publish it needs '
+                           'wait_for_robot_settled:=false)')
+        reasons.append(tracking_reason(inputs.grippers, self.gate.command, limits.tracking_tolerance,
+                                       self.gate.seconds_since_command(now_s), limits.motion_timeout_s))
+        return [r for r in reasons if r]
+
+    def _refusal(self, report):
+        """The robot's reason when it refused the target we wait on (lock-step), else None."""
+        if self.settled_gate is None or report is None or self.settled_gate.command_stamp_ns is None:
+            return None
+        if report.get('stamp_ns') != self.settled_gate.command_stamp_ns:
+            return None
+        if report.get('accepted'):
+            if self.rules is not None:
+                self.rules.robot_accepted()
+            return None
+        return str(report.get('reason') or 'no reason given')
+
+    def _waiting_for(self, inputs, now_s):
+        if self.settled_gate is not None:
+            waiting = self.settled_gate.waiting_for(inputs.robot_motion, inputs.opening_stamp_ns,
+                                                    inputs.grippers_stamp_ns)
+        else:
+            ready = self.gate.ready(inputs.grippers, inputs.opening_stamp_ns * 1e-9, now_s)
+            waiting = None if ready else 'the grippers to arrive and settle'
+        if not waiting and self.fresh_after_s is not None and inputs.opening_received_s < self.fresh_after_s:
+            waiting = 'an opening received after the restart'
+        return waiting
+
+    def _done(self):
+        return CycleResult('done', None, status={'result': self.result})
+
+    def _end(self, step):
+        self.result = 'success' if not step.failure else step.failure
+        return CycleResult('done', step.reason if step.failure else None, step=step,
+                           status={'result': self.result, 'end_reason': step.reason})
+
+    def cycle(self, inputs, now_s, extra_reasons=()):
+        if self.result is not None:
+            return self._done()
+        reasons = list(extra_reasons) + self.hold_reasons(inputs, now_s)
+        if reasons:
+            return CycleResult('holding', '; '.join(reasons))
+        body = np.asarray(inputs.body, dtype=np.float64)
+        state = self.bodies.update(body, (inputs.body_stamp_ns or 0) * 1e-9)
+        if self.rules is None:
+            self.rules = EpisodeRules(self.task, self.config, self.bodies.captured)
+        refusal = self._refusal(inputs.robot_command)
+        if refusal:
+            self.settled_gate.clear()
+            self.counts['robot_refusals'] += 1
+            step = self.rules.robot_refused(refusal)
+            status = {'last_robot_refusal': refusal}
+            if step.kind == 'end':
+                return self._end(step)
+            return CycleResult('holding', step.reason, status=status)
+        waiting = self._waiting_for(inputs, now_s)
+        if waiting:
+            return CycleResult('moving', None, status={'waiting_for': waiting})
+        obs = Observation(inputs.opening, body, inputs.grippers)
+        step = self.rules.next_step(obs, state, now_s)
+        status = {'waiting_for': None}
+        if step.assessment is not None:
+            status.update(coverage=round(step.assessment.coverage, 4), depth=round(step.assessment.depth_quantile, 4))
+        if step.kind == 'end':
+            result = self._end(step)
+            result.status.update(status)
+            return result
+        if step.kind == 'wait':
+            self.counts['motion_waits'] += 1
+            return CycleResult('holding', step.reason, status=status)
+        decision = None
+        if step.kind == 'decide':
+            rng_state = _random_state(self.controller)
+            try:
+                with self.lock:
+                    decision = self.controller.act(step.observation)
+            except self.retry_errors as exc:
+                _restore_random_state(self.controller, rng_state)
+                return CycleResult('holding', str(exc), status=status)
+            step = self.rules.review(obs, decision, step, state)
+            if step.kind == 'end':
+                result = self._end(step)
+                result.status.update(status)
+                return result
+            if step.kind == 'wait':
+                self.counts['holds'] += 1
+                self.counts['guard_rejections'] = self.rules.guard_rejections
+                return CycleResult('holding', step.reason, status=status)
+        return CycleResult('moving', step.reason or None, targets=step.targets, stamp_ns=inputs.opening_stamp_ns,
+                           decision=decision, step=step, retreat=step.retreat, status=status)
+
+    def published(self, result, now_s):
+        """The target of ``result`` went out: the gates wait for it, the episode counts it."""
+        self.gate.commanded(result.targets, now_s)
+        if self.settled_gate is not None:
+            self.settled_gate.commanded(result.stamp_ns)   # the robot echoes the target's stamp
+        self.rules.executed(result.step)
+        self.counts['published'] += 1
+        self.counts['retreats'] = self.rules.retreats
+
+    @property
+    def step(self):
+        """Decisions taken in this episode (holds included): what the step budget counts."""
+        return 0 if self.rules is None else self.rules.decisions
+
+
+def _random_state(controller):
+    """The controller's numpy Generator state (the MPC's candidate sampling), or None if it has none."""
+    rng = getattr(controller, 'rng', None)
+    return rng.bit_generator.state if rng is not None and hasattr(rng, 'bit_generator') else None
+
+
+def _restore_random_state(controller, state):
+    if state is not None:
+        controller.rng.bit_generator.state = state
