@@ -2,14 +2,27 @@
 # garment_insertion_ros.perception.PerceptionConfig.from_yaml(). Not a ros__parameters file.
 # Units: metres, pixels, OpenCV HSV (H 0..179, S and V 0..255).
 garment:
-  # The sim's ring is red (0.85, 0.15, 0.1): a hue range that wraps around 0 (lower H > upper H).
-  hsv_lower: [170, 120, 40]
-  hsv_upper: [10, 255, 255]
+  # The sim's ring is red (0.85, 0.15, 0.1): a hue range that wraps around 0 (lower H > upper H), kept
+  # off skin (H 6-17, S up to 160 on light to dark skin in the realistic frames).
+  # Another garment: set these (perception_node parameters garment_hsv_lower / _upper) or learn them from
+  # one frame with the node's ~/calibrate_garment service.
+  hsv_lower: [172, 150, 40]
+  hsv_upper: [6, 255, 255]
+  extra_hsv_ranges: []      # [[lower, upper], ...]: the other colours of a striped or two-tone garment
   # Things that hold or cover the garment (the sim's yellow grippers): their pixels count as garment when
   # looking for the opening's contour (so a gripper does not cut the ring in two) but give no depth.
   occluder_hsv_ranges:
     - [[18, 120, 40], [35, 255, 255]]
-  depth_range_m: [0.05, 5.0]
+  depth_range_m: [0.05, 5.0]   # the sensor's range; each frame gates the garment's depths within it:
+  # with the grippers' positions, within gate_reach_ratio x their distance (at least gate_min_reach_m) of
+  # their depths; without, the garment-coloured depths' median +- max(gate_min_halfwidth_m, gate_spread_mads
+  # MADs); never farther than the captured body's farthest point + gate_body_margin_m. So the band's mixed
+  # edge pixels carrying the floor's depth are not garment, without a per-scene range.
+  gate_reach_ratio: 1.5
+  gate_min_reach_m: 0.15
+  gate_spread_mads: 5.0
+  gate_min_halfwidth_m: 0.15
+  gate_body_margin_m: 0.1
   closing_px: 3             # closing of the garment mask itself (single-pixel noise)
   roi_margin_px: 40         # the opening is searched in the garment's bounding box grown by this (grippers, gaps)
 opening:
@@ -31,7 +44,16 @@ opening:
                             # its pixels, averaged per angular sector); a fuller blob gives its outer contour
   min_visible_hole_fraction: 0.75  # a hole contour with less of its pixels kept (the rest without depth or on the
                             # outline of the body in front of the inner edge) gives the ring's centre line instead
-  depth_window_px: 2        # each contour pixel: median depth of +-2 pixels along the contour
+  depth_window_px: 2        # each contour pixel: median depth of +-2 pixels along the contour (see depth:)
+  # Continuity around the ring (perception/continuity.py): a point more than max(outlier_min_m, outlier_ratio x
+  # the median) from the median of its outlier_window neighbours either side is dropped; dropping more than
+  # max_outlier_fraction refuses the frame (discontinuous). The ordered points: one or two spikes in a row
+  # (spike_spacing_ratio spacings from their neighbours' midpoint) are re-interpolated, more refuse the frame.
+  outlier_window: 4
+  outlier_ratio: 5.0
+  outlier_min_m: 0.025      # (the corners where the grippers pull the ring lie within this of their neighbours)
+  max_outlier_fraction: 0.3
+  spike_spacing_ratio: 2.0
   occlusion_margin_m: 0.01  # drop contour pixels next to something nearer than the garment by this much
   occlusion_window_px: 2    # (an occluder's outline, not the garment's edge); 0 disables
   voxel_size_m: 0.003
@@ -48,4 +70,20 @@ body:
   closing_px: 7             # fills dropped pixels and thin things (the band) crossing the silhouette
   depth_window_px: 3        # contour depth: median of +-3 pixels along the contour
   min_area_px: 50
-  include_visible_surface: false
+  include_visible_surface: true   # the seen surface (the top of the head, the back of the hand) is body too
+  exclude_margin_px: 2      # garment and gripper pixels grown by this are not body (their anti-aliased fringe)
+  hidden_bridge_px: 31      # garment pixels enclosed by the body (a closing this wide) are the body behind it: the
+                            # outline goes on under a band across the body, its depths interpolated along it
+  gate_gap_m: 0.1           # the body is the nearest cluster of depths (off depth discontinuities) separated from
+  gate_margin_m: 0.05       # the rest by an empty gap of gate_gap_m, its depths +- gate_margin_m; farther is the
+                            # floor / wall and the mixed pixels in front of it
+# Depth where a real camera is least to be trusted (perception/contour_depth.py): at depth discontinuities
+# (neighbours differing by more than jump_m + jump_ratio * z) the camera returns mixed depths anywhere between
+# the surfaces. A contour pixel's depth comes from the object's own pixels within window_radius_px: the mode
+# of those not on a discontinuity (the depth with most others within tolerance_m), its own depth only where it
+# agrees; then a continuity check along the contour.
+depth:
+  jump_m: 0.01
+  jump_ratio: 0.02
+  window_radius_px: 2
+  tolerance_m: 0.015

@@ -14,7 +14,8 @@ SILHOUETTE_RADIUS = RADIUS * np.sqrt(1 - (RADIUS / DISTANCE) ** 2)
 
 
 def body_config(**body):
-    values = {'depth_range_m': [0.3, 0.9], 'depth_extent_m': EXTENT} | body
+    """The silhouette model alone (the seen surface left out), unless a test asks for it."""
+    values = {'depth_range_m': [0.3, 0.9], 'depth_extent_m': EXTENT, 'include_visible_surface': False} | body
     return PerceptionConfig.from_yaml(overrides={'body': values})
 
 

@@ -12,7 +12,8 @@ import json
 import os
 import platform
 
-HELP = 'run a benchmark (sim, dynamics, mpc, perception, conversions, pipeline, robot) and print its figures'
+HELP = ('run a benchmark (sim, dynamics, mpc, perception, perception-accuracy, conversions, pipeline, robot) and '
+        'print its figures')
 
 TARGETS = {
     'conversions': ('garment_insertion_ros.ros.bench', 'numpy <-> PointCloud2/Image at 640x480'),
@@ -20,6 +21,8 @@ TARGETS = {
     'dynamics': ('garment_insertion_ros.dynamics.bench', 'batched ARGCN inference: candidates per second'),
     'mpc': ('garment_insertion_ros.control.bench', 'time per MPC decision by stage'),
     'perception': ('garment_insertion_ros.perception.bench', 'time per RGB-D frame, MLS vs PCL'),
+    'perception-accuracy': ('garment_insertion_ros.perception.accuracy',
+                            'opening and body error on realistic frames per scene, artefact level and garment'),
     'pipeline': ('garment_insertion_ros.nodes.bench_pipeline', 'camera frame -> published target latency'),
     'robot': ('garment_insertion_ros.robot.bench', 'IK and bimanual motion planning time'),
 }

@@ -3,6 +3,7 @@
 Pure numpy / OpenCV / Open3D, no rclpy; the perception node wraps :class:`PerceptionPipeline`::
 
     pipeline = PerceptionPipeline(PerceptionConfig.from_yaml())        # config/perception.yaml
+    pipeline.calibrate_garment(rgb, depth, intrinsics, grippers)       # optional: learn the garment's colours
     body = pipeline.capture_body(rgb, depth, intrinsics)                # once, before the task (N_b, 3)
     result = pipeline.process(rgb, depth, intrinsics,                   # every frame
                               anchors=(gripper_indices, gripper_positions_in_camera_frame))  # optional
@@ -17,15 +18,26 @@ frame (x right, y down, z forward), metres.
 ``contour: midline`` averages it with the outer contour), ``ring_points`` (no hole visible but a thin
 or broken ring: its pixels averaged per angular sector), ``outer`` (a filled blob: its outline).
 
+Made for what a real RGB-D camera delivers: mixed ("flying") depth pixels at depth discontinuities,
+noise, dropout, a floor behind, skin-toned bodies, garments of any colour. The garment's depth is gated
+per frame from the grippers' positions and the body (``depth_gate``), contour depths come from the
+object's own trusted pixels (``contour_depth``), the ring is checked for continuity (``continuity``), the
+body is the nearest depth cluster (``segmentation.body_mask``), and the garment's colours can be learned
+from one frame (``calibration``).
+
 Failures are :class:`PerceptionError` subclasses, one per frame, meant to become a rate-limited error:
 :class:`InputError` (also a ValueError: dtype, shape, colour/depth/intrinsics size mismatch, no valid
 depth pixel, bad anchors or config), :class:`OpeningNotFound` with ``reason`` in ``no_garment_pixels``,
-``no_contour``, ``several_contours``, ``several_holes``, ``too_few_points``, and :class:`BodyNotFound`.
-A failed frame leaves the ordering state as it was.
+``no_contour``, ``several_contours``, ``several_holes``, ``too_few_points``, ``discontinuous``,
+:class:`BodyNotFound` and ``calibration.CalibrationError``. A failed frame leaves the ordering state as
+it was.
 
-Modules: ``segmentation`` (masks), ``opening`` (contours -> cloud), ``mls`` (smoothing), ``ordering``
-(N_o ordered points over time), ``body``, ``geometry`` (pinhole, transforms), ``inputs`` (validation),
-``config``, ``pipeline``, ``synthetic`` (test/bench frames), ``bench``, ``pcl_reference`` (bench only).
+Modules: ``segmentation`` (masks), ``depth_gate``, ``opening`` (contours -> cloud), ``contour_depth``,
+``continuity``, ``mls`` (smoothing), ``ordering`` (N_o ordered points over time), ``body``,
+``calibration``, ``geometry`` (pinhole, transforms), ``inputs`` (validation), ``config``, ``pipeline``;
+test and bench frames: ``synthetic`` (analytic shapes), ``sim_frames`` (the simulator's scenes),
+``sensor`` (camera artefacts), ``appearance`` (looks); benches: ``bench``, ``accuracy``,
+``pcl_reference`` (bench only).
 """
 from .config import PerceptionConfig
 from .errors import BodyNotFound, InputError, OpeningNotFound, PerceptionError

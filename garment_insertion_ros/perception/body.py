@@ -1,7 +1,10 @@
 """Body cloud from a depth frame captured before the task starts (Sec. VII-B of the paper).
 
-The body is segmented by depth range (garment and gripper pixels excluded, then bridged by a closing
-where they cross the silhouette); the outer contour of its silhouette is back-projected and
+The body is segmented by depth (``segmentation.body_mask``: the nearest cluster of depths, so not the
+floor behind it; garment and gripper pixels and their fringe excluded, then
+bridged by a closing where they cross the silhouette); the outer contour of its silhouette, with depths
+read from the body's own trusted pixels (``contour_depth.py``: not the mixed pixels on the silhouette), is
+back-projected and
 extended along the camera's z axis by ``depth_extent_m`` (the unseen far side is assumed to continue
 straight away from the camera, e.g. a head seen from above or a hand seen from the front), then
 downsampled to N_b points of roughly uniform density by farthest-point sampling (Open3D).
@@ -12,11 +15,12 @@ import cv2
 import numpy as np
 import open3d as o3d
 
+from .config import DepthConfig
 from .errors import BodyNotFound
 from .geometry import back_project
 from .inputs import valid_depth_mask
-from .contour_depth import contour_depths
-from .segmentation import body_mask, depth_range_mask
+from .contour_depth import contour_depths, occluded_edge
+from .segmentation import body_mask, depth_discontinuities, depth_range_mask, dilated
 
 
 def silhouette_contour_pixels(mask, min_area_px):
@@ -55,15 +59,44 @@ def median_spacing(points):
     return float(np.median(np.linalg.norm(np.diff(points, axis=0), axis=1)))
 
 
-def extract_body(depth, intrinsics, config, exclude=None):
+def fill_along_contour(z):
+    """NaN depths of a closed contour interpolated from the valid ones either side (cyclically)."""
+    valid = np.isfinite(z)
+    if valid.all() or valid.sum() < 2:
+        return z
+    index = np.arange(len(z))
+    known = index[valid]
+    period = len(z)
+    extended = np.concatenate([known - period, known, known + period])
+    values = np.tile(z[valid], 3)
+    return np.where(valid, z, np.interp(index, extended, values))
+
+
+def extract_body(depth, intrinsics, config, exclude=None, depth_config=None):
     """Depth frame (before the task) -> (N_b,3) body points in the camera frame. ``exclude``: pixels
-    known not to be body (the garment, the grippers)."""
-    mask = body_mask(depth, config.depth_range_m, exclude=exclude, closing_px=config.closing_px)
+    known not to be body (the garment, the grippers; their fringe of ``config.exclude_margin_px`` gives
+    no depth either); ``depth_config``: config.DepthConfig (discontinuity
+    and contour-depth settings; default: its defaults)."""
+    depth_config = depth_config or DepthConfig()
+    edges = depth_discontinuities(depth, depth_config.jump_m, depth_config.jump_ratio)
+    mask = body_mask(depth, config.depth_range_m, exclude=None if exclude is None else dilated(exclude, 1),
+                     closing_px=config.closing_px, edges=edges,
+                     min_area_px=config.min_area_px, gate_margin_m=config.gate_margin_m,
+                     gate_gap_m=config.gate_gap_m, hidden_bridge_px=config.hidden_bridge_px)
+    # Depth only from pixels measured on the body, not from what the closings filled in, nor from the
+    # garment's anti-aliased fringe (its mixed colour no longer matches the garment's).
+    measured = mask & depth_range_mask(depth, config.depth_range_m)
+    if exclude is not None:
+        measured &= ~dilated(exclude, config.exclude_margin_px)
     pixels = silhouette_contour_pixels(mask, config.min_area_px)
-    # Depth only from pixels measured on the body, not from what the closing filled in.
-    measured = mask & depth_range_mask(depth, config.depth_range_m) & (True if exclude is None else ~exclude)
-    z = contour_depths(depth, measured, pixels, config.depth_window_px)
+    z = contour_depths(depth, measured, pixels, config.depth_window_px, ~edges, depth_config.window_radius_px,
+                       depth_config.tolerance_m, replace=False)
+    z = fill_along_contour(z)        # mixed pixels, and under the garment: the depths either side, interpolated
     keep = np.isfinite(z)
+    # Where the contour runs along the edge of something in front of the body (the garment lying on it, not
+    # bridged above), it is an occlusion, not the body's silhouette: the body goes on under it, so the point
+    # is kept where it is seen but not extended away from the camera (that would be inside the body).
+    extend = ~occluded_edge(depth, mask, pixels[keep], z[keep], 2, 2 * depth_config.tolerance_m)
     contour = back_project(pixels[keep, 0], pixels[keep, 1], z[keep], intrinsics)
     if len(contour) < 3:
         raise BodyNotFound(f'only {len(contour)} body contour pixels with valid depth')
@@ -71,8 +104,8 @@ def extract_body(depth, intrinsics, config, exclude=None):
     # Layers as dense as the contour, and enough of them to leave farthest-point sampling a choice.
     if config.depth_extent_m > 0:
         spacing = min(spacing, config.depth_extent_m / max(1, 2 * config.num_points // len(contour)))
-    cloud = extend_along_camera_axis(contour, config.depth_extent_m, spacing)
+    cloud = np.vstack([extend_along_camera_axis(contour[extend], config.depth_extent_m, spacing), contour[~extend]])
     if config.include_visible_surface:
-        rows, cols = np.nonzero(measured)
+        rows, cols = np.nonzero(measured & ~edges)
         cloud = np.vstack([cloud, back_project(cols, rows, depth[rows, cols], intrinsics)])
     return uniform_downsample(cloud, config.num_points)

@@ -22,16 +22,24 @@ def default_config_path():
 
 @dataclass(frozen=True)
 class GarmentConfig:
-    hsv_lower: tuple = (170, 120, 40)     # the sim's red ring; lower H > upper H wraps around 0
-    hsv_upper: tuple = (10, 255, 255)
+    hsv_lower: tuple = (172, 150, 40)     # the sim's red ring; lower H > upper H wraps around 0
+    hsv_upper: tuple = (6, 255, 255)      # (not skin: H 6-17, S up to 160)
+    extra_hsv_ranges: tuple = ()          # ((lower, upper), ...): more colours of a striped / two-tone garment
     occluder_hsv_ranges: tuple = (((18, 120, 40), (35, 255, 255)),)   # ((lower, upper), ...): grippers
-    depth_range_m: tuple = (0.05, 5.0)
+    depth_range_m: tuple = (0.05, 5.0)    # the sensor's range; the gate below narrows it per frame
+    gate_reach_ratio: float = 1.5         # garment within this x the gripper distance of the grippers' depths
+    gate_min_reach_m: float = 0.15
+    gate_spread_mads: float = 5.0         # without grippers: median +- this many MADs of the garment depths
+    gate_min_halfwidth_m: float = 0.15
+    gate_body_margin_m: float = 0.1       # and no farther than the body's farthest point + this
     closing_px: int = 3
     roi_margin_px: int = 40               # opening search window: garment bounding box + this margin
 
     @property
     def colour(self):
-        return HsvRange(tuple(self.hsv_lower), tuple(self.hsv_upper))
+        """The garment's colour ranges (HsvRange tuple): the main one first."""
+        return (HsvRange(tuple(self.hsv_lower), tuple(self.hsv_upper)),) + tuple(
+            HsvRange(tuple(lower), tuple(upper)) for lower, upper in self.extra_hsv_ranges)
 
     @property
     def occluders(self):
@@ -50,6 +58,11 @@ class OpeningConfig:
     ring_fill_ratio: float = 0.5          # no hole and a blob thinner than this: a ring, use all its pixels
     min_visible_hole_fraction: float = 0.75   # hole contour with less of its pixels kept: ring centre line
     depth_window_px: int = 2              # median depth over +-w contour pixels along the contour
+    outlier_window: int = 4               # continuity: neighbours either side around the ring (0: off)
+    outlier_ratio: float = 5.0            # a point this many median distances from its neighbours' median ...
+    outlier_min_m: float = 0.025          # ... and at least this far is dropped
+    max_outlier_fraction: float = 0.3     # more dropped: the frame is refused (discontinuous)
+    spike_spacing_ratio: float = 2.0      # ordered point this many spacings off its neighbours' midpoint: a spike
     occlusion_margin_m: float = 0.01       # contour pixel next to something this much nearer: dropped
     occlusion_window_px: int = 2          # (0 disables the check)
     voxel_size_m: float = 0.003
@@ -62,6 +75,15 @@ class OpeningConfig:
 
 
 @dataclass(frozen=True)
+class DepthConfig:
+    """How depth is read where it is least to be trusted (contour_depth.py, segmentation.py)."""
+    jump_m: float = 0.01                  # depth discontinuity: neighbours differ by more than
+    jump_ratio: float = 0.02              # jump_m + jump_ratio * z
+    window_radius_px: int = 2             # contour depth from the object's pixels within this window
+    tolerance_m: float = 0.015            # depths within this of the window's mode are the object's own
+
+
+@dataclass(frozen=True)
 class BodyConfig:
     depth_range_m: tuple = (0.05, 2.0)
     num_points: int = 256                 # N_b
@@ -69,7 +91,11 @@ class BodyConfig:
     closing_px: int = 7                   # fills dropouts and thin things crossing the silhouette
     depth_window_px: int = 3              # contour depth: median over +-w pixels along the contour
     min_area_px: float = 50.0
-    include_visible_surface: bool = False  # also keep the seen top surface, not only the extended contour
+    include_visible_surface: bool = True   # also keep the seen surface (the top of the head), not only the extended contour
+    exclude_margin_px: int = 2            # garment and gripper pixels grown by this are not body (their fringe)
+    hidden_bridge_px: int = 31            # garment pixels this wide enclosed by the body are body behind it
+    gate_gap_m: float = 0.1               # body depth gate: the nearest depth cluster (gaps of this between) ...
+    gate_margin_m: float = 0.05           # ... +- this
 
 
 @dataclass(frozen=True)
@@ -77,6 +103,7 @@ class PerceptionConfig:
     garment: GarmentConfig = field(default_factory=GarmentConfig)
     opening: OpeningConfig = field(default_factory=OpeningConfig)
     body: BodyConfig = field(default_factory=BodyConfig)
+    depth: DepthConfig = field(default_factory=DepthConfig)
 
     @classmethod
     def from_dict(cls, data, overrides=None):
@@ -110,11 +137,43 @@ class PerceptionConfig:
             raise InputError('opening.num_points must be >= 3 and body.num_points >= 1')
         if opening.mls_radius_m <= 0 or self.body.depth_extent_m < 0:
             raise InputError('opening.mls_radius_m must be > 0 and body.depth_extent_m >= 0')
+        garment = self.garment
+        ranges = [('garment', (garment.hsv_lower, garment.hsv_upper))]
+        ranges += [('garment extra', pair) for pair in garment.extra_hsv_ranges]
+        ranges += [('occluder', pair) for pair in garment.occluder_hsv_ranges]
+        for what, pair in ranges:
+            problem = hsv_range_problem(pair)
+            if problem:
+                raise InputError(f'{what} colour range: {problem}')
+
+    def with_garment(self, **values):
+        """A copy with these garment settings replaced (e.g. learned colour ranges), validated."""
+        config = replace(self, garment=replace(self.garment, **{k: _tuples(v) for k, v in values.items()}))
+        config.validate()
+        return config
 
     @classmethod
     def from_yaml(cls, path=None, overrides=None):
         with open(path or default_config_path()) as f:
             return cls.from_dict(yaml.safe_load(f), overrides)
+
+
+def hsv_range_problem(pair):
+    """Why (lower, upper) is not an OpenCV HSV range (H 0..179, S and V 0..255, 3 integers each), or None.
+    A lower hue above the upper one wraps around 0 (reds); S and V need lower <= upper."""
+    try:
+        lower, upper = (tuple(int(value) for value in bound) for bound in pair)
+    except (TypeError, ValueError):
+        return f'expected (lower (h, s, v), upper (h, s, v)), got {pair!r}'
+    if len(lower) != 3 or len(upper) != 3:
+        return f'expected 3 values (h, s, v) per bound, got {list(lower)} and {list(upper)}'
+    for bound in (lower, upper):
+        if not (0 <= bound[0] <= 179 and 0 <= bound[1] <= 255 and 0 <= bound[2] <= 255):
+            return f'{list(bound)} is outside H 0..179, S and V 0..255'
+    if lower[1] > upper[1] or lower[2] > upper[2]:
+        return f'lower S, V {list(lower[1:])} above upper {list(upper[1:])}'
+    return None
+
 
 
 def _tuples(value):

@@ -29,12 +29,14 @@ middle of the cloth band instead of its inner edge.
 Contours are searched in a "topology" mask: the garment plus the grippers touching it, closed with
 wider and wider kernels (``bridge_gaps_px``) until it is one blob, so that a part of the band seen
 edge-on (thinner than a pixel, so not rendered or not measured) does not break the ring into arcs.
-Depth is read from garment pixels only: each contour pixel takes the median depth of the garment pixels
-next to it along the contour (robust to a dropped or flying depth pixel at the cloth's edge); contour
+Depth is read from garment pixels only (``contour_depth.py``): each contour pixel takes a robust depth of
+the garment's own pixels around it (their mode, those on a depth discontinuity left out: a real camera's
+mixed pixels on the cloth's edge), then the median along the contour and a continuity check; contour
 pixels without any (on a gripper, in a bridged gap) are dropped, and so are pixels where something
 nearer than the garment lies just across the edge (an occluder's outline, e.g. the body in front of the
 band); the resampling interpolates across such gaps. The points are back-projected, voxel-downsampled, cleaned by
-Open3D's statistical outlier removal and smoothed by MLS (see ``mls.py``).
+Open3D's statistical outlier removal and the continuity check around the ring (``continuity.py``), and
+smoothed by MLS (see ``mls.py``); the ordered result is checked for spikes once more.
 """
 from dataclasses import dataclass
 
@@ -42,12 +44,14 @@ import cv2
 import numpy as np
 import open3d as o3d
 
+from .config import DepthConfig
+from .continuity import check_ring, remove_ring_outliers
 from .errors import OpeningNotFound
 from .geometry import back_project
 from .inputs import valid_depth_mask
-from .contour_depth import contour_depths
+from .contour_depth import contour_depths, occluded_edge, window_reference
 from .mls import mls_smooth
-from .ordering import angular_bin_means, ordered_opening
+from .ordering import angular_bin_medians, ordered_opening
 from .segmentation import close_gaps, dilate
 
 
@@ -183,26 +187,20 @@ class _Blobs:
         return OpeningContours(self.contours[blob].reshape(-1, 2), hole, fill_ratio)
 
 
-def occluded_edge(depth, depth_mask, pixels, z, half_window, margin):
-    """True for contour pixels beside a non-garment pixel nearer to the camera than the garment by more
-    than ``margin``: there the mask's edge is the outline of something in front (the body, an arm), not
-    the garment's own edge."""
-    height, width = depth.shape
-    offsets = np.arange(-half_window, half_window + 1)
-    du, dv = np.meshgrid(offsets, offsets)
-    u = np.clip(pixels[:, 0:1] + du.ravel(), 0, width - 1)
-    v = np.clip(pixels[:, 1:2] + dv.ravel(), 0, height - 1)
-    around = depth[v, u].astype(np.float64)
-    foreign = ~depth_mask[v, u] & valid_depth_mask(around)
-    nearest_foreign = np.where(foreign, around, np.inf).min(axis=1)
-    return nearest_foreign < z - margin
+@dataclass(frozen=True)
+class DepthTrust:
+    """Which depths to trust: ``reliable`` pixels (not on a depth discontinuity; None: all) and how
+    contour depths are read (``config.DepthConfig``)."""
+    reliable: np.ndarray = None
+    config: DepthConfig = DepthConfig()
 
 
-def visible_contour_points(depth, depth_mask, pixels, intrinsics, config):
+def visible_contour_points(depth, depth_mask, pixels, intrinsics, config, trust=DepthTrust()):
     """Back-project contour pixels with their depth: ((M,3) points, fraction of the pixels kept).
     Pixels without depth or on an occluded edge are dropped (the ordered resampling interpolates
     across the gaps)."""
-    z = contour_depths(depth, depth_mask, pixels, config.depth_window_px)
+    z = contour_depths(depth, depth_mask, pixels, config.depth_window_px, trust.reliable,
+                       trust.config.window_radius_px, trust.config.tolerance_m)
     keep = np.isfinite(z)
     if config.occlusion_margin_m > 0:
         keep[keep] = ~occluded_edge(depth, depth_mask, pixels[keep], z[keep], config.occlusion_window_px,
@@ -210,9 +208,9 @@ def visible_contour_points(depth, depth_mask, pixels, intrinsics, config):
     return back_project(pixels[keep, 0], pixels[keep, 1], z[keep], intrinsics), float(keep.mean())
 
 
-def contour_points(depth, depth_mask, pixels, intrinsics, config):
+def contour_points(depth, depth_mask, pixels, intrinsics, config, trust=DepthTrust()):
     """``visible_contour_points`` without the kept fraction."""
-    return visible_contour_points(depth, depth_mask, pixels, intrinsics, config)[0]
+    return visible_contour_points(depth, depth_mask, pixels, intrinsics, config, trust)[0]
 
 
 def filter_cloud(points, config):
@@ -231,32 +229,49 @@ def _require_points(points, config, what):
                                                 f'filtering (need {config.min_points})')
 
 
-def contour_cloud(depth, depth_mask, pixels, intrinsics, config):
+def contour_cloud(depth, depth_mask, pixels, intrinsics, config, trust=DepthTrust()):
     """Contour pixels -> filtered, MLS-smoothed (M,3) cloud, unordered."""
-    return smoothed_cloud(contour_points(depth, depth_mask, pixels, intrinsics, config), config)
+    return smoothed_cloud(contour_points(depth, depth_mask, pixels, intrinsics, config, trust), config)
 
 
 def smoothed_cloud(points, config):
-    """Back-projected contour points -> filtered, MLS-smoothed (M,3) cloud, unordered."""
+    """Back-projected contour points -> filtered, continuity-checked, MLS-smoothed (M,3) cloud, unordered."""
     if len(points) >= config.min_points:
-        points = filter_cloud(points, config)
+        points = remove_ring_outliers(filter_cloud(points, config), config)
     _require_points(points, config, 'opening contour')
     return mls_smooth(points, config.mls_radius_m, config.mls_order, config.mls_manifold)
 
 
-def ring_centre_line(depth, garment, intrinsics, config):
-    """All garment pixels with depth -> their per-sector means around the ring (a band's centre line)."""
+def ring_centre_line(depth, garment, intrinsics, config, trust=DepthTrust()):
+    """The garment pixels whose depth agrees with the garment's own depths around them (the window mode
+    of ``contour_depth.window_reference``: not a mixed pixel carrying what lies behind or beside the
+    band) -> their per-sector medians around the ring (a band's centre line)."""
     rows, cols = np.nonzero(garment & valid_depth_mask(depth))
-    points = back_project(cols, rows, depth[rows, cols], intrinsics)
+    z = depth[rows, cols].astype(np.float64)
+    if trust.config.window_radius_px > 0 and len(z):
+        reference, _, _ = window_reference(depth, garment, np.column_stack([cols, rows]),
+                                           trust.config.window_radius_px, trust.config.tolerance_m, trust.reliable)
+        agrees = np.abs(z - reference) <= trust.config.tolerance_m
+        rows, cols, z = rows[agrees], cols[agrees], z[agrees]
+    points = back_project(cols, rows, z, intrinsics)
     if len(points) >= config.min_points:
-        points = filter_cloud(points, config)
+        points = remove_ring_outliers(filter_cloud(points, config), config)
     _require_points(points, config, 'ring')
-    centre_line = angular_bin_means(points, 4 * config.num_points)
+    centre_line = angular_bin_medians(points, 4 * config.num_points)
     _require_points(centre_line, config, 'ring centre-line')
     return centre_line
 
 
-def extract_opening(depth, garment, intrinsics, config, previous=None, topology=None, anchors=None):
+def extract_opening(depth, garment, intrinsics, config, previous=None, topology=None, anchors=None,
+                    trust=DepthTrust()):
+    """Garment mask + depth -> ((N_o,3) ordered opening points, source); see ``_extract_opening``. The
+    result has passed the continuity check (``continuity.check_ring``: isolated spikes repaired, else
+    ``OpeningNotFound('discontinuous')``)."""
+    opening, source = _extract_opening(depth, garment, intrinsics, config, previous, topology, anchors, trust)
+    return check_ring(opening, config), source
+
+
+def _extract_opening(depth, garment, intrinsics, config, previous, topology, anchors, trust):
     """Garment mask + depth -> ((N_o,3) ordered opening points, source 'inner' / 'ring_points' / 'outer').
 
     A hole whose contour keeps less than ``config.min_visible_hole_fraction`` of its pixels (the rest
@@ -275,17 +290,17 @@ def extract_opening(depth, garment, intrinsics, config, previous=None, topology=
     count = config.num_points
     if contours.hole is None:
         if contours.broken_ring or contours.fill_ratio < config.ring_fill_ratio:
-            return ordered_opening(ring_centre_line(depth, garment, intrinsics, config), count, previous,
-                                  anchors), 'ring_points'
-        return ordered_opening(contour_cloud(depth, garment, contours.outer, intrinsics, config), count,
+            return ordered_opening(ring_centre_line(depth, garment, intrinsics, config, trust), count, previous,
+                                   anchors), 'ring_points'
+        return ordered_opening(contour_cloud(depth, garment, contours.outer, intrinsics, config, trust), count,
                                previous, anchors), 'outer'
-    hole_points, visible = visible_contour_points(depth, garment, contours.hole, intrinsics, config)
+    hole_points, visible = visible_contour_points(depth, garment, contours.hole, intrinsics, config, trust)
     if visible < config.min_visible_hole_fraction:   # the hole's edge is mostly the outline of the body in front
-        return ordered_opening(ring_centre_line(depth, garment, intrinsics, config), count, previous,
+        return ordered_opening(ring_centre_line(depth, garment, intrinsics, config, trust), count, previous,
                                anchors), 'ring_points'
     inner = ordered_opening(smoothed_cloud(hole_points, config), count, previous, anchors)
     if config.contour == 'inner':
         return inner, 'inner'
-    outer = ordered_opening(contour_cloud(depth, garment, contours.outer, intrinsics, config), count, inner,
+    outer = ordered_opening(contour_cloud(depth, garment, contours.outer, intrinsics, config, trust), count, inner,
                             anchors)
     return (inner + outer) / 2, 'inner'

@@ -41,14 +41,14 @@ def order_by_angle(points):
     return np.roll(ordered, -start, axis=0)
 
 
-def angular_bin_means(points, bins):
-    """Mean point per angular sector (empty sectors skipped), in angle order: the centre line of a
-    band of points, e.g. all pixels of a ring whose hole is not visible."""
+def angular_bin_medians(points, bins):
+    """Coordinate-wise median point per angular sector (empty sectors skipped), in angle order: the
+    centre line of a band of points, robust to a few stray points in a sector (unlike the mean)."""
     sector = np.floor((angles_in_plane(points) + np.pi) / (2 * np.pi) * bins).astype(int) % bins
-    counts = np.bincount(sector, minlength=bins)
-    sums = np.stack([np.bincount(sector, weights=points[:, axis], minlength=bins) for axis in range(3)], axis=1)
-    filled = counts > 0
-    return sums[filled] / counts[filled, None]
+    order = np.argsort(sector, kind='stable')
+    sector, points = sector[order], points[order]
+    starts = np.flatnonzero(np.r_[True, sector[1:] != sector[:-1]])
+    return np.array([np.median(part, axis=0) for part in np.split(points, starts[1:])])
 
 
 def _closed_arc_lengths(polyline):

@@ -17,12 +17,15 @@ import time
 import numpy as np
 
 from .body import extract_body
+from .calibration import learn_garment_colours
 from .config import PerceptionConfig
+from .depth_gate import garment_depth_gate
 from .errors import InputError
 from .inputs import validate_depth, validate_frame
 from .geometry import Intrinsics, cropped
-from .opening import extract_opening
-from .segmentation import bounding_window, colour_mask, garment_mask, to_hsv, with_touching_occluders
+from .opening import DepthTrust, extract_opening
+from .segmentation import (bounding_window, colour_mask, depth_discontinuities, garment_mask, to_hsv,
+                           with_touching_occluders)
 
 
 class OpeningTracker:
@@ -63,9 +66,21 @@ class PerceptionPipeline:
     def reset(self, reference_opening=None):
         self.tracker.reset(reference_opening)
 
+    def calibrate_garment(self, rgb, depth, intrinsics, grippers):
+        """Learn the garment's colour ranges from this frame's pixels around ``grippers`` (G,3) camera
+        frame (``calibration.py``) and use them from now on; the body is to be captured again (its
+        exclusion mask depends on the garment's colour) and the ordering starts afresh. Returns the
+        LearnedColours; a CalibrationError leaves everything as it was."""
+        learned = learn_garment_colours(rgb, depth, intrinsics, self._checked_grippers(grippers),
+                                        self.config.garment.occluders)
+        self.config = self.config.with_garment(**learned.garment_overrides())
+        self.body = None
+        self.tracker.reset()
+        return learned
+
     def capture_body(self, rgb, depth, intrinsics):
-        """Segment the body by depth (garment- and gripper-coloured pixels excluded when rgb is given)
-        and keep it."""
+        """Segment the body by depth (garment- and gripper-coloured pixels excluded when rgb is given, their
+        fringe too when measuring depth) and keep it."""
         if rgb is None:
             validate_depth(depth)
             intrinsics = Intrinsics.from_any(intrinsics)
@@ -74,33 +89,41 @@ class PerceptionPipeline:
             intrinsics = validate_frame(rgb, depth, intrinsics)
             garment = self.config.garment
             hsv = to_hsv(rgb)
-            exclude = garment_mask(hsv, depth, garment.colour, garment.depth_range_m, garment.closing_px)
+            exclude = colour_mask(hsv, garment.colour)      # at any depth: the body's gate is its own
             occluders = colour_mask(hsv, garment.occluders)
             if occluders is not None:
                 exclude |= occluders
-        self.body = extract_body(depth, intrinsics, self.config.body, exclude=exclude)
+        self.body = extract_body(depth, intrinsics, self.config.body, exclude=exclude, depth_config=self.config.depth)
         return self.body
 
-    def process(self, rgb, depth, intrinsics, anchors=None):
+    def process(self, rgb, depth, intrinsics, anchors=None, grippers=None):
         """One frame -> PerceptionResult. ``anchors`` = (indices (A,), positions (A,3) camera frame):
         the grasped points' indices in the opening ordering and the grippers' positions, which pin
-        those indices (the controller's gripper_indices stay true)."""
+        those indices (the controller's gripper_indices stay true). ``grippers`` (G,3) camera frame
+        (default: the anchors' positions): where the garment is held, which gates its depth
+        (``depth_gate.py``); without either, the gate comes from the garment-coloured pixels' depths."""
         timings = {}
         start = time.perf_counter()
         intrinsics = validate_frame(rgb, depth, intrinsics)
         anchors = self._checked_anchors(anchors)
+        grippers = self._checked_grippers(grippers if grippers is not None else
+                                          (anchors[1] if anchors is not None else None))
         garment = self.config.garment
         hsv = to_hsv(rgb)
-        mask = garment_mask(hsv, depth, garment.colour, garment.depth_range_m, garment.closing_px)
+        coloured = colour_mask(hsv, garment.colour)
+        gate = garment_depth_gate(depth, coloured, garment, grippers, self.body)
+        mask = garment_mask(hsv, depth, garment.colour, gate, garment.closing_px)
         window = bounding_window(mask, garment.roi_margin_px)
         if window is not None:   # the rest only looks at the garment's surroundings
             top, bottom, left, right = window
             hsv, depth, mask = hsv[top:bottom, left:right], depth[top:bottom, left:right], mask[top:bottom, left:right]
             intrinsics = cropped(intrinsics, left, top, right - left, bottom - top)
         topology = with_touching_occluders(mask, colour_mask(hsv, garment.occluders))
+        depth_config = self.config.depth
+        trust = DepthTrust(~depth_discontinuities(depth, depth_config.jump_m, depth_config.jump_ratio), depth_config)
         timings['segmentation'] = _elapsed_ms(start)
         opening, source = extract_opening(depth, mask, intrinsics, self.config.opening,
-                                          self.tracker.previous, topology, anchors)
+                                          self.tracker.previous, topology, anchors, trust)
         self.tracker.update(opening)
         timings['total'] = _elapsed_ms(start)
         timings['opening'] = timings['total'] - timings['segmentation']
@@ -117,6 +140,15 @@ class PerceptionPipeline:
             raise InputError(f'anchors must be distinct indices in [0, {count}) and finite (A, 3) positions, '
                              f'got indices {indices.tolist()} and positions of shape {positions.shape}')
         return indices.astype(int), positions.astype(np.float64)
+
+    @staticmethod
+    def _checked_grippers(grippers):
+        if grippers is None:
+            return None
+        grippers = np.asarray(grippers, np.float64)
+        if grippers.ndim != 2 or grippers.shape[1] != 3 or not np.all(np.isfinite(grippers)):
+            raise InputError(f'grippers must be finite (G, 3) positions, got shape {grippers.shape}')
+        return grippers
 
 
 def _elapsed_ms(start):

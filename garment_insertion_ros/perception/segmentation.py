@@ -69,30 +69,102 @@ def _morphology(mask, operation, kernel_px):
 
 
 def garment_mask(hsv, depth, colour, depth_range, closing_px=3):
-    """Pixels of the garment colour inside the depth range.
+    """Pixels of the garment colour (an HsvRange or several: a striped or two-tone garment) inside the
+    depth range.
 
     Pixels without depth stay in the mask (a dropped depth return on the cloth must not punch a hole
     that looks like a second opening); they are skipped later when back-projecting. A small closing
     bridges single-pixel gaps from noise."""
     with np.errstate(invalid='ignore'):
         in_range = ~valid_depth_mask(depth) | ((depth >= depth_range[0]) & (depth <= depth_range[1]))
-    return _morphology(colour.mask(hsv) & in_range, cv2.MORPH_CLOSE, closing_px)
+    return _morphology(colour_mask(hsv, _ranges(colour)) & in_range, cv2.MORPH_CLOSE, closing_px)
 
 
-def body_mask(depth, depth_range, exclude=None, closing_px=7):
-    """The largest connected region of valid depth in the body's depth range, not counting ``exclude``
-    pixels (the garment and the grippers). A closing then fills what lies in front of the body but is
-    thin in the image (dropped depth pixels, a cloth band crossing the silhouette), so the silhouette is
-    the body's own; thin body parts such as fingers survive, unlike with an opening."""
+def _ranges(colour):
+    return (colour,) if isinstance(colour, HsvRange) else tuple(colour)
+
+
+def depth_discontinuities(depth, jump_m=0.01, jump_ratio=0.02):
+    """Pixels with valid depth next to (8-neighbourhood) a valid pixel whose depth differs by more than
+    ``jump_m + jump_ratio * z``: the edges where a real camera returns mixed ("flying") depths, which
+    lie anywhere between the front surface and what is behind it. Their depth is not to be trusted."""
+    valid = valid_depth_mask(depth)
+    z = np.where(valid, depth, 0.0).astype(np.float32)
+    kernel = np.ones((3, 3), np.uint8)
+    highest = cv2.dilate(z, kernel)
+    lowest = -cv2.dilate(np.where(valid, -z, -np.float32(1e9)).astype(np.float32), kernel)
+    jump = jump_m + jump_ratio * z
+    return valid & ((highest - z > jump) | (z - lowest > jump))
+
+
+def dilated(mask, margin_px):
+    """``mask`` grown by ``margin_px`` pixels (a square kernel): e.g. the anti-aliased fringe of the
+    garment, whose mixed colour no longer matches the garment's."""
+    if margin_px <= 0:
+        return mask
+    kernel = np.ones((2 * margin_px + 1, 2 * margin_px + 1), np.uint8)
+    return cv2.dilate(mask.astype(np.uint8), kernel) > 0
+
+
+def body_mask(depth, depth_range, exclude=None, closing_px=7, edges=None, min_area_px=50, gate_margin_m=0.05,
+              gate_gap_m=0.1, hidden_bridge_px=0):
+    """The body's pixels, not counting ``exclude`` pixels (the garment and the grippers).
+
+    With ``edges`` (the depth discontinuities) the body is first told from the floor or wall behind it by
+    depth: the depths of the pixels off the discontinuities fall into clusters separated by empty gaps of
+    at least ``gate_gap_m`` (a few stray pixels do not fill a gap), and the body is the nearest cluster
+    of at least ``min_area_px`` pixels; its depths +- ``gate_margin_m`` gate the mask (what is farther is
+    the background, also the mixed pixels between the body's silhouette and it). The largest connected
+    region of valid depth within that gate and ``depth_range`` then gets a closing, which fills what lies
+    in front of the body but is thin in the image (dropped depth pixels, a cloth band crossing the
+    silhouette), so the silhouette is the body's own; thin body parts such as fingers survive, unlike with
+    an opening. With ``hidden_bridge_px``, ``exclude`` pixels enclosed by the body (a closing that wide,
+    kept to those pixels) count as body too: a wide band lying across the body hides it, it does not cut it."""
     mask = depth_range_mask(depth, depth_range)
     if exclude is not None:
         mask &= ~exclude
+    if edges is not None:
+        gate = nearest_depth_cluster(depth[mask & ~edges], min_area_px, gate_gap_m)
+        if gate is not None:
+            mask &= depth_range_mask(depth, (gate[0] - gate_margin_m, gate[1] + gate_margin_m))
     mask = close_gaps(mask, closing_px)   # before choosing: a band across the body must not split it
+    if exclude is not None and hidden_bridge_px > 1:
+        mask |= close_gaps(mask, hidden_bridge_px) & exclude
+    return largest_region(mask)
+
+
+def largest_region(mask):
+    """The largest 8-connected region of a boolean mask (all False when empty)."""
     count, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
     if count <= 1:
         return np.zeros_like(mask)
-    largest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-    return labels == largest
+    return labels == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+
+
+def nearest_depth_cluster(depths, min_count, gap_m, bin_m=0.01):
+    """(near, far) of the nearest cluster of at least ``min_count`` depths, clusters being separated by
+    runs of at least ``gap_m`` of (nearly) empty ``bin_m`` bins; None when there is none."""
+    if len(depths) < min_count:
+        return None
+    low = float(depths.min())
+    counts = np.bincount(((depths - low) / bin_m).astype(int))
+    occupied = counts > max(2, 5e-4 * len(depths))     # stray pixels do not bridge a gap
+    gap_bins = max(1, int(round(gap_m / bin_m)))
+    index, total = 0, len(counts)
+    while index < total:
+        if not occupied[index]:
+            index += 1
+            continue
+        start, end, empty = index, index, 0
+        while index < total and empty < gap_bins:
+            if occupied[index]:
+                end, empty = index, 0
+            else:
+                empty += 1
+            index += 1
+        if counts[start:end + 1].sum() >= min_count:
+            return low + start * bin_m, low + (end + 1) * bin_m
+    return None
 
 
 def with_touching_occluders(garment, occluders):

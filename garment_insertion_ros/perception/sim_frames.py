@@ -11,6 +11,9 @@ The scene is rendered by the simulator's own camera (PyBullet TinyRenderer, ``si
 * a floor / wall ``level.background_m`` behind the camera's view where nothing was hit;
 * then ``sensor.capture`` (anti-aliasing, flying pixels, noise, dropout, quantisation).
 
+``fine_render`` does the rendering once; ``compose`` makes a frame of any look and level from it (the
+accuracy bench shows one scene state in every garment look and artefact level).
+
 Returns a ``sim.camera.CameraFrame`` (rgb, depth m, segmentation, intrinsics, world_T_camera, scale) like
 ``InsertionEnv.render()``.
 """
@@ -33,33 +36,69 @@ _FLAT_COLOURS = {SEG_GARMENT: RING_COLOUR[:3], SEG_BODY: BODY_COLOUR[:3], SEG_GR
 def render_realistic(env, level='realistic', garment='red', skin=SKIN_TONES[0], rng=None):
     """A realistic CameraFrame of ``env``'s (an InsertionEnv after reset) scene camera."""
     level = artefact_level(level)
-    rng = np.random.default_rng(0) if rng is None else rng
+    return compose(fine_render(env, level.supersample), level, garment, skin, rng)
+
+
+@dataclasses.dataclass
+class FineRender:
+    """One supersampled, noise-free rendering of a scene and what every look and level is composed from."""
+    spec: object               # the scene's CameraSpec (sensor resolution)
+    supersample: int
+    depth: np.ndarray          # (kH*kW,) metres, 0 = nothing hit
+    labels: np.ndarray         # (kH*kW,) segmentation classes
+    shading: np.ndarray        # (kH*kW,) the renderer's light factor
+    rays: np.ndarray           # (kH*kW, 3) camera rays with z = 1
+    cloth_uv: tuple            # (u, v) of the garment pixels (labels == SEG_GARMENT, depth > 0)
+    world_T_camera: np.ndarray
+    scale: float
+
+
+def fine_render(env, supersample=3):
+    """Render ``env``'s camera at ``supersample`` times its resolution (see the module docstring)."""
     world = env._require()
     spec = env.scene.camera
-    k = level.supersample
-    fine_spec = dataclasses.replace(spec, width=spec.width * k, height=spec.height * k, depth_noise_m=0.0,
-                                    dropout=0.0)
+    fine_spec = dataclasses.replace(spec, width=spec.width * supersample, height=spec.height * supersample,
+                                    depth_noise_m=0.0, dropout=0.0)
     fine = camera.render(world.client, fine_spec, env.scene.scale, camera.classes_for(world))
-    _, _, _, _, width, height = fine_spec.intrinsics()
-    rays, behind, behind_colour = _view(fine_spec.intrinsics(), level.background_m, level.texture_contrast)
+    rays = _rays(fine_spec.intrinsics())
     depth = fine.depth.astype(np.float64).ravel()
     labels = fine.segmentation.ravel()
+    shading = np.zeros(len(depth))
+    rendered = fine.rgb.reshape(-1, 3)
+    for segment, flat in _FLAT_COLOURS.items():
+        mine = labels == segment
+        shading[mine] = _shading(rendered[mine], flat)
+    garment = np.flatnonzero((labels == SEG_GARMENT) & (depth > 0))
+    uv = _cloth_coordinates(env, fine, depth[garment, None] * rays[garment])
+    return FineRender(spec, supersample, depth, labels, shading, rays, uv, fine.world_T_camera, fine.scale)
+
+
+def compose(fine, level='realistic', garment='red', skin=SKIN_TONES[0], rng=None):
+    """The CameraFrame a camera with ``level``'s artefacts delivers of a FineRender, with the garment's
+    look and the skin tone."""
+    level = artefact_level(level)
+    if level.supersample != fine.supersample:
+        raise ValueError(f'level {level.name} needs supersample {level.supersample}, the rendering has '
+                         f'{fine.supersample}')
+    rng = np.random.default_rng(0) if rng is None else rng
+    spec, k = fine.spec, fine.supersample
+    width, height = spec.width * k, spec.height * k
+    depth, labels, rays = fine.depth.copy(), fine.labels.copy(), fine.rays
     colour = np.zeros((len(depth), 3))
     contrast = level.texture_contrast
-    for segment, flat in _FLAT_COLOURS.items():
+    for segment in _FLAT_COLOURS:
         mine = np.flatnonzero((labels == segment) & (depth > 0))
         if not len(mine):
             continue
-        shade = _shading(fine.rgb.reshape(-1, 3)[mine], flat)
-        points = depth[mine, None] * rays[mine]                # camera frame, metres
         if segment == SEG_GARMENT:
-            albedo = garment_look(garment).albedo(*_cloth_coordinates(env, fine, points), contrast)
+            albedo = garment_look(garment).albedo(*fine.cloth_uv, contrast)
         elif segment == SEG_BODY:
-            albedo = skin_albedo(points, skin, contrast)
+            albedo = skin_albedo(depth[mine, None] * rays[mine], skin, contrast)
         else:
             albedo = np.broadcast_to(np.asarray(GRIPPER_RGB, np.float64), (len(mine), 3))
-        colour[mine] = albedo * shade[:, None]
-    if behind is not None:
+        colour[mine] = albedo * fine.shading[mine, None]
+    if level.background_m > 0:
+        behind, behind_colour = _background(_fine_intrinsics(spec, k), level.background_m, contrast)
         fill = ~(depth > 0) & np.isfinite(behind) & (behind < spec.far_m)
         depth[fill] = behind[fill]
         colour[fill] = behind_colour[fill]
@@ -70,20 +109,27 @@ def render_realistic(env, level='realistic', garment='red', skin=SKIN_TONES[0], 
                               fine.world_T_camera, fine.scale)
 
 
+def _fine_intrinsics(spec, k):
+    return dataclasses.replace(spec, width=spec.width * k, height=spec.height * k).intrinsics()
+
+
 @functools.lru_cache(maxsize=8)
-def _view(intrinsics, background_m, contrast):
-    """Per pixel of a camera (intrinsics tuple): its ray (z = 1) and the background's depth and colour
-    (None without one); the same for every frame of a scene, so computed once."""
+def _rays(intrinsics):
+    """Camera rays (z = 1) of every pixel of a camera (intrinsics tuple), row-major."""
     fx, fy, cx, cy, width, height = intrinsics
     v, u = np.mgrid[0:height, 0:width]
-    rays = np.stack([(u.ravel() - cx) / fx, (v.ravel() - cy) / fy, np.ones(u.size)], axis=1)
-    if background_m <= 0:
-        return rays, None, None
+    return np.stack([(u.ravel() - cx) / fx, (v.ravel() - cy) / fy, np.ones(u.size)], axis=1)
+
+
+@functools.lru_cache(maxsize=8)
+def _background(intrinsics, background_m, contrast):
+    """Depth and colour of the floor / wall per pixel of a camera; the same for every frame."""
+    rays = _rays(intrinsics)
     behind = background_depth(rays, background_m)
     finite = np.isfinite(behind)
     colour = np.zeros((len(rays), 3))
     colour[finite] = 0.8 * background_albedo(behind[finite, None] * rays[finite], contrast)
-    return rays, behind, colour
+    return behind, colour
 
 
 def _shading(rendered, flat):
