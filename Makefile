@@ -7,7 +7,7 @@ STAMP := $(VENV)/.setup-stamp
 # `make demo SCENARIO=scarf_head` runs another one.
 SCENARIO ?= gown_head
 
-.PHONY: setup demo test bench clean-venv
+.PHONY: setup demo test test-fast colcon-test bench clean-venv
 
 setup: $(STAMP)
 
@@ -24,6 +24,15 @@ demo: setup
 test: setup
 	bash scripts/debian_packages.sh pcl-tools
 	$(PY) -m pytest test
+
+# The unit tests only: no processes, DDS or whole simulated episodes (the `integration` marker, pytest.ini).
+test-fast: setup
+	$(PY) -m pytest test -m "not slow and not integration"
+
+# colcon build (plain and --symlink-install) and colcon test of the installed package, in .colcon/ (a
+# workspace built from the working tree's files): scripts/colcon_test.sh. Installs colcon into the venv.
+colcon-test: setup
+	bash scripts/colcon_test.sh $(VENV)
 
 bench: setup
 	$(VENV)/bin/garment-insertion bench all --json bench-results.json

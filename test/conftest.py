@@ -18,6 +18,40 @@ settings.register_profile('reproducible', derandomize=True)
 settings.register_profile('explore', derandomize=False)
 settings.load_profile(os.environ.get('HYPOTHESIS_PROFILE', 'reproducible'))
 
+import torch  # noqa: E402  (nearly every test module uses it; the thread fixtures below need it)
+
+
+# Tests that use these fixtures talk over DDS or start processes: ros_domain_id (directly or through
+# ros_context, ros_node, processes, rig) and test_sim_generate's two_runs (two generator processes). They
+# get the `integration` marker, which `make test-fast` leaves out. Tests that start processes or run whole
+# simulated episodes without such a fixture carry the marker themselves.
+INTEGRATION_FIXTURES = {'ros_domain_id', 'two_runs'}
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if INTEGRATION_FIXTURES & set(getattr(item, 'fixturenames', ())):
+            item.add_marker(pytest.mark.integration)
+
+
+@pytest.fixture(autouse=True)
+def _torch_threads_restored():
+    """Puts torch's global intra-op thread count back after each test, so that code under test that sets
+    it (evaluate, a node's set-up) does not change the numbers of the tests that follow."""
+    before = torch.get_num_threads()
+    yield
+    torch.set_num_threads(before)
+
+
+@pytest.fixture(scope='module')
+def torch_single_thread():
+    """torch on one intra-op thread for a module (``pytestmark = pytest.mark.usefixtures(...)``), then
+    the previous count again."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
 
 @pytest.fixture
 def ros_domain_id(monkeypatch):

@@ -3,6 +3,8 @@ armhole (the widest opening) and the same trials with the zero-displacement mode
 learned model is what makes it work."""
 import os
 
+import pytest
+
 from garment_insertion_ros.control.predictors import SHIPPED_CHECKPOINT
 
 SCENARIO = 'jacket_hand'
@@ -13,6 +15,7 @@ def test_the_shipped_checkpoint_exists():
     assert os.path.isfile(SHIPPED_CHECKPOINT), f'the shipped checkpoint {SHIPPED_CHECKPOINT} is missing'
 
 
+@pytest.mark.integration   # whole simulated episodes
 def test_shipped_checkpoint_inserts_the_jacket_and_a_useless_model_does_worse(tmp_path):
     """Both models in one evaluation (as ``evaluate-control --checkpoint A B``): the same trials for
     each, rows and table lines named after the checkpoints."""

@@ -10,12 +10,17 @@ from garment_insertion_ros.dynamics.graph_dataset import batch_to, collate_graph
 from garment_insertion_ros.dynamics.predictor import Predictor
 from garment_insertion_ros.dynamics.reference import reference_predict
 from garment_insertion_ros.dynamics.synthetic import contact_scene, random_targets
+from helpers.kernel import kernel_skip_reason
 
-torch.set_num_threads(1)
+pytestmark = pytest.mark.usefixtures('torch_single_thread')
 GRAPH = {'connectivity_radius': 0.5, 'contact_radius': 0.3, 'action_radius': 0.4}
-# Both attention paths of the fast path: the torch one and the compiled kernel (test_dynamics_native_kernel.py
-# fails when the kernel is not built, so True never silently falls back).
-ATTENTION_PATHS = pytest.mark.parametrize('native', [False, True], ids=['torch_attention', 'native_attention'])
+# Both attention paths of the fast path: the torch one and the compiled kernel. A missing kernel fails the
+# native cases (Predictor refuses native=True), so True never silently falls back; they skip only where
+# helpers/kernel.py says why.
+_KERNEL_SKIP = kernel_skip_reason()
+ATTENTION_PATHS = pytest.mark.parametrize('native', [
+    False, pytest.param(True, marks=pytest.mark.skipif(_KERNEL_SKIP is not None, reason=_KERNEL_SKIP or ''))],
+    ids=['torch_attention', 'native_attention'])
 
 
 def _model(seed=0, layers=8, epsilon=1e-3):

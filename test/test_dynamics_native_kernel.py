@@ -1,22 +1,17 @@
 """The compiled edge-wise attention kernel (dynamics/csrc/sparse_attention.cpp) against the dense torch
 attention of the fast path, on the strided views the fast path hands it."""
-import importlib
-import os
-
 import pytest
 import torch
 
 from garment_insertion_ros.dynamics import fast
 from garment_insertion_ros.dynamics.attention import attention_aggregate
 from garment_insertion_ros.dynamics.fast import csr_from_mask
+from helpers.kernel import import_kernel_or_skip
 
-# `make setup` builds the kernel, so a missing one fails here (collection error). A machine without a C++
-# compiler runs the torch path and may set GIR_ALLOW_MISSING_KERNEL=1 to skip these tests instead.
-KERNEL_MODULE = 'garment_insertion_ros.dynamics._sparse_attention'
-if os.environ.get('GIR_ALLOW_MISSING_KERNEL') == '1':
-    kernel = pytest.importorskip(KERNEL_MODULE)
-else:
-    kernel = importlib.import_module(KERNEL_MODULE)
+# Every build builds the kernel, so a missing one fails here (collection error), except where
+# helpers/kernel.py says why these tests skip (GIR_ALLOW_MISSING_KERNEL=1, or `colcon test` importing an
+# unbuilt source tree).
+kernel = import_kernel_or_skip()
 
 
 def test_the_fast_path_uses_the_kernel_by_default():

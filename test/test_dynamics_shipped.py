@@ -10,13 +10,12 @@ import os
 import shutil
 
 import pytest
-import torch
 
 from garment_insertion_ros.dynamics.evaluation import evaluate, model_labels
 from garment_insertion_ros.dynamics.predictor import Predictor
 from garment_insertion_ros.dynamics.shards import file_sha256, load_shard
 
-torch.set_num_threads(1)
+pytestmark = pytest.mark.usefixtures('torch_single_thread')
 PACKAGE = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'garment_insertion_ros')
 CHECKPOINT = os.path.join(PACKAGE, 'data', 'checkpoints', 'argcn.pt')
 SHARDS = os.path.join(PACKAGE, 'data', 'test_shards')

@@ -13,7 +13,7 @@ from garment_insertion_ros.dynamics.predictor import Predictor
 from garment_insertion_ros.dynamics.synthetic import contact_scene, random_targets, write_synthetic_shards
 from garment_insertion_ros.dynamics.training import train
 
-torch.set_num_threads(1)
+pytestmark = pytest.mark.usefixtures('torch_single_thread')
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
@@ -117,6 +117,7 @@ def test_resume_continues_and_refuses_another_model(trained_checkpoint, tiny_dat
               log=lambda *a: None)
 
 
+@pytest.mark.integration   # starts two training processes
 def test_train_command_runs_data_parallel_with_two_processes(tiny_data, tmp_path):
     out = str(tmp_path / 'ddp.pt')
     env = dict(os.environ, OMP_NUM_THREADS='1')

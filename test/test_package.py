@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from helpers.processes import SCRIPTS_DIR
+from helpers.processes import executable
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = 'garment_insertion_ros'
@@ -21,9 +21,11 @@ CONSOLE_SCRIPTS = ('garment-insertion', 'perception_node', 'dynamics_node', 'mpc
 
 
 @pytest.mark.parametrize('name', CONSOLE_SCRIPTS)
-def test_console_script_is_installed_in_the_venv(name):
-    script = SCRIPTS_DIR / name
-    assert script.is_file(), f'{script} missing: run `make setup`'
+def test_console_script_is_installed_where_the_tests_start_it(name):
+    """In a sourced colcon workspace <prefix>/lib/garment_insertion_ros/ (as `ros2 run` finds it), else
+    the venv's bin/."""
+    script = executable(name)
+    assert script.is_file(), f'{script} missing: run `make setup` (or `colcon build`)'
     assert os.access(script, os.X_OK)
 
 

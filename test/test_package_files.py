@@ -43,19 +43,27 @@ def no_checkout(monkeypatch, tmp_path):
     monkeypatch.delenv('AMENT_PREFIX_PATH', raising=False)
 
 
+def own_root():
+    """Where the imported package's files are: this checkout, or (a colcon install imported instead, as
+    `make colcon-test` does) that install's share folder."""
+    return ROOT if paths._source_tree() == ROOT else paths._own_install_share()
+
+
 @pytest.mark.parametrize('relative', ['config/perception.yaml', 'config/scenes', 'bags/gown_head',
                                       'launch/garment_insertion.launch.py', 'package.xml'])
-def test_the_checkout_serves_every_kind_of_shipped_file(relative):
-    assert paths.package_file(relative) == ROOT / relative
+def test_the_running_package_serves_every_kind_of_shipped_file(relative):
+    assert paths.package_file(relative) == own_root() / relative
+    assert (own_root() / relative).exists()
 
 
 def test_a_file_only_the_install_prefix_has_is_found_through_the_ament_index(tmp_path, monkeypatch):
+    own = own_root()
     share = make_install_prefix(tmp_path / 'install', ['config/only_installed.yaml', 'config/perception.yaml'])
     monkeypatch.setenv('AMENT_PREFIX_PATH', str(tmp_path / 'install'))
     assert paths.package_file('config/only_installed.yaml') == share / 'config' / 'only_installed.yaml'
     assert paths.config_file('only_installed') == share / 'config' / 'only_installed.yaml'
-    # The checkout is the code being run, so its copy of a file both have wins.
-    assert paths.config_file('perception') == ROOT / 'config' / 'perception.yaml'
+    # The files of the code being run win over another prefix's copy.
+    assert paths.config_file('perception') == own / 'config' / 'perception.yaml'
 
 
 def test_a_missing_file_names_every_place_looked_in(tmp_path, monkeypatch):
@@ -64,7 +72,8 @@ def test_a_missing_file_names_every_place_looked_in(tmp_path, monkeypatch):
     with pytest.raises(FileNotFoundError) as error:
         paths.config_file('no_such_node')
     message = str(error.value)
-    assert 'config/no_such_node.yaml' in message and str(ROOT) in message and str(tmp_path / 'install') in message
+    assert 'config/no_such_node.yaml' in message and str(paths._SOURCE_ROOT) in message
+    assert str(tmp_path / 'install') in message
     with pytest.raises(ValueError, match='relative'):
         paths.package_file('/etc/passwd')
 
@@ -102,6 +111,18 @@ def test_an_install_prefix_serves_its_own_files_without_a_sourced_workspace(tmp_
     module = tmp_path / 'install' / 'lib' / 'python3.11' / 'site-packages' / PACKAGE / 'ros' / 'paths.py'
     monkeypatch.setattr(paths, '_MODULE_FILE', module)
     assert paths.config_file('perception') == share / 'config' / 'perception.yaml'
+
+
+def test_a_plain_pip_install_serves_the_files_it_put_under_sys_prefix(tmp_path, monkeypatch, no_checkout):
+    venv = tmp_path / 'venv'
+    share = venv / 'share' / PACKAGE / 'config'
+    share.mkdir(parents=True)
+    (share / 'x.yaml').write_text('{}\n')
+    monkeypatch.setattr('sys.prefix', str(venv))
+    assert paths.config_dir() == share
+    assert paths.config_file('x') == share / 'x.yaml'
+    with pytest.raises(FileNotFoundError, match='does not exist'):
+        paths.config_file('missing')
 
 
 def test_a_symlink_install_build_folder_resolves_to_the_checkout(tmp_path):

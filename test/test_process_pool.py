@@ -7,6 +7,13 @@ from garment_insertion_ros.dynamics.process_pool import PredictorProcesses, Work
 from garment_insertion_ros.dynamics.synthetic import contact_scene, random_targets
 from node_fixtures import untrained_checkpoint
 
+pytestmark = pytest.mark.integration   # starts worker processes
+
+# The model runs in float32 (about 7 significant digits). A worker on one thread and the in-process
+# predictor, or a batch of 3 against a slice of a batch of 20, sum in another order and differ by about
+# 1e-8 m (7.7e-9 seen); 1e-6 m is far below anything the planner can tell apart and far above that noise.
+FLOAT32_ATOL_M = 1e-6
+
 
 @pytest.fixture(scope='module')
 def checkpoint(tmp_path_factory):
@@ -28,8 +35,8 @@ def test_a_worker_predicts_what_the_predictor_predicts_in_process(checkpoint):
     finally:
         pool.close()
     expected = Predictor.from_checkpoint(str(checkpoint), scale=scale).predict(*state, targets)
-    np.testing.assert_allclose(predicted, expected, atol=1e-9)
-    np.testing.assert_allclose(again, expected[:3], atol=1e-9)
+    np.testing.assert_allclose(predicted, expected, rtol=0, atol=FLOAT32_ATOL_M)
+    np.testing.assert_allclose(again, expected[:3], rtol=0, atol=FLOAT32_ATOL_M)
 
 
 def test_a_bad_request_is_an_error_and_a_dead_worker_is_reported_not_waited_for(checkpoint):

@@ -1,7 +1,5 @@
-"""Parameter specs, on-set validation, ros__parameters YAML loading and locating config/."""
-import sys
-from pathlib import Path
-
+"""Parameter specs, on-set validation and ros__parameters YAML loading (locating config/:
+test_package_files.py)."""
 import pytest
 import rclpy
 from rclpy.context import Context
@@ -147,27 +145,3 @@ def test_read_and_check_parameters_report_problems(tmp_path):
     with pytest.raises(ValueError, match="must contain 'ros__parameters:'"):
         read_node_parameters(params_file, 'n')
 
-
-def test_config_dir_found_in_source_tree_then_installed_share(tmp_path, monkeypatch):
-    assert paths.config_dir() == Path(__file__).resolve().parents[1] / 'config'
-    # An installed copy (no checkout next to the module): falls back to <prefix>/share/<package>/config.
-    share_config = tmp_path / 'share' / 'garment_insertion_ros' / 'config'
-    share_config.mkdir(parents=True)
-    (share_config / 'x.yaml').write_text('{}')
-    monkeypatch.setattr(paths, '_SOURCE_ROOT', tmp_path / 'not_a_checkout')
-    monkeypatch.setattr(sys, 'prefix', str(tmp_path))
-    monkeypatch.delenv('AMENT_PREFIX_PATH', raising=False)
-    assert paths.config_dir() == share_config
-    assert paths.config_file('x') == share_config / 'x.yaml'
-    with pytest.raises(FileNotFoundError, match='does not exist'):
-        paths.config_file('missing')
-
-
-def test_config_dir_through_the_ament_index(tmp_path, monkeypatch):
-    prefix = tmp_path / 'install'
-    (prefix / 'share' / 'ament_index' / 'resource_index' / 'packages').mkdir(parents=True)
-    (prefix / 'share' / 'ament_index' / 'resource_index' / 'packages' / 'garment_insertion_ros').write_text('')
-    (prefix / 'share' / 'garment_insertion_ros' / 'config').mkdir(parents=True)
-    monkeypatch.setattr(paths, '_SOURCE_ROOT', tmp_path / 'not_a_checkout')
-    monkeypatch.setenv('AMENT_PREFIX_PATH', str(prefix))
-    assert paths.config_dir() == prefix / 'share' / 'garment_insertion_ros' / 'config'

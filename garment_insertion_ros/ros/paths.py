@@ -102,3 +102,25 @@ def config_file(name):
     if not Path(name).suffix:
         name = f'{name}.yaml'
     return package_file(Path('config') / name)
+
+
+def installed_prefix():
+    """The install prefix the ament index gives for the package (a sourced colcon workspace), else None."""
+    try:
+        from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+    except ImportError:
+        return None
+    try:
+        return Path(get_package_prefix(PACKAGE_NAME))
+    except (PackageNotFoundError, OSError, ValueError):
+        return None
+
+
+def installed_executable(name):
+    """``<prefix>/lib/<package>/<name>``, where ``ros2 run garment_insertion_ros <name>`` finds it, when
+    the package is in the ament index and has that executable; else None."""
+    prefix = installed_prefix()
+    if prefix is None:
+        return None
+    path = prefix / 'lib' / PACKAGE_NAME / name
+    return path if path.is_file() and os.access(path, os.X_OK) else None

@@ -1,7 +1,7 @@
-"""Child processes for tests: the venv's Python or console scripts, with their output collected.
+"""Child processes for tests: the venv's Python or the package's executables, with their output collected.
 
 The ROS wheels set LD_LIBRARY_PATH through a .pth bootstrapper that re-executes Python, so children must
-be started with the venv's own interpreter (sys.executable) or its console scripts, not a bare python.
+be started with the venv's own interpreter (sys.executable) or the package's executables, not a bare python.
 """
 import os
 import queue
@@ -14,7 +14,16 @@ import threading
 import time
 from pathlib import Path
 
+from garment_insertion_ros.ros.paths import installed_executable
+
 SCRIPTS_DIR = Path(sysconfig.get_path('scripts'))
+
+
+def executable(name):
+    """The package's executable ``name`` (a node or 'garment-insertion'): where ``ros2 run`` finds it
+    when a colcon install is sourced (<prefix>/lib/garment_insertion_ros/, through the ament index),
+    else the console script pip put in the venv's bin/."""
+    return installed_executable(name) or SCRIPTS_DIR / name
 
 
 class ManagedProcess:
@@ -98,9 +107,13 @@ class ProcessFactory:
         """``sys.executable *args`` (e.g. '-c', code or a script path)."""
         return self._start([sys.executable, *args], cwd)
 
+    def command(self, program, *args, cwd=None):
+        """Any program (a path) with arguments."""
+        return self._start([program, *args], cwd)
+
     def script(self, name, *args, cwd=None):
-        """A console script of the venv (e.g. 'garment-insertion', 'mpc_node')."""
-        return self._start([SCRIPTS_DIR / name, *args], cwd)
+        """An executable of the package (e.g. 'garment-insertion', 'mpc_node'): see ``executable``."""
+        return self._start([executable(name), *args], cwd)
 
     def _start(self, argv, cwd):
         process = ManagedProcess(argv, env=self.env, cwd=cwd)
