@@ -24,6 +24,12 @@ mpc:                      # Sec. VI: random shooting, C = C_prog + w * C_cov (eq
                           # gowns; about 2, as the band's diagonal edges stretch more than its centre line)
   stretch_reject_fraction: 0.7   # candidates predicted past this fraction of the permitted strain are dropped
   relief_share: 0.1       # when every candidate is past it: only this share, the least stretching, remain
+  margin_weight: 0.0      # w_t of the tightness term (costs.tightness_cost; 0: off) ...
+  margin: 0.3             # ... which counts outline points of the cross-section closer than this to the opening
+  optimiser: random       # random (the paper's random shooting) or cem (cross-entropy method over the same
+  cem_rounds: 3           # number of candidates in cem_rounds rounds, each around the cem_elite share of
+  cem_elite: 0.1          # the cheapest so far, directions drawn with at least cem_min_std spread)
+  cem_min_std: 0.1
 
 mpc_centroid:             # Sec. VII-B baseline: coverage term replaced by the centroid distance
   n_candidates: 512       # as the MPC's, so the two costs are compared on the same candidates
@@ -57,9 +63,9 @@ guard:                    # issue 7 command guard; the MPC's candidate filter ap
   workspace_margin: 3.0   # without a box: the body's bounding box grown by this margin
 
 motion:                   # a person who moves (control/motion.py); speeds in opening radii per second
-  max_body_speed: 0.25    # faster (3 cm/s for the gown's 0.13 m radius): hold, no new motion
-  resume_speed: 0.1       # the body counts as still below this speed ...
-  still_time_s: 0.5       # ... for this long; then planning resumes
+  max_body_speed: 0.4     # faster (5 cm/s for the gown's 0.13 m radius): hold, no new motion
+  resume_speed: 0.25      # the body counts as still below this speed ...
+  still_time_s: 0.3       # ... for this long; then planning resumes
   withdraw_speed: 0.15    # away from the opening along the task axis faster than this: back the opening out
   reaction_time_s: 0.5    # the clearance grows by the body's fastest point speed x this (a planning cycle
                           # plus one command's execution)

@@ -138,3 +138,26 @@ def test_matches_matplotlib_on_star_shaped_polygons(seed, n_vertices):
     lattice = np.stack(np.meshgrid(np.linspace(-1, 1, 15), np.linspace(-1, 1, 15)), -1).reshape(-1, 2) + 0.007
     for points in (scattered, lattice):                                # lattice path
         assert inside(polygon, points) == Path(polygon).contains_points(points).tolist()
+
+
+def test_cross_section_outline_is_the_disk_edge(cylinder):
+    _, _, section = cylinder
+    radii = np.linalg.norm(section.outline - section.centroid, axis=1)
+    inner = np.linalg.norm(section.samples - section.centroid, axis=1)
+    assert 8 <= len(section.outline) < len(section.samples) / 2
+    assert radii.min() > 0.6 * inner.max()
+
+
+def test_tightness_grows_as_the_opening_closes_in_on_the_body(cylinder):
+    task, body, section = cylinder
+    openings = np.stack([ring((0, 0, -0.5), radius=r) for r in (1.2, 0.8, 0.6, 0.52)])
+    tight = costs.tightness_cost(openings, section, margin=0.3)
+    assert tight[0] == 0.0 and np.all(np.diff(tight) > 0) and tight[-1] > 0.8
+    np.testing.assert_allclose(tight, [costs.tightness_cost(o, section, margin=0.3)[0] for o in openings])
+    # metres in (scale 0.1), the same cost: lengths are divided by the scale
+    import dataclasses
+    assert np.allclose(task.frame.origin, 0)     # so the frame serves both units
+    in_metres = dataclasses.replace(section, samples=0.1 * section.samples, outline=0.1 * section.outline,
+                                    centroid=0.1 * section.centroid, cell_area=0.01 * section.cell_area)
+    np.testing.assert_allclose(costs.tightness_cost(0.1 * openings, in_metres, margin=0.3, scale=0.1), tight,
+                               atol=1e-6)

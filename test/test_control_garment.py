@@ -28,8 +28,11 @@ def test_garment_section_takes_the_kind_defaults_and_rejects_unknown_keys():
     gown = garment_from_dict({'kind': 'gown'})
     assert gown.permitted_strain == GARMENT_KINDS['gown']['permitted_strain'] == 0.2
     assert gown.normalised_rest_radius(0.13) == 1.0
-    own = garment_from_dict({'kind': 'scarf', 'permitted_strain': 0.4, 'rest_radius': 0.17})
-    assert own.permitted_strain == 0.4 and own.normalised_rest_radius(0.085) == pytest.approx(2.0)
+    own = garment_from_dict({'kind': 'gown', 'permitted_strain': 0.4, 'rest_radius': 0.26})
+    assert own.permitted_strain == own.grasp_stretch == 0.4 and own.normalised_rest_radius(0.13) == pytest.approx(2.0)
+    scarf = garment_from_dict({'kind': 'scarf'})      # a knit takes 0.9 but is held at most 50 % wider
+    assert (scarf.permitted_strain, scarf.grasp_stretch) == (0.9, 0.5)
+    assert garment_from_dict({'kind': 'scarf', 'permitted_strain': 0.3}).grasp_stretch == 0.3
     assert garment_from_dict(None).permitted_strain == 0.0
     with pytest.raises(ValueError, match='unknown keys'):
         garment_from_dict({'kind': 'gown', 'stretch': 1})
@@ -52,6 +55,8 @@ def test_guard_distance_range_follows_from_the_garment():
     assert guard_config_for(guard, garment_task(0.0))['gripper_distance_max'] == guard['gripper_distance_max']
     explicit = guard_config_for(guard, garment_task(0.2, gripper_distance_max=2.1))
     assert explicit['gripper_distance_max'] == 2.1
+    knit = guard_config_for(guard, garment_task(0.9, grasp_stretch=0.5))
+    assert knit['gripper_distance_max'] == pytest.approx(3.0)
     limits = task_safety_limits(guard, Task([0, 0, 0], [0, 0, -1], 0.1, scale=0.13, permitted_strain=0.15),
                                 np.zeros((1, 3)))
     assert limits.gripper_distance_max == pytest.approx(2.3 * 0.13)
@@ -76,7 +81,9 @@ def test_planner_task_carries_the_garment_from_the_scene_and_from_parameters(tmp
     assert base_task.permitted_strain == sim_task.permitted_strain == 0.12
     assert base_task.rest_radius == sim_task.rest_radius == 1.0
     task = explicit_task('robot', [0.5, 0, 1], [0, 0, -1], 0.1, 0.12, 30, garment_kind='jacket')
-    assert task.permitted_strain == GARMENT_KINDS['jacket']['permitted_strain']
+    assert task.permitted_strain == task.grasp_stretch == GARMENT_KINDS['jacket']['permitted_strain']
+    scarf = explicit_task('robot', [0.5, 0, 1], [0, 0, -1], 0.1, 0.085, 30, garment_kind='scarf')
+    assert (scarf.permitted_strain, scarf.grasp_stretch) == (0.9, 0.5)
     assert explicit_task('robot', [0.5, 0, 1], [0, 0, -1], 0.1, 0.12, 30).permitted_strain == 0.0
     with pytest.raises(ValueError, match='garment_kind'):
         explicit_task('robot', [0.5, 0, 1], [0, 0, -1], 0.1, 0.12, 30, permitted_strain=0.2)

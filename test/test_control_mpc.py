@@ -163,3 +163,39 @@ def test_only_horizons_one_and_two_are_accepted(config, task_and_rule):
     task, _ = task_and_rule
     with pytest.raises(ValueError, match='horizon'):
         make_controller('mpc', task, dict(config, mpc=dict(config['mpc'], horizon=3)), RingPredictor())
+
+
+def test_cem_draws_later_rounds_around_the_best_and_keeps_every_rule(config, task_and_rule):
+    from garment_insertion_ros.control.guard import CommandGuard
+
+    task, rule = task_and_rule
+    cem = dict(config, mpc=dict(config['mpc'], optimiser='cem', cem_rounds=3, cem_elite=0.1))
+
+    class Recording(RingPredictor):
+        def __init__(self):
+            self.batches = []
+
+        def predict(self, opening, body, grippers, targets):
+            self.batches.append(np.array(targets))
+            return super().predict(opening, body, grippers, targets)
+
+    predictor = Recording()
+    controller = make_controller('mpc', task, cem, predictor)
+    controller.reset(4)
+    obs = start_observation(BODY)
+    decision = controller.act(obs)
+    assert len(predictor.batches) == 3 and decision.info['n_safe'] == sum(len(b) for b in predictor.batches)
+    assert decision.info['n_candidates'] == 128
+    every = np.concatenate(predictor.batches)
+    np.testing.assert_allclose(np.linalg.norm(every - obs.grippers, axis=-1), 0.3)
+    guard = CommandGuard(controller.bodies.get(BODY).limits)
+    assert all(guard.check(obs.grippers, t, BODY).ok for t in every)
+    # later rounds gather around the first round's best: their directions spread less
+    spread = [np.linalg.norm((b - obs.grippers).std(axis=0)) for b in predictor.batches]
+    assert spread[2] < spread[0]
+    assert any(np.array_equal(decision.targets, t) for t in every)
+    successes = [run_fake_episode(make_controller('mpc', task, cem, RingPredictor()), BODY, task, rule, o, s)[0]
+                 for s, o in enumerate([(0.8, 0.3), (-0.6, 0.7)])]
+    assert all(successes)
+    with pytest.raises(ValueError, match='optimiser'):
+        make_controller('mpc', task, dict(config, mpc=dict(config['mpc'], optimiser='annealing')), RingPredictor())

@@ -13,10 +13,9 @@ body:
   rpy_deg: [0.0, 0.0, 0.0]
 body_points: 512
 garment:                    # sim/garments.py: the kind's permitted strain sets the guard's gripper range
-  kind: scarf
-  permitted_strain: 0.5     # held stretched by up to 50 % across the grasp: grippers up to 3.0 radii
-                            # apart, as the head at ear level is 2.8 wide with the clearances (the
-                            # knit itself survives 0.9, the simulator's damage threshold below)
+  kind: scarf               # permitted strain 0.9 (a knitted tube stretches 50-100 %), held stretched by
+                            # up to 50 % across the grasp (grasp_stretch 0.5): grippers up to 3.0 radii
+                            # apart, as the head at ear level is 2.8 wide with the clearances
 opening:
   height: 0.35              # a wide knitted band
   columns: 32

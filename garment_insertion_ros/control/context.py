@@ -12,15 +12,16 @@ def guard_config_for(guard_config, task):
     """The ``guard`` config section with the task's gripper distance range.
 
     With a garment (``task.permitted_strain`` > 0) the range follows from it: the grasped points are a rest
-    diameter apart on the relaxed opening, and may be pulled at most ``1 + permitted_strain`` times that
-    apart (a gown 2.4 radii, a stiff ring 2.3, an elastic scarf 3.0) or pushed to ``garment_distance_min``
-    times it together. The task's explicit ``gripper_distance_max`` wins over both; without either, the
+    diameter apart on the relaxed opening, and may be pulled at most ``1 + grasp_stretch`` times that apart
+    (the permitted strain unless the garment says less: a gown 2.4 radii, a stiff ring 2.3, an elastic
+    scarf 3.0) or pushed to ``garment_distance_min`` times it together. The task's explicit ``gripper_distance_max`` wins over both; without either, the
     config's fixed range applies."""
     config = dict(guard_config)
     if task.permitted_strain > 0:
         diameter = 2.0 * float(task.rest_radius)
         config['gripper_distance_min'] = float(guard_config['garment_distance_min']) * diameter
-        config['gripper_distance_max'] = diameter * (1.0 + float(task.permitted_strain))
+        stretch = float(task.grasp_stretch) if task.grasp_stretch > 0 else float(task.permitted_strain)
+        config['gripper_distance_max'] = diameter * (1.0 + stretch)
     if task.gripper_distance_max > 0:
         config['gripper_distance_max'] = float(task.gripper_distance_max)
     return config

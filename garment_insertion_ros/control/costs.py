@@ -10,6 +10,11 @@ normalised units (opening radius 1) whatever units the clouds come in, and one w
 - eq. 5  C = C_prog + w * C_cov.
 - centroid baseline (Sec. VII-B): C = C_prog + w_c * |centroid(projected opening) - centroid(cross-section)|.
 
+Tightness (not in the paper; an optional MPC term, ``margin_weight``): C_tight = mean over the
+cross-section's outline samples of max(0, 1 - d / margin), d the in-plane distance from the sample to the
+nearest edge of the projected opening. It is 0 when the opening keeps ``margin`` from the whole outline
+and grows as the opening closes in on the body, where C_cov only tells inside from outside.
+
 Predicted stretch (not in the paper; the garment-aware MPC's check, mpc.py): each ordered opening is two
 halves of cloth between the grasped points. A half's stretch is its summed edge lengths against the same
 edges on the rest circle; the larger of the two halves is the opening's stretch. Summing a half's edges
@@ -100,3 +105,25 @@ def half_stretch(openings, grasped, rest_radius=1.0, scale=1.0):
         return total / (n * rest_edge) - 1.0
     one = edges[:, first:last].sum(axis=-1)
     return np.maximum(one / ((last - first) * rest_edge), (total - one) / ((n - last + first) * rest_edge)) - 1.0
+
+
+def tightness_cost(openings, cross_section, margin, scale=1.0, outline_points=32, chunk=128):
+    """(B,) C_tight (see above), margin in normalised units, over at most ``outline_points`` of the outline
+    (evenly picked); chunked over candidates to bound memory."""
+    planar = cross_section.frame.project(_as_batch(openings)) / scale
+    outline = np.asarray(cross_section.outline, dtype=np.float64) / scale
+    if len(outline) > outline_points:
+        outline = outline[np.linspace(0, len(outline) - 1, outline_points).astype(int)]
+    if len(outline) == 0:
+        return np.zeros(len(planar))
+    ox, oy = outline[:, 0], outline[:, 1]
+    out = np.empty(len(planar))
+    for begin in range(0, len(planar), chunk):
+        part = planar[begin:begin + chunk]
+        ax, ay = part[..., 0:1], part[..., 1:2]                                   # (b, N, 1) edge starts
+        dx, dy = np.roll(part[..., 0], -1, axis=1)[..., None] - ax, np.roll(part[..., 1], -1, axis=1)[..., None] - ay
+        rx, ry = ox - ax, oy - ay                                                 # (b, N, K)
+        t = np.clip((rx * dx + ry * dy) / np.maximum(dx * dx + dy * dy, 1e-300), 0.0, 1.0)
+        gap = np.sqrt(((rx - t * dx) ** 2 + (ry - t * dy) ** 2).min(axis=1))     # (b, K)
+        out[begin:begin + chunk] = np.maximum(0.0, 1.0 - gap / margin).mean(axis=-1)
+    return out

@@ -24,6 +24,7 @@ class CrossSection:
     samples: np.ndarray     # (M, 2) area-uniform samples of the silhouette, plane coordinates
     centroid: np.ndarray    # (2,) mean of the samples (area centroid of the silhouette)
     cell_area: float        # area represented by one sample
+    outline: np.ndarray = None   # (K, 2) the samples on the silhouette's edge (a lattice neighbour missing)
 
     @property
     def area(self):
@@ -126,4 +127,14 @@ def body_cross_section(body_points, frame, max_depth=None, min_depth=None, targe
     selected = body_points[band] if band.sum() >= 3 else body_points
     spacing = _nearest_spacing(body_points)
     samples, cell_area = silhouette_samples(frame.project(selected), spacing, target_samples)
-    return CrossSection(frame=frame, samples=samples, centroid=samples.mean(axis=0), cell_area=cell_area)
+    return CrossSection(frame=frame, samples=samples, centroid=samples.mean(axis=0), cell_area=cell_area,
+                        outline=outline_samples(samples, np.sqrt(cell_area)))
+
+
+def outline_samples(samples, step):
+    """The lattice samples (M, 2) with spacing ``step`` that miss one of their four lattice neighbours."""
+    cells = np.rint((samples - samples.min(axis=0)) / step).astype(np.int64)
+    present = {tuple(c) for c in cells.tolist()}
+    edge = [any((i + di, j + dj) not in present for di, dj in ((1, 0), (-1, 0), (0, 1), (0, -1)))
+            for i, j in cells.tolist()]
+    return samples[np.asarray(edge, bool)]

@@ -54,6 +54,7 @@ class Task:
     garment_kind: str = ''
     rest_radius: float = 1.0
     permitted_strain: float = 0.0
+    grasp_stretch: float = 0.0   # grasped points at most (1 + this) rest diameters apart (0: permitted_strain)
 
     def __post_init__(self):
         frame = AxisFrame.from_axis(self.axis_origin, self.axis_direction)
@@ -66,6 +67,8 @@ class Task:
             raise ValueError(f'rest_radius must be positive, got {self.rest_radius}')
         if not (np.isfinite(self.permitted_strain) and 0 <= self.permitted_strain < 5):
             raise ValueError(f'permitted_strain must be in [0, 5), got {self.permitted_strain}')
+        if not (np.isfinite(self.grasp_stretch) and 0 <= self.grasp_stretch < 5):
+            raise ValueError(f'grasp_stretch must be in [0, 5), got {self.grasp_stretch}')
         object.__setattr__(self, '_frame', frame)
 
     @property

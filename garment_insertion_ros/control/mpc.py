@@ -17,16 +17,22 @@ Garment-aware (when the task names a garment's permitted strain and the section 
 all candidates at once. Candidates predicted past ``stretch_reject_fraction`` of the permitted strain are
 dropped; when every candidate is past it (the garment is already stretched or caught), only the
 ``relief_share`` that stretch it least remain, so the MPC eases the pull instead of holding.
+
+Optional, off by default (measured on the sleeve, results/control/README.md): ``margin_weight`` adds
+w_t x C_tight (costs.tightness_cost: how closely the projected opening sits around the cross-section's
+outline, within ``margin``); ``optimiser: cem`` spends the same ``n_candidates`` over ``cem_rounds``
+rounds of the cross-entropy method, each later round drawn around the ``cem_elite`` share of the cheapest
+candidates so far (one batched prediction per round), and takes the cheapest of all.
 """
 import time
 
 import numpy as np
 
 from garment_insertion_ros.control.context import BodyContextCache
-from garment_insertion_ros.control.costs import COST_FUNCTIONS, grasped_indices, half_stretch
+from garment_insertion_ros.control.costs import COST_FUNCTIONS, grasped_indices, half_stretch, tightness_cost
 from garment_insertion_ros.control.guard import RULES, rule_violations
 from garment_insertion_ros.control.interface import Controller, Decision, step_length
-from garment_insertion_ros.control.sampling import sample_candidates
+from garment_insertion_ros.control.sampling import gaussian_candidates, sample_candidates
 
 # Relative tightening of the guard limits in the filter, so rounding can never let the guard reject a pick.
 FILTER_MARGIN = 1e-6
@@ -62,6 +68,19 @@ class MPCController(Controller):
             if not self.strain_gain > 0 or not 0 < self.relief_share <= 1:
                 raise ValueError(f'{name}: the stretch check needs strain_gain > 0 and relief_share in (0, 1]')
             self.stretch_limit = fraction * float(task.permitted_strain) / self.strain_gain
+        self.margin_weight = float(section.get('margin_weight', 0.0))
+        self.margin = float(section.get('margin', 0.3))
+        if self.margin_weight > 0 and not self.margin > 0:
+            raise ValueError(f'{name}.margin must be > 0 with a margin_weight')
+        self.optimiser = str(section.get('optimiser', 'random'))
+        self.cem_rounds = int(section.get('cem_rounds', 3))
+        self.cem_elite = float(section.get('cem_elite', 0.1))
+        self.cem_min_std = float(section.get('cem_min_std', 0.1))
+        if self.optimiser not in ('random', 'cem'):
+            raise ValueError(f'{name}.optimiser: random or cem (got {self.optimiser!r})')
+        if self.optimiser == 'cem' and not (self.cem_rounds >= 2 and self.n_candidates >= 2 * self.cem_rounds
+                                            and 0 < self.cem_elite <= 1):
+            raise ValueError(f'{name}: cem needs cem_rounds >= 2, n_candidates >= 2 x cem_rounds and cem_elite in (0, 1]')
 
     def reset(self, seed=None):
         self.rng = np.random.default_rng(seed)
@@ -77,27 +96,42 @@ class MPCController(Controller):
             clock = now
 
         context = self.bodies.get(obs.body, obs.extra_clearance)
-        candidates = sample_candidates(self.rng, obs.grippers, self.n_candidates, self.delta)
-        lap('sampling_ms')
-        safe, rejected = self.safe_mask(context, obs.grippers, candidates, obs.body)
-        candidates = candidates[safe]
-        lap('filtering_ms')
-        info = {'n_candidates': self.n_candidates, 'n_safe': int(len(candidates)), 'rejected': rejected,
-                'timings': timings}
-        if len(candidates) == 0:
+        info = {'n_candidates': self.n_candidates, 'timings': timings}
+        grasped = None
+        if self.stretch_limit is not None:
+            grasped = grasped_indices(obs.opening, obs.grippers)
+            observed = half_stretch(obs.opening, grasped, self.task.rest_radius, self.task.scale)[0]
+            info['observed_strain'] = float(self.strain_gain * observed)
+        batches, rejected = [], {rule: 0 for rule in RULES}
+        for round_size in self._round_sizes():
+            candidates = (sample_candidates(self.rng, obs.grippers, round_size, self.delta) if not batches else
+                          self._refit_candidates(obs.grippers, batches, round_size))
+            lap('sampling_ms')
+            safe, round_rejected = self.safe_mask(context, obs.grippers, candidates, obs.body)
+            rejected = {rule: rejected[rule] + round_rejected[rule] for rule in RULES}
+            candidates = candidates[safe]
+            lap('filtering_ms')
+            if len(candidates) == 0:
+                if batches:
+                    continue
+                break
+            predicted = np.asarray(self.predictor.predict(obs.opening, obs.body, obs.grippers, candidates))
+            lap('prediction_ms')
+            costs, total = self._costs(predicted, context)
+            stretch = None
+            if grasped is not None:
+                stretch = half_stretch(predicted, grasped, self.task.rest_radius, self.task.scale)
+            batches.append(dict(candidates=candidates, predicted=predicted, costs=costs, total=total,
+                                stretch=stretch))
+            lap('cost_ms')
+        info.update(rejected=rejected, n_safe=int(sum(len(b['candidates']) for b in batches)))
+        if not batches:
             return Decision(None, dict(info, reason='no safe candidate action (rejections per rule: '
                                              + ', '.join(f'{k} {v}' for k, v in rejected.items() if v) + ')'))
-        predicted = np.asarray(self.predictor.predict(obs.opening, obs.body, obs.grippers, candidates))
-        lap('prediction_ms')
-        costs, total = self._costs(predicted, context)
-        stretch = None
-        if self.stretch_limit is not None:
-            stretch = half_stretch(predicted, grasped_indices(obs.opening, obs.grippers), self.task.rest_radius,
-                                   self.task.scale)
-            allowed = self._stretch_allowed(stretch)
+        candidates, predicted, total, stretch, costs = self._merged(batches)
+        if stretch is not None:
             info['n_overstretched'] = int(np.sum(~(stretch <= self.stretch_limit)))
-            total = np.where(allowed, total, np.inf)
-        lap('cost_ms')
+            total = np.where(self._stretch_allowed(stretch), total, np.inf)
         choice = total
         if self.horizon == 2:
             choice = self._two_step_costs(context, obs.body, candidates, predicted, total)
@@ -113,6 +147,38 @@ class MPCController(Controller):
         return Decision(candidates[best].copy(), dict(
             info, cost=float(total[best]), progress_cost=float(costs.progress[best]),
             shape_cost=float(costs.shape[best]), predicted_opening=predicted[best]))
+
+    def _round_sizes(self):
+        """Candidates per sampling round: all at once (random shooting) or split over the CEM rounds."""
+        if self.optimiser == 'random':
+            return [self.n_candidates]
+        share = self.n_candidates // self.cem_rounds
+        return [self.n_candidates - share * (self.cem_rounds - 1)] + [share] * (self.cem_rounds - 1)
+
+    def _refit_candidates(self, grippers, batches, count):
+        """CEM: candidates drawn around the elite (cheapest) of everything evaluated so far."""
+        candidates, _, total, stretch, _ = self._merged(batches)
+        if stretch is not None:
+            total = np.where(self._stretch_allowed(stretch), total, np.inf)
+        finite = np.flatnonzero(np.isfinite(total))
+        if len(finite) == 0:
+            return sample_candidates(self.rng, grippers, count, self.delta)
+        elite = finite[np.argsort(total[finite])[:max(2, int(np.ceil(self.cem_elite * len(finite))))]]
+        directions = (candidates[elite] - np.asarray(grippers, dtype=np.float64)[None]) / self.delta
+        return gaussian_candidates(self.rng, grippers, count, self.delta, directions.mean(axis=0),
+                                   directions.std(axis=0) + self.cem_min_std)
+
+    @staticmethod
+    def _merged(batches):
+        """The batches of all rounds as one: candidates, predictions, totals, stretches, cost breakdown."""
+        def join(key):
+            return np.concatenate([b[key] for b in batches])
+        stretch = join('stretch') if batches[0]['stretch'] is not None else None
+        costs = batches[0]['costs']
+        if len(batches) > 1:
+            costs = type(costs)(*(np.concatenate([getattr(b['costs'], f) for b in batches])
+                                  for f in ('total', 'progress', 'shape')))
+        return join('candidates'), join('predicted'), join('total'), stretch, costs
 
     def _stretch_allowed(self, stretch):
         """(B,) candidates within the stretch limit; when none is, the relief_share least stretching."""
@@ -134,7 +200,11 @@ class MPCController(Controller):
         """Cost breakdown and total per prediction; a non-finite prediction costs inf."""
         costs = self.cost_function(predicted, context.cross_section, self.task.target_depth, self.weight,
                                    self.task.scale)
-        return costs, np.where(np.all(np.isfinite(predicted), axis=(1, 2)), costs.total, np.inf)
+        total = costs.total
+        if self.margin_weight > 0:
+            total = total + self.margin_weight * tightness_cost(predicted, context.cross_section, self.margin,
+                                                                self.task.scale)
+        return costs, np.where(np.all(np.isfinite(predicted), axis=(1, 2)), total, np.inf)
 
     def _two_step_costs(self, context, body, firsts, predicted, first_costs):
         """(len(firsts),) cost after the best safe second step of each of the cheapest first steps; inf for

@@ -27,13 +27,17 @@ def explicit_task(name, axis_origin, axis_direction, target_depth, scale, step_b
         raise ValueError(f'target_depth and scale must be > 0 m, got {target_depth} and {scale}')
     if permitted_strain and not garment_kind:
         raise ValueError('garment_permitted_strain needs a garment_kind')
+    garment = {}
     if garment_kind:
-        from garment_insertion_ros.sim.garments import garment_defaults
-        permitted_strain = float(permitted_strain) or garment_defaults(garment_kind)['permitted_strain']
-    # The opening's rest radius is the scale (the model's unit), so normalised it is 1.
+        from garment_insertion_ros.sim.garments import garment_from_dict
+        spec = garment_from_dict(dict({'kind': garment_kind},
+                                      **({'permitted_strain': float(permitted_strain)} if permitted_strain else {})))
+        # The opening's rest radius is the scale (the model's unit), so normalised it is 1.
+        garment = dict(garment_kind=garment_kind, permitted_strain=spec.permitted_strain,
+                       grasp_stretch=spec.grasp_stretch)
     return Task(axis_origin=np.asarray(axis_origin, float), axis_direction=np.asarray(axis_direction, float),
                 target_depth=float(target_depth), name=name, scale=float(scale), step_budget=int(step_budget),
-                garment_kind=garment_kind, permitted_strain=float(permitted_strain))
+                **garment)
 
 
 def scenario_task(name, scene_origin_in_base=None):

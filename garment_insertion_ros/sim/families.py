@@ -57,7 +57,9 @@ def _ellipsoid_surface(radii, direction):
 
 def head_body(rng):
     """Skull centre at the origin, face towards +x, z up."""
-    size, aspect = rng.uniform(0.9, 1.1), rng.uniform(0.9, 1.1)
+    # Adult heads: circumference within about 6 % of the median (5th-95th percentile 53-60 cm), the
+    # length-to-breadth ratio 0.73-0.88 (0.8 for aspect 1).
+    size, aspect = rng.uniform(0.94, 1.06), rng.uniform(0.95, 1.05)
     skull = np.array([0.100 * aspect, 0.080 / aspect, 0.120]) * size
     parts = [_part('ellipsoid', skull)]
     ears = bool(rng.random() < 0.5)
