@@ -8,3 +8,4 @@ bag_player:
     topics: []
     publish_clock: false
     wait_for_subscribers_s: 0.0
+    qos_profile_overrides_path: ''   # QoS per topic (ros2 bag play's override YAML); empty: recorded / defaults

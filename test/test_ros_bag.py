@@ -357,3 +357,55 @@ def test_play_command_reports_a_corrupt_bag_without_a_traceback(tmp_path, proces
     player = processes.python('-c', RUN_COMMAND, 'play', bag)
     assert player.wait(60) == 2
     assert 'error: cannot open bag' in player.output and 'Traceback' not in player.output
+
+
+# --- QoS of a bag without QoS metadata, and QoS override files (issue #16) ---------------------------------
+
+def _pose_bag(path):
+    """A bag written by another tool: no offered QoS recorded for its topics."""
+    from geometry_msgs.msg import PoseStamped
+    pose = PoseStamped()
+    pose.header.frame_id = 'base'
+    pose.pose.orientation.w = 1.0
+    return write_bag(path, 'mcap', [('/camera/pose', 'geometry_msgs/msg/PoseStamped', int(100e9), serialize_message(pose)),
+                                    ('/chatter', 'std_msgs/msg/String', int(100.1e9), serialize_message(String(data='hi')))])
+
+
+def test_a_bag_without_qos_metadata_plays_the_camera_pose_latched(tmp_path, ros_node):
+    """Issue #16: such a bag played /camera/pose volatile, and perception_node's latched subscription
+    ('offering incompatible QoS ... DURABILITY') never got it. It plays latched, as the camera driver does."""
+    from geometry_msgs.msg import PoseStamped
+    from rclpy.qos import DurabilityPolicy
+    bag = _pose_bag(tmp_path / 'bag')
+    with Reader(bag) as reader:
+        assert all(not c.ext.offered_qos_profiles for c in reader.connections)
+    node = ros_node('pose_player')
+    player = BagPlayer(node, bag, rate=100.0)
+    player.play()
+    late = []   # a subscriber that only starts after the pose was published: latched, it still gets it
+    node.create_subscription(PoseStamped, '/camera/pose', late.append, latched_qos())
+    wait_until(lambda: late, 20, message='the latched camera pose for a late subscriber')
+    chatter = node.get_publishers_info_by_topic('/chatter')[0].qos_profile
+    assert chatter.durability == DurabilityPolicy.VOLATILE     # the rest stays volatile
+    player.close()
+
+
+def test_a_qos_override_file_sets_a_topics_profile(tmp_path, ros_node):
+    from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+    from garment_insertion_ros.ros.bag import load_qos_overrides
+    overrides = tmp_path / 'qos.yaml'
+    overrides.write_text('/chatter:\n  reliability: best_effort\n  depth: 3\n'
+                         'camera/pose:\n  durability: volatile\n  deadline:\n    sec: 1\n    nsec: 0\n')
+    node = ros_node('override_player')
+    player = BagPlayer(node, _pose_bag(tmp_path / 'bag'), rate=100.0, qos_overrides=load_qos_overrides(overrides))
+    chatter = node.get_publishers_info_by_topic('/chatter')[0].qos_profile
+    pose = node.get_publishers_info_by_topic('/camera/pose')[0].qos_profile
+    assert chatter.reliability == ReliabilityPolicy.BEST_EFFORT
+    assert pose.durability == DurabilityPolicy.VOLATILE and pose.deadline.nanoseconds == 10 ** 9
+    player.close()
+    for text, match in (('/chatter:\n  reliability: sometimes\n', "reliability 'sometimes' is not one of"),
+                        ('/chatter:\n  colour: red\n', "unknown policy 'colour'"),
+                        ('[1, 2]\n', 'expected a mapping of topic names')):
+        overrides.write_text(text)
+        with pytest.raises(BagError, match=match):
+            load_qos_overrides(overrides)

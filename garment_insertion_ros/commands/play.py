@@ -14,6 +14,10 @@ def add_arguments(parser):
                         help='also publish the recorded time on /clock (for nodes with use_sim_time)')
     parser.add_argument('--wait-for-subscribers', type=float, default=0.0, metavar='S',
                         help='first wait up to S seconds until every played topic has a subscriber')
+    parser.add_argument('--qos-profile-overrides-path', default=None, metavar='YAML',
+                        help="QoS per topic, as for ros2 bag play (a mapping of topic names to history, depth, "
+                             "reliability, durability, ...); without one and without QoS in the bag, the camera "
+                             "pose, CameraInfo and status topics play latched, the others reliable")
 
 
 def _say(text):
@@ -30,7 +34,7 @@ def run(args):
         try:
             published = play_bag(session.node, args.bag, rate=args.rate, loop=args.loop, topics=args.topics,
                                  clock=args.clock, wait_for_subscribers_s=args.wait_for_subscribers,
-                                 stop=stop, say=_say)
+                                 stop=stop, say=_say, qos_overrides_path=args.qos_profile_overrides_path)
         except BagError as exc:
             print(f'error: {exc}', file=sys.stderr)
             return 2

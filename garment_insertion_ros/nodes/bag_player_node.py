@@ -23,6 +23,9 @@ PARAMETERS = (
     ParamSpec('wait_for_subscribers_s', 0.0,
               'before playing, wait up to this long until every played topic has a subscriber',
               min=0.0, max=600.0),
+    ParamSpec('qos_profile_overrides_path', '', 'QoS override file (YAML, as for ros2 bag play '
+              '--qos-profile-overrides-path); empty: the recorded QoS, or latched camera pose / CameraInfo and '
+              'reliable others for a bag without QoS metadata'),
 )
 
 
@@ -48,7 +51,8 @@ def main(args=None):
         try:
             published = play_bag(node, params['bag'], rate=params['rate'], loop=params['loop'],
                                  topics=params['topics'] or None, clock=params['publish_clock'],
-                                 wait_for_subscribers_s=params['wait_for_subscribers_s'], stop=stop)
+                                 wait_for_subscribers_s=params['wait_for_subscribers_s'], stop=stop,
+                                 qos_overrides_path=params['qos_profile_overrides_path'] or None)
         except BagError as exc:
             node.get_logger().error(str(exc))
             return 2

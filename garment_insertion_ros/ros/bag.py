@@ -3,12 +3,18 @@
 Messages stay serialized end to end: the recorder subscribes with ``raw=True`` and writes the CDR bytes
 as received; the player publishes the stored bytes as they are (after checking that they deserialize as
 the recorded type), so a replayed frame is byte-identical to the live one. Both adapt their QoS to the
-publishers' (recorded) QoS the way ``ros2 bag`` does, so a latched topic replays latched.
+publishers' (recorded) QoS the way ``ros2 bag`` does, so a latched topic replays latched. A bag without QoS
+metadata (written by another tool) plays latched what a camera driver and this package latch (the camera
+pose and CameraInfo, the body cloud, status topics; ``LATCHED_TOPICS``) and every other topic reliable and
+volatile, which every subscriber matches; a QoS override file (``load_qos_overrides``, the format of ``ros2
+bag play --qos-profile-overrides-path``) sets any topic's profile.
 """
 import queue
 import threading
 import time
 from pathlib import Path
+
+import yaml
 
 from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
@@ -54,6 +60,77 @@ def qos_to_rosbags(profile):
         deadline=_ZERO_TIME, lifespan=_ZERO_TIME,
         liveliness=_enum_by_name(QosLiveliness, profile.liveliness.name, QosLiveliness.UNKNOWN),
         liveliness_lease_duration=_ZERO_TIME, avoid_ros_namespace_conventions=False)
+
+
+# Topics a camera driver and this package's nodes publish latched (transient local): played so without
+# QoS metadata, so late subscribers (perception_node's /camera/pose) still get them.
+LATCHED_TOPICS = ('/camera/pose', '/camera/color/camera_info', '/perception/body_points', '/robot/motion_status',
+                  '/dynamics/status', '/tf_static')
+
+
+def default_playback_qos(topic):
+    """The profile a topic without recorded QoS plays with: latched (reliable, transient local, depth 1) for
+    ``LATCHED_TOPICS`` and any ``.../camera_info``, else reliable + volatile (depth 10)."""
+    if topic in LATCHED_TOPICS or topic.endswith('/camera_info'):
+        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.TRANSIENT_LOCAL, liveliness=LivelinessPolicy.AUTOMATIC)
+    return adapted_qos([])
+
+
+_POLICY_VALUES = {
+    'history': {'keep_last': HistoryPolicy.KEEP_LAST, 'keep_all': HistoryPolicy.KEEP_ALL,
+                'system_default': HistoryPolicy.SYSTEM_DEFAULT},
+    'reliability': {'reliable': ReliabilityPolicy.RELIABLE, 'best_effort': ReliabilityPolicy.BEST_EFFORT,
+                    'system_default': ReliabilityPolicy.SYSTEM_DEFAULT},
+    'durability': {'volatile': DurabilityPolicy.VOLATILE, 'transient_local': DurabilityPolicy.TRANSIENT_LOCAL,
+                   'system_default': DurabilityPolicy.SYSTEM_DEFAULT},
+    'liveliness': {'automatic': LivelinessPolicy.AUTOMATIC, 'manual_by_topic': LivelinessPolicy.MANUAL_BY_TOPIC,
+                   'system_default': LivelinessPolicy.SYSTEM_DEFAULT},
+}
+_DURATION_POLICIES = ('deadline', 'lifespan', 'liveliness_lease_duration')
+
+
+def load_qos_overrides(path):
+    """{topic: QoSProfile} from a QoS override file in ``ros2 bag play --qos-profile-overrides-path``'s
+    format: a mapping of topic names to policies (history, depth, reliability, durability, liveliness by
+    their short names; deadline, lifespan, liveliness_lease_duration as {sec, nsec}); policies not given keep
+    rosbag2's defaults (keep last 10, reliable, volatile). BagError naming the topic and policy otherwise."""
+    try:
+        with open(path) as f:
+            data = yaml.safe_load(f)
+    except (OSError, yaml.YAMLError) as exc:
+        raise BagError(f'cannot read the QoS override file {path}: {exc}') from None
+    if not isinstance(data, dict):
+        raise BagError(f'QoS override file {path}: expected a mapping of topic names to policies, got '
+                       f'{type(data).__name__}')
+    return {absolute_topic(str(topic)): _override_profile(path, topic, policies) for topic, policies in data.items()}
+
+
+def _override_profile(path, topic, policies):
+    where = f'QoS override file {path}, topic {topic}'
+    if not isinstance(policies, dict):
+        raise BagError(f'{where}: expected a mapping of policies, got {policies!r}')
+    profile = QoSProfile(depth=10)
+    for name, value in policies.items():
+        if name in _POLICY_VALUES:
+            if str(value).lower() not in _POLICY_VALUES[name]:
+                raise BagError(f"{where}: {name} '{value}' is not one of {', '.join(_POLICY_VALUES[name])}")
+            setattr(profile, name, _POLICY_VALUES[name][str(value).lower()])
+        elif name == 'depth':
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise BagError(f'{where}: depth must be a non-negative integer, got {value!r}')
+            profile.depth = value
+        elif name in _DURATION_POLICIES:
+            if not (isinstance(value, dict) and set(value) <= {'sec', 'nsec'}
+                    and all(isinstance(v, int) and v >= 0 for v in value.values())):
+                raise BagError(f'{where}: {name} must be {{sec: int, nsec: int}}, got {value!r}')
+            setattr(profile, name, Duration(seconds=value.get('sec', 0), nanoseconds=value.get('nsec', 0)))
+        elif name == 'avoid_ros_namespace_conventions':
+            profile.avoid_ros_namespace_conventions = bool(value)
+        else:
+            raise BagError(f"{where}: unknown policy '{name}' (known: history, depth, reliability, durability, "
+                           f"liveliness, {', '.join(_DURATION_POLICIES)}, avoid_ros_namespace_conventions)")
+    return profile
 
 
 def adapted_qos(offered, depth=None):
@@ -243,11 +320,13 @@ class BagPlayer:
 
     ``topics`` restricts playback (topics not in the bag are skipped with a warning). With ``clock`` the
     recorded time is also published on /clock before each message, for nodes with use_sim_time.
+    ``qos_overrides`` ({topic: QoSProfile}, e.g. from ``load_qos_overrides``) replaces those topics' QoS;
+    the others play with their recorded QoS, or ``default_playback_qos`` when the bag has none.
     A type that cannot be imported raises BagError before anything is published; so does a message that
     does not deserialize as its recorded type, or storage that turns out to be corrupt while reading.
     """
 
-    def __init__(self, node, path, rate=1.0, loop=False, topics=None, clock=False, on_event=None):
+    def __init__(self, node, path, rate=1.0, loop=False, topics=None, clock=False, on_event=None, qos_overrides=None):
         if not rate > 0:
             raise BagError(f'rate must be > 0, got {rate}')
         self.node = node
@@ -255,6 +334,7 @@ class BagPlayer:
         self.rate = float(rate)
         self.loop = loop
         self.published = 0
+        self._qos_overrides = dict(qos_overrides or {})
         self._on_event = on_event or (lambda text: node.get_logger().info(text))
         self._clock_publisher = node.create_publisher(Clock, '/clock', CLOCK_QOS) if clock else None
         self._reader = _open_reader(self.path)
@@ -292,10 +372,18 @@ class BagPlayer:
         publishers = {}
         for connection in self._connections:
             if connection.topic not in publishers:
-                qos = adapted_qos(connection.ext.offered_qos_profiles)
                 publishers[connection.topic] = self.node.create_publisher(
-                    self._classes[connection.msgtype], connection.topic, qos)
+                    self._classes[connection.msgtype], connection.topic, self.playback_qos(connection))
+        for topic in sorted(set(self._qos_overrides) - set(publishers)):
+            self._on_event(f'warning: the QoS override for {topic} matches no played topic')
         return publishers
+
+    def playback_qos(self, connection):
+        """The QoS a connection plays with: its override, else its recorded QoS, else the default."""
+        if connection.topic in self._qos_overrides:
+            return self._qos_overrides[connection.topic]
+        offered = connection.ext.offered_qos_profiles
+        return adapted_qos(offered) if offered else default_playback_qos(connection.topic)
 
     @property
     def topics(self):
@@ -383,10 +471,13 @@ class BagPlayer:
 
 
 def play_bag(node, path, rate=1.0, loop=False, topics=None, clock=False, wait_for_subscribers_s=0.0, stop=None,
-             say=None):
-    """Play a bag once (or until ``stop`` with ``loop``) on ``node``; returns messages published."""
+             say=None, qos_overrides_path=None):
+    """Play a bag once (or until ``stop`` with ``loop``) on ``node``; returns messages published.
+    ``qos_overrides_path``: a QoS override file (``load_qos_overrides``)."""
     say = say or (lambda text: node.get_logger().info(text))
-    player = BagPlayer(node, path, rate=rate, loop=loop, topics=topics, clock=clock, on_event=say)
+    overrides = load_qos_overrides(qos_overrides_path) if qos_overrides_path else None
+    player = BagPlayer(node, path, rate=rate, loop=loop, topics=topics, clock=clock, on_event=say,
+                       qos_overrides=overrides)
     try:
         say(f'playing {path}: {player.message_count()} messages on {", ".join(player.topics) or "no topics"} '
             f'at rate {rate}{" in a loop" if loop else ""}')
