@@ -185,7 +185,8 @@ class PlanningCycle:
             return CycleResult('moving', None, status={'waiting_for': waiting})
         obs = Observation(inputs.opening, body, inputs.grippers)
         step = self.rules.next_step(obs, state, now_s)
-        status = {'waiting_for': None}
+        status = {'waiting_for': None, 'body_speed': round(state.max_speed(body), 4) if state else 0.0,
+                  'body_shift': round(float(np.linalg.norm(body.mean(axis=0) - self.bodies.captured.mean(axis=0))), 4)}
         if step.assessment is not None:
             status.update(coverage=round(step.assessment.coverage, 4), depth=round(step.assessment.depth_quantile, 4))
         if step.kind == 'end':

@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from garment_insertion_ros.control.motion import inverse_rigid, transform_points
 from garment_insertion_ros.robot.kinematics import BimanualKinematics
 from garment_insertion_ros.robot.motion import BimanualMotionPlanner, ToolTarget
 from garment_insertion_ros.robot.sim_adapter import ClothDriver
@@ -244,7 +245,7 @@ class FakeRobot:
         except that a later real blow-up replaces an over-stretch."""
         if self.failure == 'blowup':
             return
-        opening = self.env.opening_points()
+        opening = self._opening_in_body_frame()
         rule = self.task_monitor.rule if self.task_monitor is not None else None
         failure, detail = strain_failure(strain, opening, rule)
         if self.failure is None or failure == 'blowup':
@@ -309,6 +310,14 @@ class FakeRobot:
             self._last_frame = (key, frame)
         return self._last_frame[1]
 
+    def _opening_in_body_frame(self):
+        """The opening where the body's rest pose is (the task and the success rule are defined there)."""
+        opening = self.env.opening_points()
+        displacement = self.env.body_displacement() if hasattr(self.env, 'body_displacement') else None
+        if displacement is None or np.array_equal(displacement, np.eye(4)):
+            return opening
+        return transform_points(inverse_rigid(displacement), opening)
+
     def opening_points_base(self):
         return self.frame.points_to_base(self.env.opening_points())
 
@@ -331,7 +340,7 @@ class FakeRobot:
         if not self.ready:
             status['error'] = self.not_ready_reason
         if self.task_monitor is not None:
-            status.update(self.task_monitor.assess(self.env.opening_points()))
+            status.update(self.task_monitor.assess(self._opening_in_body_frame()))
         return status
 
     def close(self):
