@@ -221,11 +221,13 @@ def test_the_dead_man_halts_a_motion_when_targets_and_heartbeats_stop():
         robot.close()
 
 
-@pytest.mark.parametrize('stamp_ns, reason', [(None, 'not stamped'), (0, 'not stamped'),
-                                              (time.time_ns() - 5_000_000_000, 's old'),
-                                              (time.time_ns() + 60_000_000_000, 'in the future')])
-def test_stale_unstamped_or_future_targets_are_refused(stamp_ns, reason):
+# Stamps relative to when the test runs (not to collection, which may be minutes earlier).
+@pytest.mark.parametrize('stamp, reason', [('none', 'not stamped'), ('zero', 'not stamped'),
+                                           ('5 s ago', 's old'), ('60 s ahead', 'in the future')])
+def test_stale_unstamped_or_future_targets_are_refused(stamp, reason):
     from garment_insertion_ros.robot.stop import StopConfig
+    stamp_ns = {'none': None, 'zero': 0, '5 s ago': time.time_ns() - 5_000_000_000,
+                '60 s ahead': time.time_ns() + 60_000_000_000}[stamp]
     runner, robot, listener = _slow_robot(StopConfig(max_target_age_s=1.0))
     try:
         runner.submit_target(list(robot.tool_positions() + [0, 0, -0.01]), stamp_ns=stamp_ns)
