@@ -17,6 +17,9 @@ Publishes:
                               frame, stamped with the frame's stamp (the latency chain starts there)
   /perception/processing_ms   std_msgs/Float32: time spent on the frame
   /perception/status          std_msgs/String JSON {frames, published, errors, last_error, source, timings_ms}
+  With body_tracking (nodes/body_tracking_publisher.py): /perception/body_points is the captured cloud moved
+  to where the body is, on every tracked frame (nothing on a frame where tracking fails), with
+  /perception/body_pose, /perception/body_velocity and /perception/body_tracking_status.
 Services: /perception/capture_body (std_srvs/Trigger): re-capture the body and restart the opening ordering.
 
 Bad input (wrong encodings, sizes, a missing CameraInfo or camera pose, an opening that cannot be found)
@@ -35,6 +38,7 @@ from std_msgs.msg import Float32, String
 from std_srvs.srv import Trigger
 
 from garment_insertion_ros.control.watchdog import RateLimitedLogger
+from garment_insertion_ros.nodes.body_tracking_publisher import BODY_TRACKING_PARAMETERS, BodyTrackingPublisher
 from garment_insertion_ros.perception.config import PerceptionConfig
 from garment_insertion_ros.perception.errors import OpeningNotFound, PerceptionError
 from garment_insertion_ros.perception.geometry import Intrinsics, transform_points
@@ -63,7 +67,7 @@ PARAMETERS = (
               'one frame', min=0.0, max=1.0),
     ParamSpec('error_log_period_s', 2.0, 'the same kind of error is logged at most once per this period',
               min=0.1, max=600.0),
-)
+) + BODY_TRACKING_PARAMETERS
 
 
 def pose_to_matrix(pose):
@@ -117,6 +121,7 @@ class PerceptionNode(Node):
         self.time_pub = self.create_publisher(Float32, '/perception/processing_ms', 10)
         self.status_pub = self.create_publisher(String, '/perception/status', 10)
         self.create_service(Trigger, '/perception/capture_body', self._on_capture_body)
+        self.body_tracking = BodyTrackingPublisher(self, self.params, self.pipeline, self.body_pub)
 
     # --- inputs ---------------------------------------------------------------------------------
 
@@ -230,12 +235,13 @@ class PerceptionNode(Node):
         depth = depth_to_metres(depth_msg)
         if self.pipeline.body is None:
             self.pipeline.capture_body(rgb, depth, self.intrinsics)
+        self.body_tracking.on_frame(rgb, depth, self.intrinsics, colour_msg.header, base_T_camera)
         stamp_ns = time_msg_to_ns(colour_msg.header.stamp)
         result = self.pipeline.process(rgb, depth, self.intrinsics, anchors=self._anchors(stamp_ns))
         self._choose_anchor_indices(result.opening, stamp_ns)
         frame_id = self.params['base_frame'] if base_T_camera is not None else colour_msg.header.frame_id
         stamp = colour_msg.header.stamp
-        if not self.body_published:
+        if not self.body_published and not self.body_tracking.active:
             self.body_pub.publish(xyz_to_pointcloud2(self._in_output_frame(result.body, base_T_camera),
                                                      frame_id, stamp))
             self.body_published = True
