@@ -7,7 +7,8 @@ from control_fixtures import FakeRingEnv, RingPredictor, cylinder_cloud, head_ta
 from garment_insertion_ros.control.config import load_control_config
 from garment_insertion_ros.control.episode import run_episode
 from garment_insertion_ros.control.evaluate import markdown_table, summarise, trial_seed
-from garment_insertion_ros.control.interface import Decision, make_controller
+from garment_insertion_ros.control.factory import make_controller
+from garment_insertion_ros.control.interface import Decision
 from garment_insertion_ros.control.success import SuccessRule
 
 BODY = cylinder_cloud(radius=0.5)

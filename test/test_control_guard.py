@@ -7,7 +7,8 @@ from hypothesis import given, settings, strategies as st
 from control_fixtures import RingPredictor, cylinder_cloud, head_task, ring_through
 from garment_insertion_ros.control.config import load_control_config
 from garment_insertion_ros.control.guard import CommandGuard, SafetyLimits, safe_mask
-from garment_insertion_ros.control.interface import Observation, make_controller
+from garment_insertion_ros.control.factory import make_controller
+from garment_insertion_ros.control.interface import Observation
 
 LIMITS = SafetyLimits(workspace_min=[-3, -3, -3], workspace_max=[3, 3, 3], delta_max=0.35, clearance=0.15,
                       gripper_distance_min=0.8, gripper_distance_max=2.4)

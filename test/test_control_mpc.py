@@ -6,7 +6,8 @@ import pytest
 from control_fixtures import (RingPredictor, ZeroDisplacementPredictor, cylinder_cloud, head_task,
                               run_fake_episode, start_observation)
 from garment_insertion_ros.control.config import load_control_config
-from garment_insertion_ros.control.interface import CONTROLLER_NAMES, Decision, Observation, make_controller
+from garment_insertion_ros.control.factory import make_controller
+from garment_insertion_ros.control.interface import CONTROLLER_NAMES, Decision, Observation
 from garment_insertion_ros.control.success import SuccessRule
 
 BODY = cylinder_cloud(radius=0.5)

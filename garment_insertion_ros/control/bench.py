@@ -14,7 +14,8 @@ import time
 import numpy as np
 
 from garment_insertion_ros.control.config import load_control_config
-from garment_insertion_ros.control.interface import Observation, Task, make_controller
+from garment_insertion_ros.control.factory import make_controller
+from garment_insertion_ros.control.interface import Observation, Task
 
 HELP = 'time per MPC decision (sampling, filtering, prediction, cost, argmin) for N candidates'
 STAGES = ('sampling_ms', 'filtering_ms', 'prediction_ms', 'cost_ms', 'argmin_ms')

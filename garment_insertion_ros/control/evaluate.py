@@ -19,7 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from garment_insertion_ros.control.config import load_control_config
-from garment_insertion_ros.control.interface import Task, make_controller
+from garment_insertion_ros.control.factory import make_controller
+from garment_insertion_ros.control.interface import Task
 
 
 @dataclass(frozen=True)

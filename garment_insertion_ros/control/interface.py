@@ -1,8 +1,8 @@
 """The controller contract (docs/architecture.md, "Controllers"): observe the opening, the body and the two
 gripper positions; answer a bimanual target (2, 3) or a hold (targets None, with the reason in info).
 
-Every controller is one class behind ``Controller``; ``make_controller(name, task, config, predictor)``
-builds any of them by name so a ROS node can pick one by a parameter.
+Every controller is one class behind ``Controller``; control/factory.py's ``make_controller(name, task,
+config, predictor)`` builds any of them by name so a ROS node can pick one by a parameter.
 """
 from dataclasses import dataclass, field
 
@@ -109,26 +109,3 @@ class Controller:
 
     def act(self, obs):
         raise NotImplementedError
-
-
-def make_controller(name, task, config=None, predictor=None):
-    """Build a controller by name.
-
-    config: the whole control config (see config/control.yaml; None loads it) - the controller reads its
-    own section and the ``guard`` section. predictor: the dynamics model (``predict(opening, body,
-    grippers, targets) -> (B, N_o, 3)``), needed by the two MPCs.
-    """
-    from garment_insertion_ros.control.baselines import VisualFeedbackController
-    from garment_insertion_ros.control.config import load_control_config
-    from garment_insertion_ros.control.mpc import MPCController
-
-    if config is None:
-        config = load_control_config()
-    if name in ('mpc', 'mpc_centroid'):
-        if predictor is None:
-            raise ValueError(f'controller {name!r} needs a dynamics predictor')
-        cost = 'coverage' if name == 'mpc' else 'centroid'
-        return MPCController(task, config, predictor, cost=cost, name=name)
-    if name == 'visual_feedback':
-        return VisualFeedbackController(task, config)
-    raise ValueError(f'unknown controller {name!r}; choose from {", ".join(CONTROLLER_NAMES)}')

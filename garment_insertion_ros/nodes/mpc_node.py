@@ -44,7 +44,8 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
 from garment_insertion_ros.control.config import load_control_config
-from garment_insertion_ros.control.interface import CONTROLLER_NAMES, make_controller
+from garment_insertion_ros.control.factory import make_controller
+from garment_insertion_ros.control.interface import CONTROLLER_NAMES
 from garment_insertion_ros.control.planner import PlannerInputs, PlannerLimits, PlanningCycle
 from garment_insertion_ros.control.watchdog import RateLimitedLogger, finite_reason
 from garment_insertion_ros.dynamics.checkpoint import CheckpointError
