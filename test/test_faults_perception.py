@@ -106,3 +106,26 @@ def test_bad_camera_input_is_reported_rate_limited_without_crash_or_publication(
         return opening.count()
     wait_until(good, 30, interval_s=0.1, message=f'an opening from a good frame; log:\n{perception.output[-3000:]}')
     assert opening.last().header.frame_id == 'camera_color_optical_frame'
+
+
+def test_a_frame_before_the_first_camera_info_is_held_not_dropped(processes, ros_node):
+    """Issue #16: frame 0 was rejected ('no valid CameraInfo ... received yet') when its CameraInfo arrived a
+    moment after the images (2 of 7 bag replays). It is held for camera_info_wait_s and processed then."""
+    start_node(processes, 'perception_node', {'output_frame': 'camera'})
+    node = ros_node('late_camera_info')
+    colour_pub = node.create_publisher(Image, '/camera/color/image_raw', sensor_data_qos())
+    depth_pub = node.create_publisher(Image, '/camera/aligned_depth_to_color/image_raw', sensor_data_qos())
+    info_pub = node.create_publisher(CameraInfo, '/camera/color/camera_info', sensor_data_qos())
+    opening = Collector(node, PointCloud2, '/perception/opening_points', sensor_data_qos())
+    wait_until(lambda: colour_pub.get_subscription_count() and depth_pub.get_subscription_count()
+               and info_pub.get_subscription_count(), 60, message='perception_node subscriptions')
+    time.sleep(1.0)                      # let discovery settle both ways before the one frame goes out
+    frame = _good_frame()
+    stamp = node.get_clock().now().to_msg()
+    colour, depth = _messages(frame, stamp)
+    colour_pub.publish(colour)
+    depth_pub.publish(depth)
+    time.sleep(0.3)
+    info_pub.publish(intrinsics_to_camera_info(Intrinsics.from_any(frame.intrinsics), 'camera_color_optical_frame'))
+    first = wait_until(opening.last, 15, message='the opening of the frame sent before the CameraInfo')
+    assert (first.header.stamp.sec, first.header.stamp.nanosec) == (stamp.sec, stamp.nanosec)

@@ -63,3 +63,95 @@ def test_opening_and_body_from_the_live_camera_match_the_ground_truth(processes,
                            10, message='the ground truth of that frame')[0]
     in_base = transform_points(pointcloud2_to_xyz(in_camera), pose_to_matrix(camera_pose.last().pose))
     assert _nearest_mean_mm(in_base, pointcloud2_to_xyz(reference)) < 15.0
+
+
+# --- issue #16: any garment colour, the body without an opening, stamped status (real node process) ---------
+
+def _camera_rig(node):
+    """Publishers of a camera (identity pose in base, so base = camera frame) and of the grippers."""
+    from sensor_msgs.msg import CameraInfo, Image
+    from geometry_msgs.msg import PoseArray
+    publishers = {
+        'colour': node.create_publisher(Image, '/camera/color/image_raw', sensor_data_qos()),
+        'depth': node.create_publisher(Image, '/camera/aligned_depth_to_color/image_raw', sensor_data_qos()),
+        'info': node.create_publisher(CameraInfo, '/camera/color/camera_info', sensor_data_qos()),
+        'pose': node.create_publisher(PoseStamped, '/camera/pose', latched_qos()),
+        'grippers': node.create_publisher(PoseArray, '/ee_poses', sensor_data_qos()),
+    }
+    pose = PoseStamped()
+    pose.header.frame_id = 'base'
+    pose.pose.orientation.w = 1.0
+    publishers['pose'].publish(pose)
+    return publishers
+
+
+def _publish_frame(node, publishers, frame, grippers):
+    """One realistic frame (and the grippers' poses just before it); returns its stamp in ns."""
+    from garment_insertion_ros.ros.camera_info import Intrinsics as RosIntrinsics, intrinsics_to_camera_info
+    from garment_insertion_ros.ros.image import metres_to_depth_image, numpy_to_image
+    from garment_insertion_ros.ros.poses import positions_to_pose_array
+    stamp = node.get_clock().now().to_msg()
+    publishers['grippers'].publish(positions_to_pose_array(grippers, 'base', stamp))
+    publishers['info'].publish(intrinsics_to_camera_info(RosIntrinsics.from_any(frame.intrinsics),
+                                                         'camera_color_optical_frame', stamp))
+    publishers['colour'].publish(numpy_to_image(frame.rgb, 'rgb8', 'camera_color_optical_frame', stamp))
+    publishers['depth'].publish(metres_to_depth_image(frame.depth, '16UC1', 'camera_color_optical_frame', stamp))
+    return stamp.sec * 10 ** 9 + stamp.nanosec
+
+
+def test_a_blue_garment_is_learned_by_the_calibrate_service_and_the_body_comes_first(processes, ros_node):
+    """Issue #16: with a blue garment and the default (red) colours no body cloud was ever published
+    (no_garment_pixels on every frame), the colour was settable only in a perception YAML and statuses had no
+    stamp. Now: the body comes with the first frame, every status names its frame's stamp, the colours are
+    node parameters (checked ranges) and ~/calibrate_garment learns them from one frame."""
+    from rcl_interfaces.srv import GetParameters
+    from std_srvs.srv import Trigger
+    from garment_insertion_ros.perception.appearance import SKIN_TONES
+    from garment_insertion_ros.perception.synthetic import GRIPPER_RGB, Band, Sphere, render
+
+    band = Band(centre=(0.0, 0.0, 0.55), semi_axes=(0.13, 0.13), height=0.03, look='blue')
+    grippers = band.curve(2)
+    frame = render([band, Sphere((0.0, 0.0, 0.75), 0.09, SKIN_TONES[1], skin=True)]
+                   + [Sphere(tuple(p), 0.0075, GRIPPER_RGB) for p in grippers], level='realistic', seed=4)
+    perception = start_node(processes, 'perception_node')
+    node = ros_node('blue_garment_camera')
+    publishers = _camera_rig(node)
+    opening = Collector(node, PointCloud2, '/perception/opening_points', sensor_data_qos())
+    body = Collector(node, PointCloud2, '/perception/body_points', latched_qos())
+    status = Collector(node, String, '/perception/status', 50)
+    wait_until(lambda: publishers['colour'].get_subscription_count(), 60, message='perception_node subscriptions')
+    stamps = []
+
+    def refused_with_a_body():
+        stamps.append(_publish_frame(node, publishers, frame, grippers))
+        reasons = {(json.loads(m.data).get('reason'), json.loads(m.data).get('stamp_ns'))
+                   for m in status.matching(lambda m: True)}
+        return body.count() and any(reason == 'no_garment_pixels' and stamp in stamps for reason, stamp in reasons)
+    wait_until(refused_with_a_body, 30, interval_s=0.2, message=f'a body and a no_garment_pixels status; log:\n'
+                                                               f'{perception.output[-2000:]}')
+    assert opening.count() == 0
+    body_points = pointcloud2_to_xyz(body.last())
+    assert body_points[:, 2].min() > 0.65 - 0.01      # the head (top at 0.66 m), not the band at 0.55 m
+
+    # Colour parameters are checked: a hue out of range and a range list of the wrong length are refused.
+    for name, value in (('garment_hue_min', 200), ('garment_extra_hsv_ranges', [1, 2, 3, 4, 5])):
+        request = SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
+        result = call_service(node, SetParameters, '/perception_node/set_parameters', request).results[0]
+        assert not result.successful, name
+
+    answer = call_service(node, Trigger, '/perception_node/calibrate_garment', Trigger.Request())
+    assert answer.success, answer.message
+    hue = call_service(node, GetParameters, '/perception_node/get_parameters',
+                       GetParameters.Request(names=['garment_hue_min', 'garment_hue_max'])).values
+    assert 95 <= hue[0].integer_value <= 113 <= hue[1].integer_value <= 130   # blue: OpenCV hue 113
+
+    def found():
+        _publish_frame(node, publishers, frame, grippers)
+        return opening.count()
+    wait_until(found, 30, interval_s=0.2, message=f'an opening after calibration; log:\n{perception.output[-2000:]}')
+    points = pointcloud2_to_xyz(opening.last())
+    to_curve = np.linalg.norm(points[:, None] - band.curve(2000)[None], axis=2).min(axis=1)
+    assert to_curve.mean() < 0.008
+    published = [json.loads(m.data) for m in status.matching(lambda m: json.loads(m.data).get('source'))]
+    assert published and published[-1]['stamp_ns'] == opening.last().header.stamp.sec * 10 ** 9 + \
+        opening.last().header.stamp.nanosec

@@ -23,6 +23,11 @@ def add_arguments(parser):
                              'scene\'s own motion section)')
     parser.add_argument('--motion-speed', type=float, default=0.0, metavar='SPEED',
                         help='speed of the motion profile (m/s, or rad/s for nod and turn); 0: its default')
+    parser.add_argument('--observation', default='ground_truth', metavar='OBS[,OBS]',
+                        help='what the controllers plan from: ground_truth (the simulator\'s state) or perception '
+                             '(the simulated camera rendered with realistic artefacts after every move, through the '
+                             'perception core); success is always judged from the ground truth; both: '
+                             'ground_truth,perception')
     parser.add_argument('--controllers', default='mpc,mpc_centroid,visual_feedback')
     parser.add_argument('--trials', type=int, default=10, help='trials per scenario and controller')
     parser.add_argument('--seed', type=int, default=0, help='base seed of the trial starts')
@@ -67,6 +72,11 @@ def run(args):
     if args.motion_speed < 0:
         print('--motion-speed must be >= 0', file=sys.stderr)
         return 2
+    from garment_insertion_ros.control.evaluate import OBSERVATIONS
+    observations = [o.strip() for o in args.observation.split(',') if o.strip()]
+    if not observations or any(o not in OBSERVATIONS for o in observations):
+        print(f'unknown observation(s) {observations}; choose from {", ".join(OBSERVATIONS)}', file=sys.stderr)
+        return 2
     config = load_control_config(args.config)
     command = 'garment-insertion ' + ' '.join(shlex.quote(a) for a in sys.argv[1:])
     print(f'{len(scenarios)} scenario(s) x {len(controllers)} controller(s) x {args.trials} trials, '
@@ -74,7 +84,7 @@ def run(args):
     try:
         _, summary, wall_s = evaluate(scenarios, controllers, args.trials, args.seed, args.checkpoint, config,
                                       args.workers, args.out, args.json, command, motions=motions,
-                                      motion_speed=args.motion_speed)
+                                      motion_speed=args.motion_speed, observations=observations)
     except ValueError as exc:     # e.g. two checkpoints with the same file name
         print(f'error: {exc}', file=sys.stderr)
         return 2

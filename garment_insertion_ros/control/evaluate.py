@@ -36,6 +36,7 @@ class TrialSpec:
     label: str = ''      # the controller's name in the tables (default: ``controller``)
     motion: str = 'static'   # body motion profile (sim/body_motion.py); 'scene': the scene's own
     motion_speed: float = 0.0    # its speed (m/s or rad/s); 0: the profile's default
+    observation: str = 'ground_truth'   # what the controller plans from: the simulator's state, or 'perception'
 
 
 def trial_seed(base_seed, scenario, trial):
@@ -118,9 +119,15 @@ def run_trial(spec):
     motion = scene.motion if spec.motion == 'scene' else MotionSpec(profile=spec.motion)
     env.set_motion(motion.with_overrides(speed=spec.motion_speed) if spec.motion_speed else motion)
     started = time.perf_counter()
-    result = run_episode(env, controller, task, spec.config, spec.seed, record=spec.record)
+    observe = observer_for(spec.observation, spec.seed)
+    try:
+        result = run_episode(env, controller, task, spec.config, spec.seed, record=spec.record, observe=observe)
+    except LookupError as lost:       # perception lost the opening for good (PerceptionLost): a failure, with why
+        if not hasattr(observe, 'lost_result'):
+            raise
+        result = observe.lost_result(lost)
     row = {'scenario': spec.scenario, 'controller': spec.label or spec.controller, 'trial': spec.trial, 'seed': spec.seed,
-           'motion': env.motion_spec.profile,
+           'motion': env.motion_spec.profile, 'observation': spec.observation,
            'success': result.success, 'failure': result.failure, 'steps': result.steps, 'moves': result.moves,
            'holds': result.holds, 'retreats': result.retreats, 'motion_waits': result.motion_waits,
            'guard_rejections': result.guard_rejections,
@@ -131,10 +138,32 @@ def run_trial(spec):
            'decision_ms': [float(v) for v in result.decision_ms], 'detail': result.detail,
            'prediction_errors': [float(v) for v in result.prediction_errors],
            'wall_s': time.perf_counter() - started}
+    if spec.observation == 'perception':
+        row['perception'] = observe.summary()
     if spec.record:
         row['trajectory'] = {'openings': np.asarray(result.openings), 'grippers': np.asarray(result.grippers),
                              'body': env.body_points(), 'axis_direction': task.axis_direction}
     return row
+
+
+OBSERVATIONS = ('ground_truth', 'perception')
+
+
+def observer_for(observation, seed):
+    """The ``observe`` callable of run_episode: the simulator's ground truth, or perception on realistic
+    camera frames (perception/sim_observer.py, one per episode)."""
+    if observation == 'ground_truth':
+        from garment_insertion_ros.control.episode import observe_ground_truth
+        return observe_ground_truth
+    if observation == 'perception':
+        from garment_insertion_ros.perception.sim_observer import SimObserver
+        return SimObserver(seed=seed)
+    raise ValueError(f'observation must be one of {OBSERVATIONS}, got {observation!r}')
+
+
+def observation_label(label, observation):
+    """A run's name in the tables: the controller, marked when it plans from perception."""
+    return label if observation == 'ground_truth' else f'{label} [{observation}]'
 
 
 # ---------------------------------------------------------------- driver side
@@ -165,14 +194,16 @@ def checkpoint_name(checkpoint):
 
 
 def build_specs(scenarios, controllers, trials, seed, checkpoint, config, record_trials=1, runs=None,
-                motions=('static',), motion_speed=0.0):
-    """One spec per (scenario, motion, run, trial); ``runs`` as from ``model_runs`` (default: each controller
-    with ``checkpoint``). Trial i of a scenario has the same seed in every run and under every motion."""
+                motions=('static',), motion_speed=0.0, observations=('ground_truth',)):
+    """One spec per (scenario, motion, run, observation, trial); ``runs`` as from ``model_runs`` (default: each
+    controller with ``checkpoint``). Trial i of a scenario has the same seed in every run, under every motion
+    and observation."""
     runs = runs or [(controller, controller, checkpoint) for controller in controllers]
     return [TrialSpec(label, scene_ref, controller, trial, trial_seed(seed, label, trial), run_checkpoint, config,
-                      record=trial < record_trials, label=run_label, motion=motion, motion_speed=motion_speed)
+                      record=trial < record_trials, label=observation_label(run_label, observation), motion=motion,
+                      motion_speed=motion_speed, observation=observation)
             for label, scene_ref in scenarios for motion in motions for run_label, controller, run_checkpoint in runs
-            for trial in range(trials)]
+            for observation in observations for trial in range(trials)]
 
 
 def _progress(done, total, started, row, stream):
@@ -220,6 +251,7 @@ def summarise(rows):
         clearances = [r['min_clearance_m'] for r in group if r.get('min_clearance_m') is not None]
         table.append({
             'scenario': scenario, 'controller': controller, 'motion': motion, 'trials': len(group),
+            'observation': group[0].get('observation', 'ground_truth'),
             'successes': len(wins),
             'min_clearance_m': float(min(clearances)) if clearances else None,
             'robot_caused_clearance_violations': int(sum(r.get('robot_caused_clearance_violations', 0)
@@ -333,7 +365,8 @@ def describe_model(checkpoint, shown_as=None):
 
 
 def evaluate(scenarios, controllers, trials, seed, checkpoint=None, config=None, workers=1, out_dir=None,
-             json_path=None, command=None, stream=sys.stderr, motions=('static',), motion_speed=0.0):
+             json_path=None, command=None, stream=sys.stderr, motions=('static',), motion_speed=0.0,
+             observations=('ground_truth',)):
     """``checkpoint``: one (path, None for the shipped one, or 'zero') or a list of them; with several, the
     model-based controllers run once per checkpoint on the same trials, labelled by file name."""
     config = config or load_control_config()
@@ -344,13 +377,14 @@ def evaluate(scenarios, controllers, trials, seed, checkpoint=None, config=None,
     if len(models) > 1:
         models = [f'`{checkpoint_name(c)}`: {m}' for c, m in zip(checkpoints, models)]
     specs = build_specs(scenarios, controllers, trials, seed, snapshots[0], config, runs=runs, motions=motions,
-                        motion_speed=motion_speed)
+                        motion_speed=motion_speed, observations=observations)
     started = time.time()
     rows = run_trials(specs, workers, stream)
     wall_s = time.time() - started
     summary = summarise(rows)
     if out_dir:
-        write_outputs(rows, summary, [label for label, _, _ in runs], out_dir, json_path, command, wall_s,
+        write_outputs(rows, summary, [observation_label(label, observation) for label, _, _ in runs
+                                      for observation in observations], out_dir, json_path, command, wall_s,
                       '; '.join(models))
     return rows, summary, wall_s
 

@@ -16,11 +16,20 @@ Publishes:
   /perception/opening_points  sensor_msgs/PointCloud2 (sensor-data QoS): N_o ordered opening points every
                               frame, stamped with the frame's stamp (the latency chain starts there)
   /perception/processing_ms   std_msgs/Float32: time spent on the frame
-  /perception/status          std_msgs/String JSON {frames, published, errors, last_error, source, timings_ms}
+  /perception/status          std_msgs/String JSON {frames, published, errors, last_error, reason, source,
+                              timings_ms, stamp_ns (the stamp of the frame it describes; null for an input
+                              that is not a frame, e.g. a bad CameraInfo)}
   With body_tracking (nodes/body_tracking_publisher.py): /perception/body_points is the captured cloud moved
   to where the body is, on every tracked frame (nothing on a frame where tracking fails), with
   /perception/body_pose, /perception/body_velocity and /perception/body_tracking_status.
 Services: /perception/capture_body (std_srvs/Trigger): re-capture the body and restart the opening ordering.
+  ~/calibrate_garment (std_srvs/Trigger): learn the garment's colour ranges from the last frame's pixels around
+  the grippers (/ee_poses), set them as the garment_* parameters, re-capture the body and restart the ordering.
+
+The garment's and the occluders' (grippers') colour ranges are parameters (garment_hue_min ... occluder_hsv_
+ranges, OpenCV HSV) and replace those of the perception YAML. A frame that arrives before the first CameraInfo
+is held for camera_info_wait_s and processed when one comes. The body cloud is published as soon as it is
+captured, whether or not the opening is found in that frame.
 
 Bad input (wrong encodings, sizes, a missing CameraInfo or camera pose, an opening that cannot be found)
 publishes nothing for that frame and logs one clear error per kind per ``error_log_period_s``.
@@ -32,16 +41,20 @@ import time
 
 import numpy as np
 from geometry_msgs.msg import PoseArray, PoseStamped
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from sensor_msgs.msg import CameraInfo, Image, PointCloud2
 from std_msgs.msg import Float32, String
 from std_srvs.srv import Trigger
 
-from garment_insertion_ros.control.watchdog import RateLimitedLogger
 from garment_insertion_ros.nodes.body_tracking_publisher import BODY_TRACKING_PARAMETERS, BodyTrackingPublisher
-from garment_insertion_ros.perception.config import PerceptionConfig
+from garment_insertion_ros.control.watchdog import RateLimitedLogger
+from garment_insertion_ros.perception.calibration import CalibrationError
+from garment_insertion_ros.perception.config import GarmentConfig, PerceptionConfig, hsv_range_problem
 from garment_insertion_ros.perception.errors import OpeningNotFound, PerceptionError
 from garment_insertion_ros.perception.geometry import Intrinsics, transform_points
+from garment_insertion_ros.perception.ordering import nearest_indices
 from garment_insertion_ros.perception.pipeline import PerceptionPipeline
 from garment_insertion_ros.ros.camera_info import camera_info_to_intrinsics
 from garment_insertion_ros.ros.header import time_msg_to_ns
@@ -52,6 +65,62 @@ from garment_insertion_ros.ros.pointcloud import xyz_to_pointcloud2
 from garment_insertion_ros.ros.poses import pose_array_positions
 from garment_insertion_ros.ros.qos import latched_qos, sensor_data_qos
 from garment_insertion_ros.sim.geometry import quat_to_matrix
+
+
+def _colour_parameters():
+    garment, defaults = GarmentConfig(), []
+    for bound, values in (('min', garment.hsv_lower), ('max', garment.hsv_upper)):
+        for channel, top, value in zip(('hue', 'saturation', 'value'), (179, 255, 255), values):
+            defaults.append(ParamSpec(
+                f'garment_{channel}_{bound}', int(value), f'garment colour range: {bound}imum OpenCV {channel} '
+                f'(0..{top})' + ('; hue_min > hue_max wraps around 0 (reds)' if channel == 'hue' else ''),
+                min=0, max=top))
+    return tuple(defaults) + (
+        ParamSpec('garment_extra_hsv_ranges', [], 'more garment colours (a striped or two-tone garment): 6 integers '
+                  'per range, h_min s_min v_min h_max s_max v_max', list_type='integer'),
+        ParamSpec('occluder_hsv_ranges', [int(v) for lower, upper in garment.occluder_hsv_ranges for v in (*lower, *upper)],
+                  "colours of what holds the garment (the grippers): 6 integers per range as above; their pixels "
+                  "bridge the garment's outline but give no depth"),
+    )
+
+
+COLOUR_PARAMETERS = _colour_parameters()
+_RANGE_LISTS = ('garment_extra_hsv_ranges', 'occluder_hsv_ranges')
+_COLOUR_NAMES = {spec.name for spec in COLOUR_PARAMETERS}
+
+
+def colour_overrides(params):
+    """The garment section overrides (PerceptionConfig) for the node's colour parameters; ValueError naming
+    the parameter for a bad range list."""
+    lower = [int(params[f'garment_{channel}_min']) for channel in ('hue', 'saturation', 'value')]
+    upper = [int(params[f'garment_{channel}_max']) for channel in ('hue', 'saturation', 'value')]
+    lists = {}
+    for name in _RANGE_LISTS:
+        values = [int(v) for v in params[name]]
+        if len(values) % 6:
+            raise ValueError(f"'{name}' needs 6 integers per range (h s v min, h s v max), got {len(values)} values")
+        lists[name] = [[values[i:i + 3], values[i + 3:i + 6]] for i in range(0, len(values), 6)]
+        for pair in lists[name]:
+            problem = hsv_range_problem(pair)
+            if problem:
+                raise ValueError(f"'{name}': {problem}")
+    problem = hsv_range_problem((lower, upper))
+    if problem:
+        raise ValueError(f'garment colour range: {problem}')
+    return {'hsv_lower': lower, 'hsv_upper': upper, 'extra_hsv_ranges': lists['garment_extra_hsv_ranges'],
+            'occluder_hsv_ranges': lists['occluder_hsv_ranges']}
+
+
+def colour_parameter_values(garment):
+    """The node's colour parameter values of a GarmentConfig (e.g. learned by calibration)."""
+    values = {}
+    for bound, hsv in (('min', garment.hsv_lower), ('max', garment.hsv_upper)):
+        for channel, value in zip(('hue', 'saturation', 'value'), hsv):
+            values[f'garment_{channel}_{bound}'] = int(value)
+    values['garment_extra_hsv_ranges'] = [int(v) for lower, upper in garment.extra_hsv_ranges
+                                          for v in (*lower, *upper)]
+    return values
+
 
 NODE_NAME = 'perception_node'
 PARAMETERS = (
@@ -67,7 +136,10 @@ PARAMETERS = (
               'one frame', min=0.0, max=1.0),
     ParamSpec('error_log_period_s', 2.0, 'the same kind of error is logged at most once per this period',
               min=0.1, max=600.0),
-) + BODY_TRACKING_PARAMETERS
+    ParamSpec('camera_info_wait_s', 1.0, 'a frame that arrives before the first CameraInfo is held this long '
+              '(s) and processed when one comes (a driver or bag may start the images first); 0: dropped',
+              min=0.0, max=10.0),
+) + COLOUR_PARAMETERS + BODY_TRACKING_PARAMETERS
 
 
 def pose_to_matrix(pose):
@@ -96,14 +168,19 @@ class PerceptionNode(Node):
     def __init__(self):
         super().__init__(NODE_NAME)
         self.params = declare_parameters(self, PARAMETERS)
+        self.add_on_set_parameters_callback(self._check_colours)
         self.add_post_set_parameters_callback(self._parameters_set)
         config_path = self.params['perception_config'] or None
-        self.pipeline = PerceptionPipeline(PerceptionConfig.from_yaml(config_path))
+        self.pipeline = PerceptionPipeline(PerceptionConfig.from_yaml(config_path).with_garment(
+            **colour_overrides(self.params)))
         self.report_error = RateLimitedLogger(self.get_logger().error, self.params['error_log_period_s'])
         self.intrinsics = None
         self.base_T_camera = None
         self.body_published = False
         self._colour = self._depth = None
+        self._waiting = None          # (colour, depth): the newest frame held for the first CameraInfo
+        self._waiting_since = None    # monotonic s when the first frame without CameraInfo came
+        self._last_frame = None       # (rgb, depth, stamp ns) of the last frame processed, for calibration
         self.counts = {'frames': 0, 'published': 0, 'errors': 0}
         self.grippers = collections.deque(maxlen=100)  # (stamp ns, (2, 3) base) of the latest /ee_poses
         self.anchor_indices = None                     # opening indices of the grasped points
@@ -114,21 +191,37 @@ class PerceptionNode(Node):
         self.create_subscription(Image, '/camera/aligned_depth_to_color/image_raw', self._on_depth, sensor)
         self.create_subscription(CameraInfo, '/camera/color/camera_info', self._on_camera_info, sensor_data_qos())
         self.create_subscription(PoseStamped, '/camera/pose', self._on_camera_pose, latched_qos())
-        if self.params['anchor_grippers']:
-            self.create_subscription(PoseArray, '/ee_poses', self._on_ee_poses, sensor_data_qos())
+        # The grippers gate the garment's depth and anchor the ordering (anchor_grippers).
+        self.create_subscription(PoseArray, '/ee_poses', self._on_ee_poses, sensor_data_qos())
         self.body_pub = self.create_publisher(PointCloud2, '/perception/body_points', latched_qos())
         self.opening_pub = self.create_publisher(PointCloud2, '/perception/opening_points', sensor_data_qos())
         self.time_pub = self.create_publisher(Float32, '/perception/processing_ms', 10)
         self.status_pub = self.create_publisher(String, '/perception/status', 10)
         self.create_service(Trigger, '/perception/capture_body', self._on_capture_body)
+        self.create_service(Trigger, '~/calibrate_garment', self._on_calibrate_garment)
         self.body_tracking = BodyTrackingPublisher(self, self.params, self.pipeline, self.body_pub)
 
     # --- inputs ---------------------------------------------------------------------------------
+
+    def _check_colours(self, parameters):
+        """Refuse colour parameters that do not make an HSV range (the ranges are checked together)."""
+        if not {parameter.name for parameter in parameters} & _COLOUR_NAMES:
+            return SetParametersResult(successful=True)
+        try:
+            colour_overrides(dict(self.params, **{p.name: p.value for p in parameters}))
+        except ValueError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
 
     def _parameters_set(self, parameters):
         for parameter in parameters:
             self.params[parameter.name] = parameter.value
         self.report_error.period_s = self.params['error_log_period_s']
+        if {parameter.name for parameter in parameters} & _COLOUR_NAMES:
+            config = self.pipeline.config.with_garment(**colour_overrides(self.params))
+            if config.garment != self.pipeline.config.garment:
+                self.pipeline.config = config
+                self._restart('garment colours changed')
 
     def _on_camera_info(self, msg):
         try:
@@ -136,6 +229,12 @@ class PerceptionNode(Node):
         except (ValueError, PerceptionError) as exc:
             self.intrinsics = None
             self._error('camera_info', f'CameraInfo rejected: {exc}')
+            return
+        self._waiting_since = None
+        if self._waiting is not None:     # a frame came before the first CameraInfo: its turn now
+            colour, depth = self._waiting
+            self._waiting = None
+            self._process_frame(colour, depth)
 
     def _on_camera_pose(self, msg):
         try:
@@ -156,10 +255,17 @@ class PerceptionNode(Node):
     def _anchors(self, stamp_ns):
         """(indices, positions in the camera frame) of the grasped points for a frame stamped
         ``stamp_ns``, or None (no indices yet, no gripper pose or no camera pose)."""
-        if self.anchor_indices is None or not self.grippers or self.base_T_camera is None:
+        if self.anchor_indices is None or not self.params['anchor_grippers']:
             return None
-        grippers = self._grippers_at(stamp_ns)
-        return self.anchor_indices, transform_points(grippers, np.linalg.inv(self.base_T_camera))
+        grippers = self._grippers_in_camera(stamp_ns)
+        return None if grippers is None else (self.anchor_indices, grippers)
+
+    def _grippers_in_camera(self, stamp_ns):
+        """The gripper positions (camera frame) for a frame stamped ``stamp_ns``, or None (no gripper pose
+        or no camera pose yet)."""
+        if not self.grippers or self.base_T_camera is None:
+            return None
+        return transform_points(self._grippers_at(stamp_ns), np.linalg.inv(self.base_T_camera))
 
     def _grippers_at(self, stamp_ns):
         """The gripper positions (base) stamped last at or before ``stamp_ns`` (else the oldest known):
@@ -176,10 +282,7 @@ class PerceptionNode(Node):
         if not self.params['anchor_grippers'] or self.anchor_indices is not None or not self.grippers \
                 or self.base_T_camera is None:
             return
-        grippers = transform_points(self._grippers_at(stamp_ns), np.linalg.inv(self.base_T_camera))
-        indices = np.linalg.norm(opening_camera[None] - grippers[:, None], axis=2).argmin(axis=1)
-        if len(set(indices.tolist())) == len(indices):
-            self.anchor_indices = indices.astype(int)
+        self.anchor_indices = nearest_indices(opening_camera, self._grippers_in_camera(stamp_ns))
 
     def _on_colour(self, msg):
         self._colour = msg
@@ -190,12 +293,49 @@ class PerceptionNode(Node):
         self._process_if_paired()
 
     def _on_capture_body(self, request, response):
+        self._restart('body capture requested')
+        response.success, response.message = True, 'body is captured again from the next good frame'
+        return response
+
+    def _on_calibrate_garment(self, request, response):
+        """Learn the garment's colours from the last frame (see the module docstring)."""
+        response.success = False
+        if self._last_frame is None:
+            response.message = 'no camera frame processed yet: nothing to learn the garment colour from'
+            return response
+        rgb, depth, stamp_ns = self._last_frame
+        grippers = self._grippers_in_camera(stamp_ns)
+        if grippers is None:
+            response.message = 'the grippers are not known yet (need /ee_poses in the base frame and /camera/pose)'
+            return response
+        try:
+            learned = self.pipeline.calibrate_garment(rgb, depth, self.intrinsics, grippers)
+        except (CalibrationError, PerceptionError) as exc:
+            response.message = f'garment colour not learned: {exc}'
+            return response
+        values = colour_parameter_values(self.pipeline.config.garment)
+        results = self.set_parameters([   # a typed array: an empty list would otherwise be a byte array
+            Parameter(name, Parameter.Type.INTEGER_ARRAY if isinstance(value, list) else Parameter.Type.INTEGER, value)
+            for name, value in values.items()])
+        if not all(result.successful for result in results):
+            response.message = f'learned {learned.ranges} but the parameters refused them: ' + '; '.join(
+                result.reason for result in results if not result.successful)
+            return response
+        self._restart('garment colours learned')
+        response.success = True
+        response.message = (f'learned {len(learned.ranges)} garment colour range(s) from {learned.samples} pixels '
+                            f'around the grippers: ' + ', '.join(
+                                f'H {lo[0]}-{hi[0]} S {lo[1]}-{hi[1]} V {lo[2]}-{hi[2]} ({100 * share:.0f} %)'
+                                for (lo, hi), share in zip(learned.ranges, learned.shares)))
+        return response
+
+    def _restart(self, why):
+        """Capture the body again from the next good frame and start the ordering afresh."""
         self.pipeline.body = None
         self.pipeline.reset()
         self.anchor_indices = None
         self.body_published = False
-        response.success, response.message = True, 'body is captured again from the next good frame'
-        return response
+        self.get_logger().info(f'{why}: the body is captured again from the next good frame')
 
     # --- one frame ----------------------------------------------------------------------------------
 
@@ -207,19 +347,33 @@ class PerceptionNode(Node):
             return  # wait for the partner of the newer image; the older one is replaced when it arrives
         colour, depth = self._colour, self._depth
         self._colour = self._depth = None
+        if self.intrinsics is None and self.params['camera_info_wait_s'] > 0:
+            # Frames are held (the newest one) until the first CameraInfo comes, for camera_info_wait_s from
+            # the first of them; after that they are processed, i.e. reported, like any frame without one.
+            now = time.monotonic()
+            self._waiting_since = now if self._waiting_since is None else self._waiting_since
+            if now - self._waiting_since <= self.params['camera_info_wait_s']:
+                self._waiting = (colour, depth)
+                return
+            self._waiting = None
+        self._process_frame(colour, depth)
+
+    def _process_frame(self, colour, depth):
         self.counts['frames'] += 1
+        stamp_ns = time_msg_to_ns(colour.header.stamp)
         start = time.perf_counter()
         try:
             timings, source = self._process(colour, depth)
         except OpeningNotFound as exc:
-            self._error(f'opening:{exc.reason}', f'opening not found: {exc}')
+            self._error(f'opening:{exc.reason}', f'opening not found: {exc}', exc.reason, stamp_ns)
         except (ValueError, PerceptionError) as exc:
-            self._error(type(exc).__name__ + str(exc)[:40], f'frame rejected: {exc}')
+            self._error(type(exc).__name__ + str(exc)[:40], f'frame rejected: {exc}', type(exc).__name__, stamp_ns)
         except Exception as exc:  # a bug must not take the camera pipeline down; it is still reported
-            self._error('unexpected' + type(exc).__name__, f'unexpected {type(exc).__name__} on a frame: {exc}')
+            self._error('unexpected' + type(exc).__name__, f'unexpected {type(exc).__name__} on a frame: {exc}',
+                        'unexpected', stamp_ns)
         else:
             self.counts['published'] += 1
-            self._publish_status(timings, source)
+            self._publish_status(timings, source, stamp_ns)
         finally:
             self.time_pub.publish(Float32(data=float((time.perf_counter() - start) * 1e3)))
 
@@ -233,18 +387,20 @@ class PerceptionNode(Node):
             base_T_camera = self.base_T_camera
         rgb = colour_to_rgb(colour_msg)
         depth = depth_to_metres(depth_msg)
+        stamp_ns = time_msg_to_ns(colour_msg.header.stamp)
+        self._last_frame = (rgb, depth, stamp_ns)
+        frame_id = self.params['base_frame'] if base_T_camera is not None else colour_msg.header.frame_id
+        stamp = colour_msg.header.stamp
         if self.pipeline.body is None:
             self.pipeline.capture_body(rgb, depth, self.intrinsics)
         self.body_tracking.on_frame(rgb, depth, self.intrinsics, colour_msg.header, base_T_camera)
-        stamp_ns = time_msg_to_ns(colour_msg.header.stamp)
-        result = self.pipeline.process(rgb, depth, self.intrinsics, anchors=self._anchors(stamp_ns))
-        self._choose_anchor_indices(result.opening, stamp_ns)
-        frame_id = self.params['base_frame'] if base_T_camera is not None else colour_msg.header.frame_id
-        stamp = colour_msg.header.stamp
-        if not self.body_published and not self.body_tracking.active:
-            self.body_pub.publish(xyz_to_pointcloud2(self._in_output_frame(result.body, base_T_camera),
+        if not self.body_published and not self.body_tracking.active:   # as soon as captured, opening or not
+            self.body_pub.publish(xyz_to_pointcloud2(self._in_output_frame(self.pipeline.body, base_T_camera),
                                                      frame_id, stamp))
             self.body_published = True
+        result = self.pipeline.process(rgb, depth, self.intrinsics, anchors=self._anchors(stamp_ns),
+                                       grippers=self._grippers_in_camera(stamp_ns))
+        self._choose_anchor_indices(result.opening, stamp_ns)
         self.opening_pub.publish(xyz_to_pointcloud2(self._in_output_frame(result.opening, base_T_camera),
                                                     frame_id, stamp))
         return result.timings_ms, result.source
@@ -256,14 +412,15 @@ class PerceptionNode(Node):
 
     # --- reporting ----------------------------------------------------------------------------------
 
-    def _error(self, key, message):
+    def _error(self, key, message, reason=None, stamp_ns=None):
         self.counts['errors'] += 1
         self.last_error = message
         self.report_error(key, message)
-        self._publish_status(None, None)
+        self._publish_status(None, None, stamp_ns, reason or key)
 
-    def _publish_status(self, timings, source):
-        status = dict(self.counts, last_error=self.last_error, source=source,
+    def _publish_status(self, timings, source, stamp_ns=None, reason=None):
+        """``stamp_ns``: the stamp of the frame this status describes (None: not about a frame)."""
+        status = dict(self.counts, last_error=self.last_error, reason=reason, source=source, stamp_ns=stamp_ns,
                       timings_ms={k: round(v, 2) for k, v in (timings or {}).items()})
         self.status_pub.publish(String(data=json.dumps(status)))
 

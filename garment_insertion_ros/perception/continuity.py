@@ -2,11 +2,12 @@
 outlier (a mixed depth pixel that survived, a speck of garment colour on the floor), never part of the
 opening.
 
-* ``remove_ring_outliers``: on the unordered cloud, before smoothing. The points are put in angle order
-  around their centroid; a point farther than ``max(outlier_min_m, outlier_ratio x the median such
-  distance)`` from the coordinate-wise median of its ``outlier_window`` neighbours on either side is
-  dropped (twice, so a cluster of outliers that shielded each other goes too). Dropping more than
-  ``max_outlier_fraction`` of the points means the cloud is not one ring: the frame is refused.
+* ``remove_ring_outliers``: on the cloud, before smoothing, in the order along the ring: the contour's own
+  order for points from an image contour, else angle order around their centroid. A point farther than
+  ``max(outlier_min_m, outlier_ratio x the median such distance)`` from the coordinate-wise median of its
+  ``outlier_window`` neighbours on either side is dropped (twice, so a cluster of outliers that shielded
+  each other goes too). Dropping more than ``max_outlier_fraction`` of the points means the cloud is not
+  one ring: the frame is refused.
 * ``check_ring``: on the ordered N_o points, the last line of defence. A point farther than
   ``spike_spacing_ratio`` median spacings from the midpoint of its two neighbours is a spike; spikes are
   re-interpolated between their neighbours, worst first, unless more than two in a row (or a quarter of
@@ -21,11 +22,12 @@ from .ordering import order_by_angle
 REPAIRABLE_RUN = 2   # longest run of consecutive spikes that is re-interpolated rather than refused
 
 
-def remove_ring_outliers(points, config):
-    """(M,3) unordered opening cloud -> the same cloud without its outliers (see the module docstring)."""
+def remove_ring_outliers(points, config, ordered=False):
+    """(M,3) opening cloud -> the same cloud without its outliers (see the module docstring); ``ordered``:
+    the points are already in order along the ring (an image contour's), else they are put in angle order."""
     if config.outlier_window <= 0 or len(points) < 2 * config.outlier_window + 3:
         return points
-    kept = order_by_angle(points)
+    kept = np.asarray(points) if ordered else order_by_angle(points)
     for _ in range(2):
         far = _far_from_neighbours(kept, config.outlier_window, config.outlier_ratio, config.outlier_min_m)
         if not far.any():

@@ -235,11 +235,17 @@ def contour_cloud(depth, depth_mask, pixels, intrinsics, config, trust=DepthTrus
 
 
 def smoothed_cloud(points, config):
-    """Back-projected contour points -> filtered, continuity-checked, MLS-smoothed (M,3) cloud, unordered."""
+    """Back-projected contour points (in contour order) -> continuity-checked, filtered, MLS-smoothed (M,3)
+    cloud, in the contour's order again (each smoothed point takes the place of the contour point nearest to
+    it: an opening folded or pulled out of shape is not star-shaped, so ordering it by angle would zig-zag)."""
+    contour = points
     if len(points) >= config.min_points:
-        points = remove_ring_outliers(filter_cloud(points, config), config)
+        contour = remove_ring_outliers(points, config, ordered=True)
+        points = filter_cloud(contour, config)
     _require_points(points, config, 'opening contour')
-    return mls_smooth(points, config.mls_radius_m, config.mls_order, config.mls_manifold)
+    smoothed = mls_smooth(points, config.mls_radius_m, config.mls_order, config.mls_manifold)
+    place = np.linalg.norm(smoothed[:, None] - contour[None], axis=2).argmin(axis=1)
+    return smoothed[np.argsort(place, kind='stable')]
 
 
 def ring_centre_line(depth, garment, intrinsics, config, trust=DepthTrust()):
@@ -293,14 +299,14 @@ def _extract_opening(depth, garment, intrinsics, config, previous, topology, anc
             return ordered_opening(ring_centre_line(depth, garment, intrinsics, config, trust), count, previous,
                                    anchors), 'ring_points'
         return ordered_opening(contour_cloud(depth, garment, contours.outer, intrinsics, config, trust), count,
-                               previous, anchors), 'outer'
+                               previous, anchors, in_order=True), 'outer'
     hole_points, visible = visible_contour_points(depth, garment, contours.hole, intrinsics, config, trust)
     if visible < config.min_visible_hole_fraction:   # the hole's edge is mostly the outline of the body in front
         return ordered_opening(ring_centre_line(depth, garment, intrinsics, config, trust), count, previous,
                                anchors), 'ring_points'
-    inner = ordered_opening(smoothed_cloud(hole_points, config), count, previous, anchors)
+    inner = ordered_opening(smoothed_cloud(hole_points, config), count, previous, anchors, in_order=True)
     if config.contour == 'inner':
         return inner, 'inner'
     outer = ordered_opening(contour_cloud(depth, garment, contours.outer, intrinsics, config, trust), count, inner,
-                            anchors)
+                            anchors, in_order=True)
     return (inner + outer) / 2, 'inner'

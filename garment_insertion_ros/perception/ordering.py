@@ -110,13 +110,22 @@ def resample_between_anchors(polyline, count, anchor_indices, anchor_positions):
     return np.stack([np.interp(targets, arc, closed[:, axis]) for axis in range(3)], axis=1)
 
 
-def ordered_opening(points, count, previous=None, anchors=None):
+def nearest_indices(opening, grippers):
+    """Indices of the (N,3) opening points nearest each gripper (G,3), or None when two grippers share
+    one: the anchors of the ordering, chosen on a first frame."""
+    indices = np.linalg.norm(np.asarray(opening)[None] - np.asarray(grippers)[:, None], axis=2).argmin(axis=1)
+    return indices.astype(int) if len(set(indices.tolist())) == len(indices) else None
+
+
+def ordered_opening(points, count, previous=None, anchors=None, in_order=False):
     """Unordered (M,3) opening cloud -> (count,3) ordered points, consistent with ``previous``.
 
     ``anchors`` = (indices (A,), positions (A,3)) pins those indices to the curve points nearest the
     positions (the grasped points, whose indices the controller knows); the direction is still the one
-    closest to ``previous`` (or the default angle order on a first frame)."""
-    polyline = order_by_angle(points)
+    closest to ``previous`` (or the default angle order on a first frame). ``in_order``: the points are
+    already in order along the opening (an image contour's), which holds for any shape; else they are put
+    in angle order (step 1 of the module docstring)."""
+    polyline = np.asarray(points, np.float64) if in_order else order_by_angle(points)
     if anchors is not None:
         indices, positions = anchors
         reference = previous if previous is not None and len(previous) == count else resample_closed(polyline, count)

@@ -1,0 +1,113 @@
+"""Perception in the simulated closed loop: what the planner sees when it plans from the camera, as the
+perception node gives it, not from the simulator's ground truth.
+
+``SimObserver(env) -> Observation`` (normalised world units, like ``episode.observe_ground_truth``), one
+instance per episode, stateful across its steps. Every call renders the scene camera as a real camera
+would deliver it (``sim_frames.render_realistic``, ``level`` artefacts, the garment's ``look``, a skin
+tone drawn from the seed) and runs the same perception core as perception_node:
+
+* first call: the garment's colours learned from the frame when its look is not the shipped red
+  (``calibrate``, the node's ``~/calibrate_garment``), the body captured (``capture_body``);
+* every call: the opening with the grippers known (the robot's poses: depth gate and anchors; the anchor
+  indices are those nearest the grippers on the first frame, as the node picks them);
+* a frame perception refuses (``OpeningNotFound`` ...): the last opening found, moved with the grippers
+  since (dead reckoning: the grasped points go where the grippers go), for at most ``max_lost_frames``
+  frames in a row; then ``PerceptionLost`` says why perception stopped (the episode cannot go on blind).
+
+``stats`` counts frames, refusals by reason, dead-reckoned frames and the sources of the openings.
+"""
+from collections import Counter
+
+import numpy as np
+
+from garment_insertion_ros.control.interface import Observation
+
+from .appearance import SKIN_TONES
+from .config import PerceptionConfig
+from .errors import PerceptionError
+from .geometry import transform_points
+from .ordering import nearest_indices
+from .pipeline import PerceptionPipeline
+from .sim_frames import render_realistic
+
+
+class PerceptionLost(LookupError):
+    """Perception has not found the opening (or the body) for too long: the reason, measured."""
+
+
+class SimObserver:
+    def __init__(self, config=None, level='realistic', look='red', calibrate=None, seed=0, max_lost_frames=5):
+        self.config = config or PerceptionConfig.from_yaml()
+        self.level = level
+        self.look = look
+        self.calibrate = look != 'red' if calibrate is None else calibrate
+        self.max_lost_frames = int(max_lost_frames)
+        self.rng = np.random.default_rng([int(seed), 16])
+        self.skin = SKIN_TONES[int(seed) % len(SKIN_TONES)]
+        self.stats = {'frames': 0, 'refused': Counter(), 'dead_reckoned': 0, 'sources': Counter()}
+        self._world = None
+
+    def __call__(self, env):
+        if env.world is not self._world:         # a new episode: perception starts afresh
+            self._start(env)
+        frame = render_realistic(env, self.level, self.look, self.skin, self.rng)
+        scale = env.scene.scale
+        camera_T_world = np.linalg.inv(frame.world_T_camera)
+        grippers = np.asarray(env.gripper_positions(), np.float64)
+        grippers_camera = transform_points(grippers * scale, camera_T_world)
+        self.stats['frames'] += 1
+        if self.body is None:
+            self._capture(frame, grippers_camera, camera_T_world, scale)
+        anchors = None if self.anchor_indices is None else (self.anchor_indices, grippers_camera)
+        try:
+            result = self.pipeline.process(frame.rgb, frame.depth, frame.intrinsics, anchors=anchors,
+                                           grippers=grippers_camera)
+        except PerceptionError as error:
+            return self._dead_reckoned(getattr(error, 'reason', type(error).__name__), str(error), grippers)
+        if self.anchor_indices is None:
+            self.anchor_indices = nearest_indices(result.opening, grippers_camera)
+        opening = transform_points(result.opening, frame.world_T_camera) / scale
+        self.stats['sources'][result.source] += 1
+        self._last, self._lost = (opening, grippers), 0
+        return Observation(opening, self.body, grippers)
+
+    def summary(self):
+        """JSON-able stats of the episode's perception."""
+        return {'frames': self.stats['frames'], 'refused': dict(self.stats['refused']),
+                'dead_reckoned': self.stats['dead_reckoned'], 'sources': dict(self.stats['sources'])}
+
+    def lost_result(self, lost):
+        """The EpisodeResult of an episode that ended because perception was lost (``PerceptionLost``):
+        a failure ``perception_lost`` with its reason; steps are the frames observed before."""
+        from garment_insertion_ros.control.episode import EpisodeResult
+        return EpisodeResult(success=False, failure='perception_lost', steps=max(self.stats['frames'] - 1, 0),
+                             detail=str(lost))
+
+    def _start(self, env):
+        self._world = env.world
+        self.pipeline = PerceptionPipeline(self.config)
+        self.body = None
+        self.anchor_indices = None
+        self._last, self._lost, self._reasons = None, 0, []
+
+    def _capture(self, frame, grippers_camera, camera_T_world, scale):
+        try:
+            if self.calibrate:
+                self.pipeline.calibrate_garment(frame.rgb, frame.depth, frame.intrinsics, grippers_camera)
+            body = self.pipeline.capture_body(frame.rgb, frame.depth, frame.intrinsics)
+        except PerceptionError as error:
+            raise PerceptionLost(f'no body cloud from the first frame: {error}') from None
+        self.body = transform_points(body, np.linalg.inv(camera_T_world)) / scale
+
+    def _dead_reckoned(self, reason, detail, grippers):
+        self.stats['refused'][reason] += 1
+        self._lost += 1
+        self._reasons.append(reason)
+        if self._last is None or self._lost > self.max_lost_frames:
+            recent = Counter(self._reasons[-self._lost:])
+            raise PerceptionLost(f'perception found no opening in {self._lost} frames in a row ('
+                                 + ', '.join(f'{k} {v}' for k, v in recent.most_common()) + f'; last: {detail})')
+        self.stats['dead_reckoned'] += 1
+        opening, then = self._last
+        moved = np.asarray(grippers) - then
+        return Observation(opening + moved.mean(axis=0), self.body, grippers)
