@@ -25,9 +25,10 @@ test: setup
 	bash scripts/debian_packages.sh pcl-tools
 	$(PY) -m pytest test
 
-# The unit tests only: no processes, DDS or whole simulated episodes (the `integration` marker, pytest.ini).
+# The unit tests only: no processes, DDS or whole simulated episodes (the `integration` marker, pytest.ini),
+# on two worker processes (a test module stays on one worker, with its module fixtures).
 test-fast: setup
-	$(PY) -m pytest test -m "not slow and not integration"
+	$(PY) -m pytest test -m "not slow and not integration" -n 2 --dist loadfile
 
 # colcon build (plain and --symlink-install) and colcon test of the installed package, in .colcon/ (a
 # workspace built from the working tree's files): scripts/colcon_test.sh. Installs colcon into the venv.

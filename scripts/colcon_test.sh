@@ -69,7 +69,7 @@ wait "$symlink_pid" || { echo "[colcon-test] colcon build --symlink-install fail
 echo "[colcon-test] built in $((SECONDS - start)) s"
 
 echo "[colcon-test] colcon test (plain install): unit tests and the install tests"
-run_tests plain 'not slow and (not integration or colcon_install)' || status=1
+run_tests plain 'not slow and (not integration or colcon_install)' -n 2 --dist loadfile || status=1
 echo "[colcon-test] colcon test (--symlink-install): the install and shipped-file tests"
 run_tests symlink 'not slow' test/test_colcon_install.py test/test_package_files.py test/test_package.py || status=1
 if [ "$status" -ne 0 ]; then
