@@ -37,27 +37,32 @@ def test_the_observation_is_the_perceived_opening_in_the_simulators_units():
         env.close()
 
 
-def test_a_refused_frame_is_dead_reckoned_with_the_grippers_then_perception_is_lost():
+def test_a_refused_frame_waits_for_the_next_one_then_perception_is_lost():
     env = env_module.InsertionEnv('gown_head')
     observer = SimObserver(seed=0, max_lost_frames=2)
     try:
         env.reset(0)
-        first = observer(env)
+        observer(env)
+        process, refusals = observer.pipeline.process, []
+
+        def refuse_once(*args, **kwargs):
+            if not refusals:
+                refusals.append(1)
+                raise OpeningNotFound('no_contour', 'a hand in the opening')
+            return process(*args, **kwargs)
+        observer.pipeline.process = refuse_once
+        recovered = observer(env)                      # the next camera frame shows the opening again
+        truth = env.opening_points()
+        assert np.linalg.norm(recovered.opening[:, None] - truth[None], axis=2).min(axis=1).mean() < 0.1
+        assert observer.stats['waited_frames'] == 1 and observer.stats['refused'] == {'no_contour': 1}
 
         def refuse(*args, **kwargs):
             raise OpeningNotFound('no_contour', 'a hand in the opening')
         observer.pipeline.process = refuse
-        shift = np.array([0.0, 0.1, -0.2])
-        env.move_grippers(env.gripper_positions() + shift)
-        moved = np.asarray(env.gripper_positions()) - first.grippers
-        reckoned = observer(env)
-        assert np.allclose(reckoned.opening, first.opening + moved.mean(axis=0))
-        observer(env)
-        with pytest.raises(PerceptionLost, match='no opening in 3 frames in a row .*no_contour 3'):
+        with pytest.raises(PerceptionLost, match=r'no opening in 3 frames in a row \(no_contour 3; last: '):
             observer(env)
-        assert observer.stats['dead_reckoned'] == 2
         result = observer.lost_result(PerceptionLost('lost'))
-        assert result.failure == 'perception_lost' and not result.success
+        assert result.failure == 'perception_lost' and not result.success and result.steps == 3
     finally:
         env.close()
 

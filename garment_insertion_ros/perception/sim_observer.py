@@ -10,11 +10,14 @@ tone drawn from the seed) and runs the same perception core as perception_node:
   (``calibrate``, the node's ``~/calibrate_garment``), the body captured (``capture_body``);
 * every call: the opening with the grippers known (the robot's poses: depth gate and anchors; the anchor
   indices are those nearest the grippers on the first frame, as the node picks them);
-* a frame perception refuses (``OpeningNotFound`` ...): the last opening found, moved with the grippers
-  since (dead reckoning: the grasped points go where the grippers go), for at most ``max_lost_frames``
-  frames in a row; then ``PerceptionLost`` says why perception stopped (the episode cannot go on blind).
+* a frame perception refuses (``OpeningNotFound`` ...): the planner waits for the camera's next frame
+  (the scene has not moved; the sensor's noise and dropout differ), for at most ``max_lost_frames`` frames;
+  when none of them shows the opening either (a hand inside it, the band folded or hidden under the
+  body), ``PerceptionLost`` says why perception stopped: the episode cannot go on blind. (Moving the last
+  opening with the grippers instead was tried: where the cloth catches on the body the grippers go on
+  and the opening does not, and the planner saw successes the ground truth did not confirm.)
 
-``stats`` counts frames, refusals by reason, dead-reckoned frames and the sources of the openings.
+``stats`` counts frames, refusals by reason, waits for another frame and the sources of the openings.
 """
 from collections import Counter
 
@@ -44,12 +47,28 @@ class SimObserver:
         self.max_lost_frames = int(max_lost_frames)
         self.rng = np.random.default_rng([int(seed), 16])
         self.skin = SKIN_TONES[int(seed) % len(SKIN_TONES)]
-        self.stats = {'frames': 0, 'refused': Counter(), 'dead_reckoned': 0, 'sources': Counter()}
+        self.stats = {'frames': 0, 'refused': Counter(), 'waited_frames': 0, 'sources': Counter()}
+        self.observations = 0
         self._world = None
 
     def __call__(self, env):
         if env.world is not self._world:         # a new episode: perception starts afresh
             self._start(env)
+        self.observations += 1
+        reasons = Counter()
+        for attempt in range(self.max_lost_frames + 1):
+            if attempt:
+                self.stats['waited_frames'] += 1
+            observation, refusal = self._observe(env)
+            if observation is not None:
+                return observation
+            reasons[refusal[0]] += 1
+            detail = refusal[1]
+        raise PerceptionLost(f'perception found no opening in {self.max_lost_frames + 1} frames in a row ('
+                             + ', '.join(f'{k} {v}' for k, v in reasons.most_common()) + f'; last: {detail})')
+
+    def _observe(self, env):
+        """(Observation, None) from one new camera frame, or (None, (reason, detail)) when refused."""
         frame = render_realistic(env, self.level, self.look, self.skin, self.rng)
         scale = env.scene.scale
         camera_T_world = np.linalg.inv(frame.world_T_camera)
@@ -63,32 +82,30 @@ class SimObserver:
             result = self.pipeline.process(frame.rgb, frame.depth, frame.intrinsics, anchors=anchors,
                                            grippers=grippers_camera)
         except PerceptionError as error:
-            return self._dead_reckoned(getattr(error, 'reason', type(error).__name__), str(error), grippers)
+            reason = getattr(error, 'reason', type(error).__name__)
+            self.stats['refused'][reason] += 1
+            return None, (reason, str(error))
         if self.anchor_indices is None:
             self.anchor_indices = nearest_indices(result.opening, grippers_camera)
-        opening = transform_points(result.opening, frame.world_T_camera) / scale
         self.stats['sources'][result.source] += 1
-        self._last, self._lost = (opening, grippers), 0
-        return Observation(opening, self.body, grippers)
+        return Observation(transform_points(result.opening, frame.world_T_camera) / scale, self.body, grippers), None
 
     def summary(self):
         """JSON-able stats of the episode's perception."""
         return {'frames': self.stats['frames'], 'refused': dict(self.stats['refused']),
-                'dead_reckoned': self.stats['dead_reckoned'], 'sources': dict(self.stats['sources'])}
+                'waited_frames': self.stats['waited_frames'], 'sources': dict(self.stats['sources'])}
 
     def lost_result(self, lost):
         """The EpisodeResult of an episode that ended because perception was lost (``PerceptionLost``):
-        a failure ``perception_lost`` with its reason; steps are the frames observed before."""
+        a failure ``perception_lost`` with its reason; steps are the observations made before."""
         from garment_insertion_ros.control.episode import EpisodeResult
-        return EpisodeResult(success=False, failure='perception_lost', steps=max(self.stats['frames'] - 1, 0),
-                             detail=str(lost))
+        return EpisodeResult(success=False, failure='perception_lost', steps=self.observations, detail=str(lost))
 
     def _start(self, env):
         self._world = env.world
         self.pipeline = PerceptionPipeline(self.config)
         self.body = None
         self.anchor_indices = None
-        self._last, self._lost, self._reasons = None, 0, []
 
     def _capture(self, frame, grippers_camera, camera_T_world, scale):
         try:
@@ -98,16 +115,3 @@ class SimObserver:
         except PerceptionError as error:
             raise PerceptionLost(f'no body cloud from the first frame: {error}') from None
         self.body = transform_points(body, np.linalg.inv(camera_T_world)) / scale
-
-    def _dead_reckoned(self, reason, detail, grippers):
-        self.stats['refused'][reason] += 1
-        self._lost += 1
-        self._reasons.append(reason)
-        if self._last is None or self._lost > self.max_lost_frames:
-            recent = Counter(self._reasons[-self._lost:])
-            raise PerceptionLost(f'perception found no opening in {self._lost} frames in a row ('
-                                 + ', '.join(f'{k} {v}' for k, v in recent.most_common()) + f'; last: {detail})')
-        self.stats['dead_reckoned'] += 1
-        opening, then = self._last
-        moved = np.asarray(grippers) - then
-        return Observation(opening + moved.mean(axis=0), self.body, grippers)
