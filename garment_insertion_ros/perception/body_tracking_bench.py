@@ -10,10 +10,14 @@ accepted: the captured cloud's centroid (mm), the rotation (deg) and the farthes
 from its true place (mm; the pipeline's body cloud, which reaches 0.2 m beyond the visible surface); failures
 are counted by status; CPU time per frame (process time: body pixels, thinning, registration).
 
-    python -m garment_insertion_ros.perception.body_tracking_bench --json out.json
+With ``--robot`` the episodes run on the fake robot's core instead: the body moves on robot time (each
+profile's own start), the arms hold the garment where it starts, frames every 0.1 s of robot time.
+
+    python -m garment_insertion_ros.perception.body_tracking_bench --json out.json [--robot]
 """
 import argparse
 import json
+import os
 import platform
 import time
 
@@ -58,7 +62,6 @@ def run_episode(scene_name, profile, speed=None, seed=0, frames=40, frame_period
         # The cloud that gets moved and published: the pipeline's captured body (as in perception_node)
         body = PerceptionPipeline(perception_config).capture_body(first.rgb, first.depth, first.intrinsics)
         tracker.capture(surface, body, 0.0)
-        centroid = tracker.centroid
         for index in range(1, frames):
             world = env.world
             if index <= lower_frames:
@@ -68,28 +71,61 @@ def run_episode(scene_name, profile, speed=None, seed=0, frames=40, frame_period
             else:
                 world.advance(steps_per_frame)
             frame = env.render()
-            stamp = index * frame_period_s
-            started = time.process_time()
-            surface = body_surface_points(frame.rgb, frame.depth, frame.intrinsics, perception_config,
-                                          tracker.config)
-            result = tracker.track(surface, stamp)
-            cpu_ms = (time.process_time() - started) * 1e3
-            truth = truth_in_camera(env, frame)
-            true_centre = truth[:3, :3] @ centroid + truth[:3, 3]
-            record = {'frame': index, 'ok': result.ok, 'status': result.status, 'cpu_ms': cpu_ms,
-                      'true_shift_mm': float(np.linalg.norm(true_centre - centroid) * 1e3),
-                      'true_angle_deg': _angle_deg(truth[:3, :3]), 'fitness': result.fitness,
-                      'rmse_mm': result.inlier_rmse_m * 1e3, 'points': result.points}
-            pose = result.pose
-            record['error_mm'] = float(np.linalg.norm(pose[:3, :3] @ centroid + pose[:3, 3] - true_centre) * 1e3)
-            record['error_deg'] = _angle_deg(pose[:3, :3] @ truth[:3, :3].T)
-            # the farthest any point of the moved cloud is from where the true motion puts it
-            record['cloud_error_mm'] = float(np.linalg.norm(body @ (pose[:3, :3] - truth[:3, :3]).T
-                                                            + (pose[:3, 3] - truth[:3, 3]), axis=1).max() * 1e3)
-            records.append(record)
+            records.append(_record(index, env, frame, tracker, body, perception_config, index * frame_period_s))
     finally:
         env.close()
     return records
+
+
+def run_robot_episode(scene_name, profile, speed=None, seed=0, frames=30, ticks_per_frame=10,
+                      tracking_config=None, perception_config=None):
+    """The same on the fake robot's core (robot/fake_robot.py): the body moves on robot time, the arms hold
+    the garment where the episode starts (so a body that moves goes under it), a frame every
+    ``ticks_per_frame`` control periods, stamped with robot time."""
+    from garment_insertion_ros.robot.fake_robot import FakeRobot, FakeRobotConfig
+    from garment_insertion_ros.robot.frames import scene_frame_for
+    from garment_insertion_ros.robot.sim_adapter import open_scene
+    perception_config = perception_config or PerceptionConfig.from_yaml()
+    tracker = BodyTracker(tracking_config or BodyTrackingConfig())
+    env, scene, monitor = open_scene(scene_name, motion=profile, motion_speed=speed or 0.0)
+    robot = FakeRobot(env, scene_frame_for(scene), FakeRobotConfig(), task_monitor_factory=monitor)
+    records = []
+    try:
+        if not robot.reset(seed).accepted:
+            raise RuntimeError(f'{scene_name} seed {seed}: {robot.not_ready_reason}')
+        first = robot.render()
+        surface = body_surface_points(first.rgb, first.depth, first.intrinsics, perception_config, tracker.config)
+        body = PerceptionPipeline(perception_config).capture_body(first.rgb, first.depth, first.intrinsics)
+        start = robot.robot_time
+        tracker.capture(surface, body, 0.0)
+        for index in range(1, frames):
+            for _ in range(ticks_per_frame):
+                robot.tick()
+            frame = robot.render()
+            records.append(_record(index, env, frame, tracker, body, perception_config, robot.robot_time - start))
+    finally:
+        robot.close()
+    return records
+
+
+def _record(index, env, frame, tracker, body, perception_config, stamp):
+    started = time.process_time()
+    surface = body_surface_points(frame.rgb, frame.depth, frame.intrinsics, perception_config, tracker.config)
+    result = tracker.track(surface, stamp)
+    cpu_ms = (time.process_time() - started) * 1e3
+    truth = truth_in_camera(env, frame)
+    centroid = tracker.centroid
+    true_centre = truth[:3, :3] @ centroid + truth[:3, 3]
+    pose = result.pose
+    return {'frame': index, 'ok': result.ok, 'status': result.status, 'cpu_ms': cpu_ms,
+            'true_shift_mm': float(np.linalg.norm(true_centre - centroid) * 1e3),
+            'true_angle_deg': _angle_deg(truth[:3, :3]), 'fitness': result.fitness,
+            'rmse_mm': result.inlier_rmse_m * 1e3, 'points': result.points, 'weak_rotations': result.weak_rotations,
+            'error_mm': float(np.linalg.norm(pose[:3, :3] @ centroid + pose[:3, 3] - true_centre) * 1e3),
+            'error_deg': _angle_deg(pose[:3, :3] @ truth[:3, :3].T),
+            # the farthest any point of the moved cloud is from where the true motion puts it
+            'cloud_error_mm': float(np.linalg.norm(body @ (pose[:3, :3] - truth[:3, :3]).T
+                                                   + (pose[:3, 3] - truth[:3, 3]), axis=1).max() * 1e3)}
 
 
 def summarise(records):
@@ -122,6 +158,8 @@ def main(argv=None):
     parser.add_argument('--frame-period', type=float, default=0.1, help='simulated seconds between frames')
     parser.add_argument('--start', type=float, default=0.5,
                         help='every profile starts this many seconds in (the one-shot ones default to later)')
+    parser.add_argument('--robot', action='store_true',
+                        help="the fake robot's core instead (body on robot time, garment held at the start)")
     parser.add_argument('--json', metavar='PATH')
     args = parser.parse_args(argv)
     rows = []
@@ -129,13 +167,18 @@ def main(argv=None):
         for profile in args.profiles:
             records = []
             for seed in args.seeds:
-                records += run_episode(scene, profile, seed=seed, frames=args.frames,
-                                       frame_period_s=args.frame_period, motion_params={'start_s': args.start})
-            row = dict(scene=scene, profile=profile, seeds=args.seeds, **summarise(records))
+                if args.robot:
+                    records += run_robot_episode(scene, profile, seed=seed, frames=args.frames,
+                                                 ticks_per_frame=max(1, int(round(args.frame_period / 0.02))))
+                else:
+                    records += run_episode(scene, profile, seed=seed, frames=args.frames,
+                                           frame_period_s=args.frame_period, motion_params={'start_s': args.start})
+            row = dict(scene=scene, profile=profile, seeds=args.seeds, rig='fake_robot' if args.robot else 'env',
+                       **summarise(records))
             rows.append(row)
             print(json.dumps(row), flush=True)
     report = {'rows': rows, 'frames_per_episode': args.frames, 'frame_period_s': args.frame_period,
-              'machine': platform.processor() or platform.machine()}
+              'machine': platform.processor() or platform.machine(), 'load_average': list(os.getloadavg())}
     if args.json:
         with open(args.json, 'w') as f:
             json.dump(report, f, indent=1)
