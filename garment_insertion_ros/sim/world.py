@@ -259,8 +259,10 @@ class KinematicBody:
 
     def __init__(self, client, body_ids, time_step):
         self.client, self.ids, self.dt = client, list(body_ids), float(time_step)
-        self.rest = [p.getBasePositionAndOrientation(i, physicsClientId=client) for i in self.ids]
-        self.rest = [(np.asarray(position, float), geometry.quat_to_matrix(q)) for position, q in self.rest]
+        rest = [p.getBasePositionAndOrientation(i, physicsClientId=client) for i in self.ids]
+        self.rest_positions = np.array([position for position, _ in rest], float).reshape(-1, 3)
+        self.rest_quaternions = [np.asarray(q, float) for _, q in rest]
+        self._cached = (None, None)      # (body time, displacement): the last step's "then" is this one's "now"
         self.motion = None
         self.clock = 'sim'
         self.time = 0.0                  # body clock (s) since the current motion was set
@@ -277,6 +279,7 @@ class KinematicBody:
         if clock not in ('sim', 'external'):
             raise ValueError(f"body clock must be 'sim' or 'external', got {clock!r}")
         self._base = self.displacement()
+        self._cached = (None, None)
         self.motion = None if motion is None or motion.is_static or not self.ids else motion
         self.clock, self.time, self._schedule = clock, 0.0, None
         if not self._still:
@@ -295,7 +298,12 @@ class KinematicBody:
         """4x4 from the rest pose (world built) to the pose at body time ``time`` (default: now)."""
         if self.motion is None:
             return self._base.copy()
-        return self._base @ self.motion.displacement(self.time if time is None else time)
+        time = self.time if time is None else time
+        cached_time, cached = self._cached
+        if cached_time != time:
+            cached = self._base @ self.motion.displacement(time)
+            self._cached = (time, cached)
+        return cached.copy()
 
     def _next_time(self):
         if self.clock == 'sim':
@@ -320,14 +328,16 @@ class KinematicBody:
         self.time = following
 
     def _place(self, now, then):
-        delta = then @ np.linalg.inv(now)
-        angular = body_motion.rotation_vector(delta[:3, :3]) / self.dt
-        for part, (position, rotation) in zip(self.ids, self.rest):
-            here, there = body_motion.transform(now, position), body_motion.transform(then, position)
-            quaternion = geometry.matrix_to_quat(now[:3, :3] @ rotation)
-            p.resetBasePositionAndOrientation(part, here.tolist(), quaternion.tolist(), physicsClientId=self.client)
-            p.resetBaseVelocity(part, ((there - here) / self.dt).tolist(), angular.tolist(),
-                                physicsClientId=self.client)
+        delta_rotation = then[:3, :3] @ now[:3, :3].T
+        angular = (body_motion.rotation_vector(delta_rotation) / self.dt).tolist()
+        here = body_motion.transform(now, self.rest_positions)
+        velocity = (body_motion.transform(then, self.rest_positions) - here) / self.dt
+        turn = geometry.matrix_to_quat(now[:3, :3])
+        for index, part in enumerate(self.ids):
+            quaternion = geometry.quat_multiply(turn, self.rest_quaternions[index])
+            p.resetBasePositionAndOrientation(part, here[index].tolist(), quaternion.tolist(),
+                                              physicsClientId=self.client)
+            p.resetBaseVelocity(part, velocity[index].tolist(), angular, physicsClientId=self.client)
 
 
 def hanging_template(ring_params, sim_params, max_settle_steps=6000):
