@@ -94,16 +94,34 @@ def window_reference(depth, member, pixels, radius_px, tolerance_m, reliable=Non
 
 def robust_mode(samples, tolerance_m):
     """Per row of (K, n) samples (NaN = none): the median of the samples within ``tolerance_m`` of the
-    sample with the most others within ``tolerance_m`` (ties: the nearest depth); NaN for empty rows."""
-    close = np.abs(samples[:, :, None] - samples[:, None, :]) <= tolerance_m     # NaN compares False
-    support = close.sum(axis=2)
+    sample with the most others within ``tolerance_m`` (ties: the nearest depth); NaN for empty rows.
+
+    Rows are sorted once; the counts within +- tolerance come from one search in the flattened rows,
+    each row shifted by its own offset so they stay apart (O(K n log n), not O(K n^2))."""
+    rows, width = samples.shape
+    if not rows or not width:
+        return np.full(rows, np.nan)
+    finite = np.isfinite(samples)
+    top = float(np.nanmax(np.abs(samples))) if finite.any() else 0.0
+    spacing = 4 * (top + tolerance_m) + 1.0            # rows lie [r * spacing, r * spacing + 2 top + ...]
+    filler = 2 * top + 2 * tolerance_m + 0.5          # a missing sample: far from every real one
+    ordered = np.sort(np.where(finite, samples, filler), axis=1)
+    count = finite.sum(axis=1)
+    offset = (np.arange(rows) * spacing)[:, None]
+    flat = (ordered + offset).ravel()
+    shifted = ordered + offset
+    support = (np.searchsorted(flat, shifted + tolerance_m, side='right')
+               - np.searchsorted(flat, shifted - tolerance_m, side='left'))
+    real = np.arange(width)[None, :] < count[:, None]
     # Ties go to the nearer depth: a mixed pixel lies behind the surface it belongs to, not in front.
-    ranked = np.where(np.isfinite(samples), support - 1e-6 * np.nan_to_num(samples, nan=0.0), -1.0)
+    ranked = np.where(real, support - 1e-6 * (np.arange(width)[None, :] / width), -1.0)
     best = np.argmax(ranked, axis=1)
-    rows = np.arange(len(samples))
-    chosen = np.where(close[rows, best], samples, np.nan)
-    result = _row_nanmedian(chosen)
-    result[~np.isfinite(samples).any(axis=1)] = np.nan
+    chosen = shifted[np.arange(rows), best]
+    low = np.searchsorted(flat, chosen - tolerance_m, side='left')
+    high = np.searchsorted(flat, chosen + tolerance_m, side='right')   # members: flat[low:high], sorted
+    middle_low, middle_high = flat[(low + high - 1) // 2], flat[(low + high) // 2]
+    result = (middle_low + middle_high) / 2 - offset[:, 0]
+    result[count == 0] = np.nan
     return result
 
 

@@ -223,6 +223,14 @@ def filter_cloud(points, config):
     return np.asarray(cloud.points)
 
 
+def nearest_index(reference, points):
+    """Per point, the index of the nearest ``reference`` point (Open3D's nearest-neighbour search)."""
+    search = o3d.core.nns.NearestNeighborSearch(o3d.core.Tensor(np.ascontiguousarray(reference, np.float64)))
+    search.knn_index()
+    indices, _ = search.knn_search(o3d.core.Tensor(np.ascontiguousarray(points, np.float64)), 1)
+    return indices.numpy()[:, 0]
+
+
 def _require_points(points, config, what):
     if len(points) < config.min_points:
         raise OpeningNotFound('too_few_points', f'{len(points)} {what} points with valid depth after '
@@ -244,8 +252,7 @@ def smoothed_cloud(points, config):
         points = filter_cloud(contour, config)
     _require_points(points, config, 'opening contour')
     smoothed = mls_smooth(points, config.mls_radius_m, config.mls_order, config.mls_manifold)
-    place = np.linalg.norm(smoothed[:, None] - contour[None], axis=2).argmin(axis=1)
-    return smoothed[np.argsort(place, kind='stable')]
+    return smoothed[np.argsort(nearest_index(contour, smoothed), kind='stable')]
 
 
 def ring_centre_line(depth, garment, intrinsics, config, trust=DepthTrust()):
