@@ -21,3 +21,19 @@ def test_bench_rows_cover_both_resolutions_and_the_mls_comparison():
     for row in mls:
         assert row['rms_ours_mm'] <= row['rms_input_mm']
         assert 'pcl' in row or row['mean_displacement_ours_vs_pcl_mm'] < 0.5
+
+
+def test_accuracy_bench_rows_have_the_issue_columns_and_meet_the_realistic_goals():
+    """`garment-insertion bench perception-accuracy` (one scene, one short episode here)."""
+    from garment_insertion_ros.perception import accuracy
+    parser = argparse.ArgumentParser()
+    accuracy.add_arguments(parser)
+    rows = accuracy.run(parser.parse_args(['--scenarios', 'jacket_hand', '--levels', 'realistic',
+                                           '--garments', 'red,two_tone', '--episodes', '1', '--steps', '2']))
+    json.dumps(rows)
+    assert [(row['garment'], row['colour_ranges']) for row in rows] == [('red', 'shipped'), ('two_tone', 'calibrated')]
+    for row in rows:
+        assert {'scenario', 'artefacts', 'garment', 'frames', 'median_error_mm', 'p90_error_mm', 'gross_frames',
+                'no_output_frames', 'body_mean_error_mm', 'body_p90_error_mm'} <= set(row)
+        assert row['frames'] == 2 and row['gross_frames'] == 0 and row['no_output_frames'] == 0
+        assert row['median_error_mm'] <= 5.0 and row['body_mean_error_mm'] <= 8.0 and row['body_p90_error_mm'] <= 15.0
