@@ -326,6 +326,13 @@ def run_episode(env, controller, task, config, seed, record=False, observe=obser
                 continue
         before_grippers, before_body = env.gripper_positions(), env.body_points()
         moved = env.move_grippers(step.targets)
+        refused = getattr(moved, 'refused', None)   # an env whose robot may refuse a target (robot/robot_env.py)
+        if refused:
+            step = rules.robot_refused(refused)
+            if step.kind == 'end':
+                return finish(step)
+            continue
+        rules.robot_accepted()
         rules.executed(step)
         result.moves = rules.moves
         track_clearance(before_grippers, before_body, moved=True)
