@@ -140,7 +140,7 @@ def run_trial(spec):
            'wall_s': time.perf_counter() - started}
     if spec.observation == 'perception':
         row['perception'] = observe.summary()
-    if spec.record:
+    if spec.record and result.openings:       # (an episode perception lost has none)
         row['trajectory'] = {'openings': np.asarray(result.openings), 'grippers': np.asarray(result.grippers),
                              'body': env.body_points(), 'axis_direction': task.axis_direction}
     return row
