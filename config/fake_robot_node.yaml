@@ -5,6 +5,8 @@ fake_robot_node:
   ros__parameters:
     scene: scarf_head              # config/scenes/<name>.yaml, or a scene YAML path
     seed: 0                        # initial state rebuilt by /sim/reset
+    body_motion: scene             # the scene's own motion section (static without one), or a profile
+    body_motion_speed: 0.0         # 0: the profile's (or scene's) own speed
     scene_origin_in_base: []       # [] = default placement: dressing motion centred 0.65 m in front of the base
     base_frame: base
     camera_frame: camera_color_optical_frame
@@ -26,4 +28,5 @@ fake_robot_node:
     settle_max_steps: 1500         # ... and at most this many in all (the simulator's own settle cap)
     max_target_age_s: 1.0          # s: a target stamped earlier than this before it starts is refused
     deadman_timeout_s: 1.0         # s: a motion halts without a target or /robot/heartbeat for this long
+    cartesian_targets: true        # false: only joint trajectories (e.g. from arm_bridge_node) move the arms
     log_period_s: 2.0

@@ -21,6 +21,14 @@ Subscribes (reliable):
   /robot/heartbeat          std_msgs/Header from the commander (mpc_node): with the targets, it feeds the
                             dead-man, which halts a motion after ``deadman_timeout_s`` without either
   These rules live in robot/stop.py and robot/runner.py, and hold with no planner running.
+  left_arm_controller/joint_trajectory, right_arm_controller/joint_trajectory
+                            trajectory_msgs/JointTrajectory, as each arm's ros2_control joint_trajectory_controller
+                            takes it (arm_bridge_node sends them): replaces that arm's motion on receipt
+                            (header.stamp is not used), straight between the points, slowed down to speed_scale x
+                            the velocity limits where the times ask for more; refused as a whole for joints that
+                            are not the arm's, wrong sizes, NaN, times not increasing or positions outside the
+                            joint limits; no points: stop and hold. The stop inputs above apply to them too.
+  With cartesian_targets false the three target topics are not subscribed (only trajectories move the arms).
 Publishes:
   /joint_states             sensor_msgs/JointState (14 joints, left_s0 .. right_w2) every control period
   /left_arm/ee_pose, /right_arm/ee_pose  geometry_msgs/PoseStamped tool poses, frame base
@@ -45,7 +53,8 @@ Publishes:
                             (s since the last /robot/heartbeat, None before the first), sim_steps_per_s,
                             tick_ms_median, tick_ms_max, real_time_factor, running, error (only when not ready)
   /robot/command_status     std_msgs/String JSON per command: accepted, reason, source, stamp_ns (the
-                            target's header stamp), ik_ms, duration_s
+                            target's header stamp), ik_ms, duration_s (joint trajectories too: source is their
+                            topic, reason says when one was slowed down)
   /robot/motion_status      std_msgs/String JSON (latched), published when the motion phase changes: phase
                             (moving, settling, idle), settled (phase idle: arms and cloth at rest until the next
                             command), stamp_ns (node clock when this phase began: every /ee_poses, camera frame
@@ -72,8 +81,10 @@ from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image, JointState, PointCloud2
 from std_msgs.msg import Bool, Header, String
 from std_srvs.srv import SetBool, Trigger
+from trajectory_msgs.msg import JointTrajectory
 
 from garment_insertion_ros.control.watchdog import RateLimitedLogger
+from garment_insertion_ros.robot.command_planning import command_report, message_refusal
 from garment_insertion_ros.robot.fake_robot import FakeRobot, FakeRobotConfig
 from garment_insertion_ros.robot.frames import scene_frame_for
 from garment_insertion_ros.sim.body_motion import PROFILES as MOTION_PROFILES
@@ -83,6 +94,8 @@ from garment_insertion_ros.robot.stop import StopConfig
 from garment_insertion_ros.ros.camera_info import Intrinsics, intrinsics_to_camera_info
 from garment_insertion_ros.ros.header import make_header, time_msg_to_ns
 from garment_insertion_ros.ros.image import metres_to_depth_image, numpy_to_image
+from garment_insertion_ros.ros.joint_trajectory import msg_to_arm_command
+from garment_insertion_ros.ros.motion_parameters import MOTION_PARAMETERS, STOP_PARAMETERS
 from garment_insertion_ros.ros.params import ParamSpec, ParameterError, declare_parameters, with_default_params
 from garment_insertion_ros.ros.pointcloud import xyz_to_pointcloud2
 from garment_insertion_ros.ros.qos import command_qos, latched_qos, sensor_data_qos
@@ -111,31 +124,14 @@ PARAMETERS = (
     ParamSpec('status_rate_hz', 2.0, '/sim/task_status rate', min=0.1, max=50.0, read_only=True),
     ParamSpec('depth_encoding', '16UC1', 'aligned depth encoding (REP 118): 16UC1 millimetres or 32FC1 metres',
               choices=('16UC1', '32FC1'), read_only=True),
-    ParamSpec('speed_scale', 0.3, 'fraction of the joint velocity limits the trajectories may use',
-              min=0.01, max=1.0, read_only=True),
-    ParamSpec('max_tool_speed', 0.1, 'tool point speed limit (m/s): quasi-static dressing', min=0.001, max=1.0,
-              read_only=True),
-    ParamSpec('max_travel', 0.5, 'targets farther than this (m) from the current tool point are refused',
-              min=0.001, max=2.0, read_only=True),
-    ParamSpec('cartesian_step', 0.01, 'spacing (m) of the IK waypoints along the straight tool paths',
-              min=0.001, max=0.1, read_only=True),
-    ParamSpec('max_joint_step', 0.35, 'largest joint change (rad) allowed between neighbouring waypoints',
-              min=0.01, max=3.0, read_only=True),
-    ParamSpec('ik_position_tolerance', 0.002, 'FK check: an IK solution missing the target by more (m) is '
-              'unreachable', min=0.0001, max=0.05, read_only=True),
-    ParamSpec('ik_orientation_tolerance', 0.05, 'FK check for orientations (rad), with track_orientation',
-              min=0.001, max=1.0, read_only=True),
-    ParamSpec('track_orientation', False, 'follow the targets\' orientations too (else position-only IK; '
-              'the cloth grippers are points)', read_only=True),
+    *MOTION_PARAMETERS,
     ParamSpec('settle_chunk_steps', 20, 'simulator steps of cloth settling per control period after a '
               'motion (bounds the work per tick)', min=1, max=5000, read_only=True),
     ParamSpec('settle_max_steps', 1500, 'cloth settling after a motion stops after this many simulator steps',
               min=0, max=100000, read_only=True),
-    ParamSpec('max_target_age_s', 1.0, 'a target stamped longer than this (s) before it would start is refused '
-              '(it was planned from a world that has moved on); must exceed the planner\'s frame-to-target '
-              'latency', min=0.01, max=3600.0, read_only=True),
-    ParamSpec('deadman_timeout_s', 1.0, 'a motion is halted when neither a target nor a heartbeat '
-              '(/robot/heartbeat) arrived for this long (s)', min=0.05, max=60.0, read_only=True),
+    *STOP_PARAMETERS,
+    ParamSpec('cartesian_targets', True, 'subscribe bimanual_target and the per-arm target poses; false: only '
+              'joint trajectories on <arm>_arm_controller/joint_trajectory move the arms', read_only=True),
     ParamSpec('log_period_s', 2.0, 'the same kind of refusal or error is logged at most once per this period',
               min=0.1, max=600.0),
 )
@@ -217,12 +213,18 @@ class FakeRobotNode(Node):
         self.create_subscription(Header, '/robot/heartbeat', self._on_heartbeat, command_qos(),
                                  callback_group=stops_group)
         group = ReentrantCallbackGroup()  # a reset waits for the simulation thread; targets keep flowing
-        self.create_subscription(PoseArray, '/bimanual_target', self._on_bimanual_target, command_qos(),
-                                 callback_group=group)
-        for index, arm in enumerate(('left', 'right')):
-            self.create_subscription(PoseStamped, f'/{arm}_arm/target_pose',
-                                     lambda msg, index=index: self._on_arm_target(index, msg), command_qos(),
+        if self.params['cartesian_targets']:
+            self.create_subscription(PoseArray, '/bimanual_target', self._on_bimanual_target, command_qos(),
                                      callback_group=group)
+            for index, arm in enumerate(('left', 'right')):
+                self.create_subscription(PoseStamped, f'/{arm}_arm/target_pose',
+                                         lambda msg, index=index: self._on_arm_target(index, msg), command_qos(),
+                                         callback_group=group)
+        for arm in ('left', 'right'):
+            topic = f'{arm}_arm_controller/joint_trajectory'
+            self.create_subscription(JointTrajectory, topic, lambda msg, arm=arm, topic=topic:
+                                     self.runner.submit_arm_trajectory(arm, msg_to_arm_command(msg), topic),
+                                     command_qos(), callback_group=group)
         self.create_service(Trigger, '/sim/reset', self._on_reset, callback_group=group)
         self.create_service(SetBool, '/sim/set_running', self._on_set_running, callback_group=group)
         self.runner.start()
@@ -232,12 +234,6 @@ class FakeRobotNode(Node):
                                f'in {self._base}, seed {self.params["seed"]}')
 
     # ---- commands in ----------------------------------------------------------------------------------
-    def _check_frame(self, header, what):
-        if header.frame_id != self._base:
-            return f"{what} is in frame '{header.frame_id}', expected '{self._base}' (no tf2: targets must be " \
-                   f'given in the robot base frame)'
-        return None
-
     def _on_estop(self, msg):
         self.runner.set_estop(bool(msg.data), 'e-stop asserted on /emergency_stop')
         if msg.data:
@@ -253,9 +249,7 @@ class FakeRobotNode(Node):
         self.runner.alive()
 
     def _on_bimanual_target(self, msg):
-        problem = self._check_frame(msg.header, '/bimanual_target')
-        if problem is None and len(msg.poses) != 2:
-            problem = f'/bimanual_target holds {len(msg.poses)} poses, expected 2 [left, right]'
+        problem = message_refusal(msg.header.frame_id, self._base, '/bimanual_target', len(msg.poses))
         if problem is not None:
             self.runner.refuse_input(problem, 'bimanual_target')
             return
@@ -266,7 +260,7 @@ class FakeRobotNode(Node):
 
     def _on_arm_target(self, index, msg):
         arm = ('left', 'right')[index]
-        problem = self._check_frame(msg.header, f'/{arm}_arm/target_pose')
+        problem = message_refusal(msg.header.frame_id, self._base, f'/{arm}_arm/target_pose')
         if problem is not None:
             self.runner.refuse_input(problem, f'{arm}_arm/target_pose')
             return
@@ -357,13 +351,7 @@ class FakeRobotNode(Node):
     def on_command(self, outcome, source, tag):
         if not self.context.ok():  # shutting down: the simulation thread may still be finishing a tick
             return
-        report = {'accepted': outcome.accepted, 'reason': outcome.reason, 'source': source}
-        if tag is not None:
-            report['stamp_ns'] = tag   # the target's header stamp: the planner matches its own targets by it
-        if 'ik_seconds' in outcome.details:
-            report['ik_ms'] = round(outcome.details['ik_seconds'] * 1000, 2)
-        if 'duration_s' in outcome.details:
-            report['duration_s'] = round(outcome.details['duration_s'], 3)
+        report = command_report(outcome, source, tag)   # tag: the target's header stamp
         with self._publish_lock:
             self.command_status_pub.publish(String(data=json.dumps(report)))
         if not outcome.accepted:

@@ -14,6 +14,10 @@ refused ones leave the robot where it is and say why.
 ``phase`` is 'moving' (along a trajectory), 'settling' (the cloth settles after a motion) or 'idle' (nothing
 changes until the next command: the robot and the cloth are at rest).
 
+Joint trajectories (``follow_arm_trajectory``), as each arm's ros2_control joint_trajectory_controller takes
+them, are the other way in (the arm bridge's): each replaces its arm's motion, checked against the joint
+limits and slowed to the velocity limits; the Cartesian commands and their checks are robot/command_planning.py's.
+
 ``halt(reason)`` stops a motion where the arms are now (robot/stop.py says when): the arms hold, the cloth
 settles from there, and ``halted`` stays true, with the reason, until the next accepted command or reset.
 The simulated arms stop at once; a real arm's controller brings them to rest within its own limits.
@@ -23,17 +27,18 @@ A move that passes the scene's strain limit is reported like the closed-loop eva
 control.episode.EXPLOSION_STRAIN), else 'caught_on_body' (the opening touches the body) or 'overstretched'.
 """
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from garment_insertion_ros.control.motion import inverse_rigid, transform_points
+from garment_insertion_ros.robot.command_planning import CommandPlanner, Outcome
+from garment_insertion_ros.robot.joint_commands import ArmsTrajectory, arm_trajectory
 from garment_insertion_ros.robot.kinematics import BimanualKinematics
-from garment_insertion_ros.robot.motion import BimanualMotionPlanner, ToolTarget
 from garment_insertion_ros.robot.sim_adapter import ClothDriver
 from garment_insertion_ros.robot.task_status import strain_failure
 from garment_insertion_ros.robot.trajectory import JointTrajectory
-from garment_insertion_ros.robot.urdf_builder import ARMS
+from garment_insertion_ros.robot.urdf_builder import ARMS, joint_names as arm_joint_names
 
 
 @dataclass
@@ -49,13 +54,6 @@ class FakeRobotConfig:
     track_orientation: bool = False      # False: the targets' orientations are ignored (position-only IK)
     settle_chunk_steps: int = 20         # cloth settling work per tick once a motion has ended
     settle_max_steps: int = 1500         # settling gives up after this many steps (the sim's own cap)
-
-
-@dataclass
-class Outcome:
-    accepted: bool
-    reason: str = ''
-    details: dict = field(default_factory=dict)
 
 
 @dataclass
@@ -76,10 +74,8 @@ class FakeRobot:
         self.kinematics = kinematics or BimanualKinematics(
             position_tolerance_m=self.config.ik_position_tolerance_m,
             orientation_tolerance_rad=self.config.ik_orientation_tolerance_rad)
-        self.planner = BimanualMotionPlanner(
-            self.kinematics, cartesian_step_m=self.config.cartesian_step_m,
-            max_joint_step_rad=self.config.max_joint_step_rad, speed_scale=self.config.speed_scale,
-            max_travel_m=self.config.max_travel_m, max_tool_speed_mps=self.config.max_tool_speed_mps)
+        self.command_planner = CommandPlanner.from_config(self.kinematics, self.config)  # shared with the arm bridge
+        self.planner = self.command_planner.motion_planner
         self._task_monitor_factory = task_monitor_factory
         self.task_monitor = None
         self.ready = False               # False until a reset put the arms on the simulated grippers
@@ -90,6 +86,8 @@ class FakeRobot:
         self.robot_time = 0.0
         self.commands_accepted = 0
         self.commands_refused = 0
+        self.arm_trajectories_accepted = 0
+        self.arm_trajectories_refused = 0
         self.last_refusal = ''
         self.sim_steps = 0
         self._clear_failure()
@@ -114,6 +112,7 @@ class FakeRobot:
         self.halted, self.halt_reason = False, ''
         self._clear_failure()
         self.commands_accepted = self.commands_refused = 0
+        self.arm_trajectories_accepted = self.arm_trajectories_refused = 0
         self.last_refusal = ''
         grippers = self.frame.points_to_base(self.env.gripper_positions())
         left_index = int(np.argmax(grippers[:, 1]))  # REP 103: +y is the robot's left
@@ -171,41 +170,55 @@ class FakeRobot:
         self.last_refusal = reason
         return Outcome(False, reason)
 
-    def _complete_with_current_goals(self, positions, orientations):
-        goals = self.kinematics.tool_poses(self.trajectory.final)
-        positions = [goals[i][0] if p is None else p for i, p in enumerate(positions)]
-        if orientations is not None:
-            orientations = [goals[i][1] if q is None else q for i, q in enumerate(orientations)]
-        return positions, orientations
+    def refuse_arm_trajectory(self, reason):
+        """Count a joint trajectory refused before it got here (e-stop, halt)."""
+        self.arm_trajectories_refused += 1
+        self.last_refusal = reason
+        return Outcome(False, reason)
 
     def _plan(self, positions, orientations):
         if not self.ready:
             return Outcome(False, f'robot not ready: {self.not_ready_reason}')
-        if len(positions) != 2 or (orientations is not None and len(orientations) != 2):
-            return Outcome(False, f'expected 2 poses [left, right], got {len(positions)}')
-        positions, orientations = self._complete_with_current_goals(positions, orientations)
-        positions = np.asarray(positions, float)
-        if positions.shape != (2, 3):
-            return Outcome(False, f'expected 2 positions [left, right], got shape {positions.shape}')
-        if not np.all(np.isfinite(positions)):
-            return Outcome(False, 'target position contains NaN or inf')
-        use_orientation = self.config.track_orientation and orientations is not None
-        if use_orientation:
-            orientations = np.asarray(orientations, float)
-            norms = np.linalg.norm(orientations, axis=1) if orientations.shape == (2, 4) else None
-            if norms is None or not np.all(np.isfinite(norms)) or np.any(norms < 1e-6):
-                return Outcome(False, 'target orientation is not a valid unit quaternion (x, y, z, w)')
-        targets = {arm: ToolTarget(positions[index], orientations[index] if use_orientation else None)
-                   for index, arm in enumerate(ARMS)}
-        plan = self.planner.plan(self.joints, targets)
-        if not plan.accepted:
-            return Outcome(False, plan.reason, {'ik_seconds': plan.ik_seconds})
-        self.trajectory = plan.trajectory
+        planned = self.command_planner.plan(self.joints, self.trajectory.final, positions, orientations)
+        if planned.outcome.accepted:
+            self.trajectory = planned.trajectory
+            self.trajectory_time = 0.0
+            self.settling = False
+            self.halted, self.halt_reason = False, ''
+        return planned.outcome
+
+    def follow_arm_trajectory(self, arm, command):
+        """Run ``command`` (robot.joint_commands.ArmCommand) on ``arm`` as its joint_trajectory_controller
+        would: it replaces that arm's motion from now on, the other arm carries on with its own. No points:
+        stop the arm and hold it where it is (never refused). Points outside the joint limits, of the wrong
+        size or with NaN are refused as a whole (nothing changes); points faster than ``speed_scale`` x the
+        joint velocity limits are slowed down to them (the reason says so). Returns an Outcome."""
+        part = self.kinematics.arm_slice(arm)
+        limits = self.kinematics.limits
+        current = self.joints[part]
+        if command.is_stop:
+            trajectory, reason, details = JointTrajectory.hold(current, limits.velocity[part]), '', {}
+        elif not self.ready:
+            trajectory, reason, details = None, f'robot not ready: {self.not_ready_reason}', {}
+        else:
+            trajectory, reason, details = arm_trajectory(
+                command, arm, arm_joint_names(arm), current, limits.lower[part], limits.upper[part],
+                limits.velocity[part] * self.config.speed_scale)
+        if trajectory is None:
+            self.arm_trajectories_refused += 1
+            self.last_refusal = reason
+            return Outcome(False, reason)
+        was_moving = self.moving
+        self.trajectory = ArmsTrajectory.replacing(self.trajectory, self.trajectory_time,
+                                                   np.arange(14)[part], trajectory)
         self.trajectory_time = 0.0
-        self.settling = False
-        self.halted, self.halt_reason = False, ''
-        return Outcome(True, details={'ik_seconds': plan.ik_seconds, 'duration_s': plan.trajectory.duration,
-                                      'waypoints': plan.waypoint_count})
+        if command.is_stop:
+            self.settling = self.settling or was_moving  # the cloth comes to rest from where the arm stopped
+        else:
+            self.settling = False
+            self.halted, self.halt_reason = False, ''
+        self.arm_trajectories_accepted += 1
+        return Outcome(True, reason, details)
 
     # ---- time --------------------------------------------------------------------------------------
     def tick(self):
@@ -333,7 +346,8 @@ class FakeRobot:
                   'settling': self.settling, 'phase': self.phase, 'halted': self.halted,
                   'halt_reason': self.halt_reason, 'halts': self.halts,
                   'commands_accepted': self.commands_accepted, 'commands_refused': self.commands_refused,
-                  'last_refusal': self.last_refusal,
+                  'arm_trajectories_accepted': self.arm_trajectories_accepted,
+                  'arm_trajectories_refused': self.arm_trajectories_refused, 'last_refusal': self.last_refusal,
                   'sim_steps': self.sim_steps, 'robot_time_s': round(self.robot_time, 3), 'blowup': self.blowup,
                   'failure': self.failure, 'failure_detail': self.failure_detail,
                   'failure_strain': self.failure_strain}

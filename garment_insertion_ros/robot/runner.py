@@ -14,9 +14,11 @@ the listener's methods, called from the thread itself:
 
 Stops (robot/stop.py) come before everything else in the thread's loop: ``set_estop`` and ``request_halt``
 halt the arms at the next pass of the loop, whatever else is waiting, and drop a target still waiting to be
-planned; while the e-stop is asserted every target is refused. ``alive()`` (a heartbeat) and every target
-feed the dead-man, which halts a motion when both fall silent. A target whose stamp (``submit_target``'s
-``stamp_ns``, on the ``clock_ns`` clock) is too old when its turn comes is refused.
+planned; while the e-stop is asserted every target is refused. Joint trajectories per arm
+(``submit_arm_trajectory``) go the same way, except that an empty one (a stop) always runs. ``alive()`` (a
+heartbeat), every target and every joint trajectory feed the dead-man, which halts a motion when all fall
+silent. A target whose stamp (``submit_target``'s ``stamp_ns``, on the ``clock_ns`` clock) is too old when
+its turn comes is refused.
 
 Time never runs faster than the wall clock; when a period's work takes longer, the robot falls behind
 (slow motion) instead of skipping ahead, and ``real_time_factor`` in the status says by how much.
@@ -29,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from garment_insertion_ros.robot.fake_robot import Outcome
-from garment_insertion_ros.robot.stop import StopConfig, deadman_reason, target_age_refusal
+from garment_insertion_ros.robot.stop import ESTOP_REFUSAL, StopConfig, deadman_reason, target_age_refusal
 
 
 @dataclass(frozen=True)
@@ -68,6 +70,7 @@ class RobotRunner:
         self._wake = threading.Event()
         self._stop = threading.Event()
         self._pending_target = None
+        self._pending_arm_commands = {}      # arm -> (ArmCommand, source): the newest joint trajectory per arm
         self._input_refusals = []            # (reason, source) of messages refused by the ROS side
         self._pending_reset = None           # (seed, done Event, result holder)
         self._pending_halt = None            # reason of a halt not yet carried out
@@ -104,6 +107,19 @@ class RobotRunner:
         if superseded is not None:
             self.listener.on_command(Outcome(False, 'superseded by a newer target before it was planned'),
                                      superseded.source, superseded.tag)
+        self._wake.set()
+
+    def submit_arm_trajectory(self, arm, command, source):
+        """Queue one arm controller's joint trajectory (robot.joint_commands.ArmCommand) for the simulation
+        thread; one still waiting for the same arm is dropped (and reported). It feeds the dead-man as a target
+        does; a halt drops it and the e-stop refuses it, except an empty one (a stop)."""
+        with self._lock:
+            superseded = self._pending_arm_commands.get(arm)
+            self._pending_arm_commands[arm] = (command, source)
+            self._last_alive_s = time.monotonic()
+        if superseded is not None:
+            self.listener.on_command(Outcome(False, 'superseded by a newer trajectory before it was run'),
+                                     superseded[1], None)
         self._wake.set()
 
     def request_halt(self, reason):
@@ -166,6 +182,7 @@ class RobotRunner:
                 halt, self._pending_halt = self._pending_halt, None
                 reset, self._pending_reset = self._pending_reset, None
                 target, self._pending_target = self._pending_target, None
+                arm_commands, self._pending_arm_commands = self._pending_arm_commands, {}
                 refusals, self._input_refusals = self._input_refusals, []
                 running, estop, last_alive = self._running, self._estop, self._last_alive_s
             if halt is None:
@@ -181,6 +198,8 @@ class RobotRunner:
                 self.listener.on_command(self.robot.refuse(reason), source, None)
             if target is not None:
                 self._guarded(self._do_command, target, estop)
+            for arm, (command, source) in arm_commands.items():
+                self._guarded(self._do_arm_trajectory, arm, command, source, estop, halt)
             now = time.monotonic()
             if now >= next_tick:  # a wake-up by a new target is served at once but never adds a tick
                 if running:
@@ -230,7 +249,7 @@ class RobotRunner:
                                      dropped_target.tag)
 
     def _do_command(self, target, estop):
-        refusal = 'e-stop asserted: every target is refused until it is released' if estop else \
+        refusal = ESTOP_REFUSAL if estop else \
             target_age_refusal(target.stamp_ns, self._clock_ns(), self.stop_config.max_target_age_s)
         if refusal is not None:
             self.listener.on_command(self.robot.refuse(refusal), target.source, target.tag)
@@ -239,6 +258,13 @@ class RobotRunner:
         if outcome.accepted:
             self.command_tag = target.tag
         self.listener.on_command(outcome, target.source, target.tag)
+
+    def _do_arm_trajectory(self, arm, command, source, estop, halt):
+        if command.is_stop or not (estop or halt):
+            outcome = self.robot.follow_arm_trajectory(arm, command)
+        else:
+            outcome = self.robot.refuse_arm_trajectory(ESTOP_REFUSAL if estop else f'dropped by a halt ({halt})')
+        self.listener.on_command(outcome, source, None)
 
     def _do_tick(self):
         report = self.robot.tick()

@@ -12,6 +12,8 @@
 """
 from dataclasses import dataclass
 
+ESTOP_REFUSAL = 'e-stop asserted: every target is refused until it is released'
+
 
 @dataclass(frozen=True)
 class StopConfig:

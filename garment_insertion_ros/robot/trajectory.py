@@ -42,6 +42,11 @@ class JointTrajectory:
     def final(self):
         return self.waypoints[-1].copy()
 
+    @property
+    def times(self):
+        """(K + 1,) when each waypoint is reached (0 for the first)."""
+        return self._times.copy()
+
     def _segment(self, t):
         """Index k of the segment holding time t, and the fraction travelled along it."""
         k = int(np.searchsorted(self._times, t, side='right')) - 1

@@ -25,3 +25,19 @@ def positions_to_pose_array(positions, frame_id='base', stamp=None):
         pose.orientation.w = 1.0
         msg.poses.append(pose)
     return msg
+
+
+def pose_msg(position, quaternion=(0.0, 0.0, 0.0, 1.0)):
+    """A geometry_msgs/Pose at ``position`` (3,) with orientation ``quaternion`` (x, y, z, w)."""
+    pose = Pose()
+    pose.position.x, pose.position.y, pose.position.z = (float(v) for v in position)
+    pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = (float(v) for v in quaternion)
+    return pose
+
+
+def pose_position(pose):
+    return np.array([pose.position.x, pose.position.y, pose.position.z], float)
+
+
+def pose_orientation(pose):
+    return np.array([pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w], float)
