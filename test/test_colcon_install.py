@@ -21,8 +21,23 @@ from helpers.polling import wait_until
 pytestmark = pytest.mark.colcon_install
 
 ROOT = Path(__file__).resolve().parents[1]
-NODE_MODULES = ('perception_node', 'dynamics_node', 'mpc_node', 'fake_robot_node', 'bag_player_node')
-EXECUTABLES = NODE_MODULES + ('garment-insertion',)
+
+
+def console_scripts():
+    """{executable: 'module:function'} from setup.py's console_scripts, read without running setup.py."""
+    for node in ast.walk(ast.parse((ROOT / 'setup.py').read_text())):
+        if isinstance(node, ast.Dict):
+            for key, value in zip(node.keys, node.values):
+                if isinstance(key, ast.Constant) and key.value == 'console_scripts':
+                    return dict(tuple(part.strip() for part in ast.literal_eval(entry).split('='))
+                                for entry in value.elts)
+    raise AssertionError('setup.py declares no console_scripts')
+
+
+EXECUTABLES = tuple(console_scripts())
+# Every node executable (a module in nodes/ with the same name): all of them are started below.
+NODE_MODULES = tuple(name for name, target in console_scripts().items()
+                     if target == f'{PACKAGE_NAME}.nodes.{name}:main')
 
 
 @pytest.fixture(scope='module')
@@ -58,6 +73,7 @@ def launch_file_executables(path):
 
 
 def test_the_install_has_the_executables_the_launch_file_and_the_shipped_files(prefix):
+    assert {'perception_node', 'dynamics_node', 'mpc_node', 'fake_robot_node', 'bag_player_node'} <= set(NODE_MODULES)
     lib = prefix / 'lib' / PACKAGE_NAME
     for name in EXECUTABLES:
         assert os.access(lib / name, os.X_OK), f'{lib / name} is missing or not executable (ros2 run looks there)'
@@ -108,7 +124,8 @@ def test_every_node_starts_from_the_install_prefix_and_stops_on_ctrl_c(prefix, p
 
     bag = prefix / 'share' / PACKAGE_NAME / 'bags' / 'gown_head'
     arguments = {'bag_player_node': ['--ros-args', '-p', f'bag:={bag}', '-p', 'loop:=true']}
-    names = {module: importlib.import_module(f'{PACKAGE_NAME}.nodes.{module}').NODE_NAME for module in NODE_MODULES}
+    names = {module: getattr(importlib.import_module(f'{PACKAGE_NAME}.nodes.{module}'), 'NODE_NAME', module)
+             for module in NODE_MODULES}
     started = {module: processes.command(prefix / 'lib' / PACKAGE_NAME / module, *arguments.get(module, []),
                                          cwd=tmp_path)
                for module in NODE_MODULES}
