@@ -161,6 +161,7 @@ def test_a_static_trial_is_unchanged_by_the_motion_rules(config):
     np.testing.assert_array_equal(np.asarray(runs[0].grippers), np.asarray(runs[1].grippers))
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize('profile', ['slow', 'withdraw'])
 def test_simulated_moving_head_trial_counts_safety_from_the_ground_truth(config, profile):
     """gown_head with the body moving in PyBullet: the trial ends, every move keeps the grippers out of

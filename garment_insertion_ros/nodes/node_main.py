@@ -21,6 +21,9 @@ def run_node(node_name, build, args=None, make_executor=SingleThreadedExecutor, 
         print(f'{node_name}: {exc}', file=sys.stderr)
         rclpy.try_shutdown()
         return 2
+    except (KeyboardInterrupt, ExternalShutdownException):   # Ctrl-C while it was still setting up
+        rclpy.try_shutdown()
+        return 0
     executor = make_executor()
     executor.add_node(node)
     try:
