@@ -50,6 +50,11 @@ visual_feedback:          # Sec. VII-B baseline after [12]: align, then a straig
     scarf_head: 0.6       # the scarf is smaller than the head: full coverage is out of reach
     sleeve_hand: 0.75
     jacket_hand: 0.9
+    # the body families (sim/families.py), by garment as in the scenes above
+    head_gown: 0.85
+    head_scarf: 0.6
+    hand_sleeve: 0.75
+    forearm_sleeve: 0.75
 
 guard:                    # issue 7 command guard; the MPC's candidate filter applies the same rules
   delta_max: 0.35         # max motion of each gripper per command (>= every controller's delta)

@@ -167,6 +167,10 @@ def measure_scenes(refs, moves=8, episodes=2, as_mesh=0, collisions=('decomposed
     from garment_insertion_ros.sim.families import load_scene_ref
     rows = []
     folder = tempfile.mkdtemp(prefix='garment_bench_meshes_') if as_mesh else None
+    if folder:
+        import atexit
+        import shutil
+        atexit.register(shutil.rmtree, folder, True)
     for ref in refs:
         scene = load_scene_ref(ref)
         built_in = measure_scene(scene, str(ref), moves, episodes)
