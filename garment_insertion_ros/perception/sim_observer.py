@@ -8,8 +8,10 @@ tone drawn from the seed) and runs the same perception core as perception_node:
 
 * first call: the garment's colours learned from the frame when its look is not the shipped red
   (``calibrate``, the node's ``~/calibrate_garment``), the body captured (``capture_body``);
-* every call: the opening with the grippers known (the robot's poses: depth gate and anchors; the anchor
-  indices are those nearest the grippers on the first frame, as the node picks them);
+* every call: the opening with the grippers known (the robot's poses: depth gate and anchors). The points
+  are labelled as the simulator labels its opening: the grasped points are the grasped columns'
+  indices and the indices run counterclockwise about the scene's opening normal (fixed on the first
+  frame). The planner does not depend on the labels; the evaluation's index-wise prediction error does;
 * a frame perception refuses (``OpeningNotFound`` ...): the planner waits for the camera's next frame
   (the scene has not moved; the sensor's noise and dropout differ), for at most ``max_lost_frames`` frames;
   when none of them shows the opening either (a hand inside it, the band folded or hidden under the
@@ -29,7 +31,6 @@ from .appearance import SKIN_TONES
 from .config import PerceptionConfig
 from .errors import PerceptionError
 from .geometry import transform_points
-from .ordering import nearest_indices
 from .pipeline import PerceptionPipeline
 from .sim_frames import render_realistic
 
@@ -85,10 +86,15 @@ class SimObserver:
             reason = getattr(error, 'reason', type(error).__name__)
             self.stats['refused'][reason] += 1
             return None, (reason, str(error))
-        if self.anchor_indices is None:
-            self.anchor_indices = nearest_indices(result.opening, grippers_camera)
+        opening = transform_points(result.opening, frame.world_T_camera) / scale
+        if not self._labelled:                  # the first opening: the simulator's direction round it
+            self._labelled = True
+            if _turn(opening, env.scene.grippers.opening_normal) < 0:
+                order = (-np.arange(len(opening))) % len(opening)     # reversed, grasped indices kept
+                opening = opening[order]
+                self.pipeline.tracker.update(result.opening[order])
         self.stats['sources'][result.source] += 1
-        return Observation(transform_points(result.opening, frame.world_T_camera) / scale, self.body, grippers), None
+        return Observation(opening, self.body, grippers), None
 
     def summary(self):
         """JSON-able stats of the episode's perception."""
@@ -105,7 +111,8 @@ class SimObserver:
         self._world = env.world
         self.pipeline = PerceptionPipeline(self.config)
         self.body = None
-        self.anchor_indices = None
+        self.anchor_indices = np.asarray(env.gripper_indices, int)    # the robot knows what it holds
+        self._labelled = False
 
     def _capture(self, frame, grippers_camera, camera_T_world, scale):
         try:
@@ -115,3 +122,9 @@ class SimObserver:
         except PerceptionError as error:
             raise PerceptionLost(f'no body cloud from the first frame: {error}') from None
         self.body = transform_points(body, np.linalg.inv(camera_T_world)) / scale
+
+
+def _turn(points, normal):
+    """Sign of the turn of a closed polyline about ``normal`` (> 0: counterclockwise)."""
+    centre = points.mean(axis=0)
+    return float(np.cross(points - centre, np.roll(points, -1, axis=0) - centre).sum(axis=0) @ np.asarray(normal, float))
