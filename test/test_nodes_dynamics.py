@@ -57,7 +57,7 @@ def _ask(client, request_id, **overrides):
     arrays.update(overrides)
     wait_until(lambda: client.request_pub.get_subscription_count() > 0, 30, message='dynamics_node subscription')
     client.request_pub.publish(pm.encode_request(request_id, SCALE, **arrays))
-    reply = wait_until(lambda: client.replies.matching(lambda m: pm.request_id_of(m) == request_id), 30,
+    reply = wait_until(lambda: client.replies.matching(lambda m: pm.ids_of(m) == (0, request_id)), 30,
                        message=f'reply to request {request_id}')
     return pm.decode_reply(reply[0])
 

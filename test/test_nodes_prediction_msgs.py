@@ -14,11 +14,12 @@ def _request_arrays(batch=4, n_opening=10, n_body=30, seed=0):
 
 def test_request_round_trip_keeps_every_block_and_the_id():
     opening, body, grippers, targets = _request_arrays()
-    msg = pm.encode_request(4_000_000_001, 0.12, opening, body, grippers, targets)
-    assert [d.label for d in msg.layout.dim] == ['request_id', 'scale', 'opening', 'body', 'grippers', 'targets']
-    assert pm.request_id_of(msg) == 4_000_000_001
+    msg = pm.encode_request(4_000_000_001, 0.12, opening, body, grippers, targets, client_id=77)
+    assert [d.label for d in msg.layout.dim] == ['request_id', 'client_id', 'scale', 'opening', 'body', 'grippers',
+                                                 'targets']
+    assert pm.ids_of(msg) == (77, 4_000_000_001)
     request = pm.decode_request(msg)
-    assert request.request_id == 4_000_000_001
+    assert request.request_id == 4_000_000_001 and request.client_id == 77
     assert np.isclose(request.scale, 0.12)
     for got, want in ((request.opening, opening), (request.body, body), (request.grippers, grippers),
                       (request.targets, targets)):
@@ -28,11 +29,11 @@ def test_request_round_trip_keeps_every_block_and_the_id():
 
 def test_reply_round_trip_and_error_reply():
     predictions = np.random.default_rng(1).normal(size=(5, 12, 3))
-    reply = pm.decode_reply(pm.encode_reply(7, predictions))
-    assert reply.request_id == 7 and reply.error is None
+    reply = pm.decode_reply(pm.encode_reply(7, predictions, client_id=123))
+    assert reply.request_id == 7 and reply.client_id == 123 and reply.error is None
     np.testing.assert_allclose(reply.predictions, predictions.astype(np.float32))
-    failed = pm.decode_reply(pm.encode_error_reply(8, 'opening has 5 points, model expects 64'))
-    assert failed.request_id == 8 and failed.predictions is None
+    failed = pm.decode_reply(pm.encode_error_reply(8, 'opening has 5 points, model expects 64', client_id=5))
+    assert failed.request_id == 8 and failed.client_id == 5 and failed.predictions is None
     assert failed.error == 'opening has 5 points, model expects 64'
     timed = pm.decode_reply(pm.encode_reply(9, predictions, server_ms=(0.25, 31.5, 60.0)))
     assert timed.server_ms == pytest.approx((0.25, 31.5, 60.0)) and reply.server_ms is None
@@ -53,7 +54,7 @@ def test_malformed_messages_raise_layout_errors_that_say_what_is_wrong():
         pm.decode_request(pm.encode_request(2, 0.1, nan_opening, body, grippers, targets))
     with pytest.raises(pm.LayoutError, match='grippers must be'):
         pm.encode_request(3, 0.1, opening, body, np.zeros((3, 3)), targets)
-    with pytest.raises(pm.LayoutError, match='request id'):
+    with pytest.raises(pm.LayoutError, match='request_id must be'):
         pm.encode_request(-1, 0.1, opening, body, grippers, targets)
     with pytest.raises(pm.LayoutError, match='scale must be one positive'):
         pm.decode_request(pm.encode_request(6, 0.0, opening, body, grippers, targets))
@@ -61,7 +62,7 @@ def test_malformed_messages_raise_layout_errors_that_say_what_is_wrong():
     with pytest.raises(pm.LayoutError, match='blocks must be'):
         pm.decode_request(reply_as_request)
     wrong_stride = pm.encode_reply(5, np.zeros((2, 10, 3)))
-    wrong_stride.layout.dim[1] = MultiArrayDimension(label='predictions', size=3, stride=20)
+    wrong_stride.layout.dim[2] = MultiArrayDimension(label='predictions', size=3, stride=20)
     with pytest.raises(pm.LayoutError, match='multiple of 3'):
         pm.decode_reply(wrong_stride)
-    assert pm.request_id_of(Float32MultiArray()) is None
+    assert pm.ids_of(Float32MultiArray()) is None

@@ -221,7 +221,8 @@ class DynamicsNode(Node):
     def _on_request(self, msg):
         received = time.perf_counter()
         self.counts['requests'] += 1
-        request_id = prediction_msgs.request_id_of(msg)
+        ids = prediction_msgs.ids_of(msg)
+        client_id, request_id = ids if ids is not None else (0, None)
         try:
             request = prediction_msgs.decode_request(msg)
             if self.model_error:
@@ -237,13 +238,14 @@ class DynamicsNode(Node):
             if not np.isfinite(predictions).all():
                 raise ValueError('the model predicted NaN/inf for this state')
             reply = prediction_msgs.encode_reply(request.request_id, predictions,
-                                                 server_ms=((start - received) * 1e3, predict_ms, predict_cpu_ms))
+                                                 server_ms=((start - received) * 1e3, predict_ms, predict_cpu_ms),
+                                                 client_id=request.client_id)
         except Exception as exc:  # a bad request (or a model failure) gets an error reply, never a crash
             self.counts['failed'] += 1
             self.report_error(f'request:{type(exc).__name__}', f'prediction request {request_id} failed: {exc}')
             if request_id is None:
                 return  # nothing to match a reply to
-            reply = prediction_msgs.encode_error_reply(request_id, exc)
+            reply = prediction_msgs.encode_error_reply(request_id, exc, client_id)
         self.reply_pub.publish(reply)
 
     # --- monitoring the executed action ------------------------------------------------------------

@@ -9,6 +9,7 @@ decode, predict and predict CPU time (from the reply), transport (round trip les
 queueing in the two executors), wake-up of the planner thread after the reply callback, decode.
 """
 import itertools
+import random
 import threading
 import time
 
@@ -44,6 +45,8 @@ class RemotePredictor:
         self.scale = float(scale)
         self.timeout_s = float(timeout_s)
         self._ids = itertools.count(1)
+        # drawn at random: planners sharing one dynamics_node each take only their own replies
+        self.client_id = random.SystemRandom().randint(1, prediction_msgs.MAX_REQUEST_ID)
         self._lock = threading.Lock()
         self._waiting_id = None
         self._reply = None
@@ -60,10 +63,10 @@ class RemotePredictor:
         return self._publisher.get_subscription_count()
 
     def _on_reply(self, msg):
-        reply_id = prediction_msgs.request_id_of(msg)
+        ids = prediction_msgs.ids_of(msg)
         with self._lock:
-            if reply_id is None or reply_id != self._waiting_id:
-                return  # a late reply to a request we gave up on, or another planner's
+            if ids is None or ids != (self.client_id, self._waiting_id):
+                return  # another planner's reply, or a late one to a request we gave up on
             self._reply, self._reply_time = msg, time.perf_counter()
         self._arrived.set()
 
@@ -72,7 +75,8 @@ class RemotePredictor:
             raise DynamicsUnavailable(f'no dynamics_node subscribed to {REQUEST_TOPIC}')
         request_id = next(self._ids) % (prediction_msgs.MAX_REQUEST_ID + 1)
         encode_start = time.perf_counter()
-        message = prediction_msgs.encode_request(request_id, self.scale, opening, body, grippers, targets)
+        message = prediction_msgs.encode_request(request_id, self.scale, opening, body, grippers, targets,
+                                                 client_id=self.client_id)
         with self._lock:
             self._waiting_id, self._reply, self._reply_time = request_id, None, None
             self._arrived.clear()
