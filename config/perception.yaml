@@ -38,6 +38,8 @@ opening:
   # camera) is a line about a pixel thin with breaks of a few pixels, which a closing cannot bridge.
   bridge_line_gaps_px: [3, 5, 7, 9, 11, 15, 21]
   min_contour_area_px: 30
+  min_line_pixels: 40       # no blob that big, but pieces of a thin line with this many pixels (a ring seen
+                            # edge-on, partly behind the hand inside it): its centre line (ring_points)
   min_relative_area: 0.2
   min_hole_area_px: 12
   ring_fill_ratio: 0.5      # no visible hole: a blob filling less than this of its convex hull is a ring (use all

@@ -232,8 +232,12 @@ def test_a_thin_broken_line_is_bridged_by_dilation_not_by_closing():
         u, v = int(round(80 + 40 * np.cos(angle))), int(round(60 + 40 * np.sin(angle)))
         mask[v - 2:v + 2, u - 2:u + 2] = 0
     mask = mask > 0
-    with pytest.raises(OpeningNotFound):   # closed, the arcs still have next to no area
-        find_opening_contours(mask, config(bridge_line_gaps_px=[]).opening)
+    # Closed, the arcs still have next to no area: without dilations only the broken-ring fallback is left
+    # (its pixels averaged per sector), no hole.
+    closed_only = find_opening_contours(mask, config(bridge_line_gaps_px=[]).opening)
+    assert closed_only.broken_ring and closed_only.hole is None
+    with pytest.raises(OpeningNotFound):   # and too few pixels for that: nothing
+        find_opening_contours(mask, config(bridge_line_gaps_px=[], min_line_pixels=100_000).opening)
     contours = find_opening_contours(mask, config().opening)
     assert contours.hole is not None and contours.dilation_px > 0
     assert mask[contours.hole[:, 1], contours.hole[:, 0]].all()

@@ -53,6 +53,7 @@ class OpeningConfig:
     bridge_gaps_px: tuple = (7, 15, 25)   # closings tried in turn until the garment is one blob
     bridge_line_gaps_px: tuple = (3, 5, 7, 9, 11, 15, 21)   # then dilations, until one blob with a hole
     min_contour_area_px: float = 30.0     # smaller blobs are noise
+    min_line_pixels: int = 40             # pieces of a thin line with this many pixels: a broken ring
     min_relative_area: float = 0.2        # a second blob this big (vs the largest) makes it ambiguous
     min_hole_area_px: float = 12.0
     ring_fill_ratio: float = 0.5          # no hole and a blob thinner than this: a ring, use all its pixels

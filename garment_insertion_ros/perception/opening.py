@@ -14,6 +14,9 @@ Contour choice (OpenCV ``findContours`` with the two-level ``RETR_CCOMP`` hierar
   closing cannot bridge those (its kernel passes beside a line thinner than itself), so when the
   closings leave no hole the mask is dilated instead (``bridge_line_gaps_px``, smallest first) until it
   is one blob with one hole, and that blob's contours are mapped back to the nearest garment pixels.
+* Only pieces of a line too thin for any blob area that no dilation closes into a loop (part of a ring
+  seen edge-on is hidden, e.g. behind the hand inside it): with at least ``min_line_pixels`` garment
+  pixels, the ``ring_points`` fallback below (its chords bridge the hidden part), else ``no_contour``.
 * A hole whose contour keeps less than ``min_visible_hole_fraction`` of its pixels (mostly the outline
   of the body in front of the band's inner edge, or no depth) is not used: ``source='ring_points'``.
 * No hole visible, two fallbacks, told apart by how much of its convex hull the blob fills:
@@ -97,6 +100,10 @@ def find_opening_contours(mask, config):
     if bridged is not None:
         return bridged
     if too_small is not None:
+        if mask.sum() >= config.min_line_pixels:
+            # Only pieces of a thin line, too thin for any blob area, and no dilation closes them into a
+            # loop (part of the ring is hidden, e.g. behind the hand inside it): the broken-ring fallback.
+            return OpeningContours(None, None, 0.0)
         raise too_small
     if found is not None:
         return found
