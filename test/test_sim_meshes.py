@@ -83,3 +83,16 @@ def test_bench_writes_a_built_in_body_as_a_mesh_on_its_surface(tmp_path):
     for prim in placed:
         outside_all &= ~contains(prim, vertices, tolerance=-1e-3)
     assert not outside_all.any()
+
+
+def test_simplification_keeps_every_piece_of_a_body():
+    """A hand written as separate closed pieces (palm, fingers, forearm): decimated together, open3d lost
+    the forearm; each piece is decimated on its own."""
+    scene = family_scene('hand', 'jacket', seed=2)
+    vertices, triangles = bench.subdivided_body_mesh(scene.body, 20000)
+    simple_v, simple_t = meshio.simplify_mesh(vertices, triangles, 1000)
+    assert len(simple_t) < 0.1 * len(triangles)
+    extent = np.ptp(vertices, axis=0).max()
+    np.testing.assert_allclose(simple_v.min(axis=0), vertices.min(axis=0), atol=0.02 * extent)
+    np.testing.assert_allclose(simple_v.max(axis=0), vertices.max(axis=0), atol=0.02 * extent)
+    assert meshio.surface_error(vertices, triangles, [(simple_v, simple_t)], False)['p95'] < 0.02 * extent

@@ -103,6 +103,7 @@ def cached_obj(vertices, triangles):
 # - 'exact': the mesh as given.
 COLLISION_MODES = ('simplified', 'decomposed', 'exact')
 DEFAULT_MAX_TRIANGLES = 1000
+CACHE_VERSION = 2        # part of every cache entry's name: bump it when the way stand-ins are made changes
 ERROR_SAMPLES = 4000
 
 
@@ -137,14 +138,31 @@ def _o3d_mesh(vertices, triangles):
     return mesh
 
 
-def simplify_mesh(vertices, triangles, max_triangles):
-    """(vertices, triangles) decimated by quadric error to at most ``max_triangles`` (unchanged if fewer)."""
+def simplify_mesh(vertices, triangles, max_triangles, min_component_triangles=20):
+    """(vertices, triangles) decimated by quadric error to about ``max_triangles`` (unchanged if fewer).
+
+    Each connected piece is decimated on its own, with a share of the budget in proportion to its size
+    (at least ``min_component_triangles``): decimated together, a hand's forearm and palm were lost."""
+    import open3d as o3d
     if len(triangles) <= max_triangles:
         return np.asarray(vertices, float), np.asarray(triangles, np.int64)
-    simple = _o3d_mesh(vertices, triangles).simplify_quadric_decimation(target_number_of_triangles=int(max_triangles))
-    simple.remove_degenerate_triangles()
-    simple.remove_unreferenced_vertices()
-    return np.asarray(simple.vertices, float), np.asarray(simple.triangles, np.int64)
+    mesh = _o3d_mesh(vertices, triangles)
+    pieces, counts, _ = mesh.cluster_connected_triangles()
+    pieces, total = np.asarray(pieces), len(mesh.triangles)
+    out_v, out_t, offset = [], [], 0
+    for piece, count in enumerate(counts):
+        part = o3d.geometry.TriangleMesh(mesh)
+        part.remove_triangles_by_mask(pieces != piece)
+        part.remove_unreferenced_vertices()
+        target = max(min_component_triangles, int(max_triangles * count / total))
+        if count > target:
+            part = part.simplify_quadric_decimation(target_number_of_triangles=target)
+            part.remove_degenerate_triangles()
+            part.remove_unreferenced_vertices()
+        out_v.append(np.asarray(part.vertices, float))
+        out_t.append(np.asarray(part.triangles, np.int64) + offset)
+        offset += len(out_v[-1])
+    return np.concatenate(out_v), np.concatenate(out_t)
 
 
 class _QuietFd:
@@ -273,7 +291,7 @@ def collision_mesh(path, mode='decomposed', max_triangles=DEFAULT_MAX_TRIANGLES,
         raise ValueError(f'unknown mesh collision mode {mode!r}; choose from {", ".join(COLLISION_MODES)}')
     with open(path, 'rb') as f:
         digest = hashlib.sha1(f.read()).hexdigest()[:20]
-    folder = os.path.join(cache_dir or collision_cache_dir(), f'{digest}_{mode}_{int(max_triangles)}')
+    folder = os.path.join(cache_dir or collision_cache_dir(), f'v{CACHE_VERSION}_{digest}_{mode}_{int(max_triangles)}')
     report_path = os.path.join(folder, 'report.json')
     if os.path.exists(report_path):
         with open(report_path) as f:
