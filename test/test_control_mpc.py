@@ -200,3 +200,27 @@ def test_cem_draws_later_rounds_around_the_best_and_keeps_every_rule(config, tas
     assert all(successes)
     with pytest.raises(ValueError, match='optimiser'):
         make_controller('mpc', task, dict(config, mpc=dict(config['mpc'], optimiser='annealing')), RingPredictor())
+
+
+def test_margin_weight_adds_the_tightness_of_each_prediction_to_its_cost(config, task_and_rule):
+    from garment_insertion_ros.control.costs import coverage_total_cost, tightness_cost
+
+    task, _ = task_and_rule
+    tight = dict(config, mpc=dict(config['mpc'], margin_weight=2.0, margin=0.4))
+
+    class Recording(RingPredictor):
+        def predict(self, opening, body, grippers, targets):
+            self.last = (np.array(targets), super().predict(opening, body, grippers, targets))
+            return self.last[1]
+
+    predictor = Recording()
+    controller = make_controller('mpc', task, tight, predictor)
+    controller.reset(2)
+    decision = controller.act(start_observation(BODY, offset=(0.3, 0.1)))
+    targets, predicted = predictor.last
+    section = controller.bodies.get(BODY).cross_section
+    expected = (coverage_total_cost(predicted, section, task.target_depth, controller.weight).total
+                + 2.0 * tightness_cost(predicted, section, 0.4))
+    best = int(np.argmin(expected))
+    np.testing.assert_array_equal(decision.targets, targets[best])
+    assert decision.info['cost'] == pytest.approx(expected[best])
