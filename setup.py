@@ -65,6 +65,7 @@ setup(
             'dynamics_node = garment_insertion_ros.nodes.dynamics_node:main',
             'mpc_node = garment_insertion_ros.nodes.mpc_node:main',
             'fake_robot_node = garment_insertion_ros.nodes.fake_robot_node:main',
+            'arm_bridge_node = garment_insertion_ros.nodes.arm_bridge_node:main',
             'bag_player_node = garment_insertion_ros.nodes.bag_player_node:main',
         ],
     },

@@ -8,7 +8,7 @@ import argparse
 import importlib
 import sys
 
-NODES = ('fake_robot_node', 'perception_node', 'dynamics_node', 'mpc_node', 'bag_player_node')
+NODES = ('fake_robot_node', 'arm_bridge_node', 'perception_node', 'dynamics_node', 'mpc_node', 'bag_player_node')
 BEGIN, END = '<!-- parameters:begin -->', '<!-- parameters:end -->'
 
 
