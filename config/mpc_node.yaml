@@ -14,8 +14,7 @@ mpc_node:
     dynamics: remote                # remote (dynamics_node over /dynamics/request) | in_process
     checkpoint: ''                  # for in_process; '' = the shipped checkpoint
     control_config: ''              # controller/guard/success YAML; '' = config/control.yaml
-    n_candidates: 128               # per decision (mpc, mpc_centroid); 0 = control.yaml's 512. 128 meets the 60 ms
-                                    # frame-to-target p95 on 2 cores; 512 inserts more often (results/control/README.md)
+    n_candidates: 0                 # per decision (mpc, mpc_centroid); 0 = control.yaml's (512), as the tables
     observation_source: perception  # perception (/perception/*) | ground_truth (/sim/*)
     base_frame: base
     control_rate_hz: 10.0           # watchdog period; planning also starts on every new opening

@@ -78,9 +78,9 @@ PARAMETERS = (
     ParamSpec('control_config', '', 'controller, guard and success YAML (n_candidates, delta, cost weights, '
               'clearance, workspace, ...; lengths in opening radii); empty = the shipped config/control.yaml',
               read_only=True),
-    ParamSpec('n_candidates', 128, 'candidate actions per MPC decision, for mpc and mpc_centroid; 0 = the '
-              "control config's (512, chosen for success in closed-loop evaluation). 128 keeps the "
-              'frame-to-target latency at camera rate on a 2-core machine', min=0, max=4096, read_only=True),
+    ParamSpec('n_candidates', 0, 'candidate actions per MPC decision, for mpc and mpc_centroid; 0 = the '
+              "control config's (512: what the closed-loop tables are measured with); fewer cut the "
+              'frame-to-target latency at a cost in insertions', min=0, max=4096, read_only=True),
     ParamSpec('observation_source', 'perception', 'perception (/perception/*) or ground_truth (/sim/*)',
               choices=('perception', 'ground_truth')),
     ParamSpec('base_frame', 'base', 'frame of the clouds, poses and published targets'),
