@@ -76,6 +76,8 @@ body:
   exclude_margin_px: 2      # garment and gripper pixels grown by this are not body (their anti-aliased fringe)
   hidden_bridge_px: 31      # garment pixels enclosed by the body (a closing this wide) are the body behind it: the
                             # outline goes on under a band across the body, its depths interpolated along it
+  clearance_margin_m: 0.005 # a planner keeping its clearance from this cloud adds this plus half its point spacing
+                            # (perception/body.py clearance_margin): the surface may lie between and off the points
   gate_gap_m: 0.1           # the body is the nearest cluster of depths (off depth discontinuities) separated from
   gate_margin_m: 0.05       # the rest by an empty gap of gate_gap_m, its depths +- gate_margin_m; farther is the
                             # floor / wall and the mixed pixels in front of it

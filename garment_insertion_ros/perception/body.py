@@ -54,6 +54,18 @@ def uniform_downsample(points, count):
     return np.asarray(cloud.farthest_point_down_sample(count).points)
 
 
+def clearance_margin(points, config):
+    """How much nearer than its nearest point (m) the body's surface may be to something: half the cloud's
+    median nearest-neighbour spacing (a point between samples) plus ``config.clearance_margin_m`` (the
+    perceived surface's own error). A planner keeping a clearance from this cloud adds it."""
+    points = np.asarray(points, np.float64)
+    if len(points) < 2:
+        return float(config.clearance_margin_m)
+    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
+    spacing = np.asarray(cloud.compute_nearest_neighbor_distance())
+    return float(0.5 * np.median(spacing) + config.clearance_margin_m)
+
+
 def median_spacing(points):
     """Median distance between consecutive points of an ordered contour."""
     return float(np.median(np.linalg.norm(np.diff(points, axis=0), axis=1)))

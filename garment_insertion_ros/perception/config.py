@@ -95,6 +95,7 @@ class BodyConfig:
     include_visible_surface: bool = True   # also keep the seen surface (the top of the head), not only the extended contour
     exclude_margin_px: int = 2            # garment and gripper pixels grown by this are not body (their fringe)
     hidden_bridge_px: int = 31            # garment pixels this wide enclosed by the body are body behind it
+    clearance_margin_m: float = 0.005     # the perceived surface's error a planner adds to its clearance
     gate_gap_m: float = 0.1               # body depth gate: the nearest depth cluster (gaps of this between) ...
     gate_margin_m: float = 0.05           # ... +- this
 

@@ -7,7 +7,10 @@ would deliver it (``sim_frames.render_realistic``, ``level`` artefacts, the garm
 tone drawn from the seed) and runs the same perception core as perception_node:
 
 * first call: the garment's colours learned from the frame when its look is not the shipped red
-  (``calibrate``, the node's ``~/calibrate_garment``), the body captured (``capture_body``);
+  (``calibrate``, the node's ``~/calibrate_garment``), the body captured (``capture_body``); every
+  observation carries the captured cloud's ``body.clearance_margin`` as its ``extra_clearance``, which the
+  command guard and the MPC add to their clearance (a gripper may be nearer the true surface than the
+  nearest perceived point);
 * every call: the opening with the grippers known (the robot's poses: depth gate and anchors). The points
   are labelled as the simulator labels its opening: the grasped points are the grasped columns'
   indices and the indices run counterclockwise about the scene's opening normal (fixed on the first
@@ -28,6 +31,7 @@ import numpy as np
 from garment_insertion_ros.control.interface import Observation
 
 from .appearance import SKIN_TONES
+from .body import clearance_margin
 from .config import PerceptionConfig
 from .errors import PerceptionError
 from .geometry import transform_points
@@ -94,7 +98,7 @@ class SimObserver:
                 opening = opening[order]
                 self.pipeline.tracker.update(result.opening[order])
         self.stats['sources'][result.source] += 1
-        return Observation(opening, self.body, grippers), None
+        return Observation(opening, self.body, grippers, extra_clearance=self.margin), None
 
     def summary(self):
         """JSON-able stats of the episode's perception."""
@@ -122,6 +126,7 @@ class SimObserver:
         except PerceptionError as error:
             raise PerceptionLost(f'no body cloud from the first frame: {error}') from None
         self.body = transform_points(body, np.linalg.inv(camera_T_world)) / scale
+        self.margin = clearance_margin(body, self.config.body) / scale
 
 
 def _turn(points, normal):
