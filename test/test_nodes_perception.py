@@ -155,3 +155,4 @@ def test_a_blue_garment_is_learned_by_the_calibrate_service_and_the_body_comes_f
     published = [json.loads(m.data) for m in status.matching(lambda m: json.loads(m.data).get('source'))]
     assert published and published[-1]['stamp_ns'] == opening.last().header.stamp.sec * 10 ** 9 + \
         opening.last().header.stamp.nanosec
+    assert 0.005 < published[-1]['body_clearance_margin_m'] < 0.03     # half the point spacing + 5 mm

@@ -18,7 +18,8 @@ Publishes:
   /perception/processing_ms   std_msgs/Float32: time spent on the frame
   /perception/status          std_msgs/String JSON {frames, published, errors, last_error, reason, source,
                               timings_ms, stamp_ns (the stamp of the frame it describes; null for an input
-                              that is not a frame, e.g. a bad CameraInfo)}
+                              that is not a frame, e.g. a bad CameraInfo), body_clearance_margin_m (what a
+                              planner keeping a clearance from the body cloud should add: perception/body.py)}
   With body_tracking (nodes/body_tracking_publisher.py): /perception/body_points is the captured cloud moved
   to where the body is, on every tracked frame (nothing on a frame where tracking fails), with
   /perception/body_pose, /perception/body_velocity and /perception/body_tracking_status.
@@ -50,6 +51,7 @@ from std_srvs.srv import Trigger
 
 from garment_insertion_ros.nodes.body_tracking_publisher import BODY_TRACKING_PARAMETERS, BodyTrackingPublisher
 from garment_insertion_ros.control.watchdog import RateLimitedLogger
+from garment_insertion_ros.perception.body import clearance_margin
 from garment_insertion_ros.perception.calibration import CalibrationError
 from garment_insertion_ros.perception.config import GarmentConfig, PerceptionConfig, hsv_range_problem
 from garment_insertion_ros.perception.errors import OpeningNotFound, PerceptionError
@@ -185,6 +187,7 @@ class PerceptionNode(Node):
         self.grippers = collections.deque(maxlen=100)  # (stamp ns, (2, 3) base) of the latest /ee_poses
         self.anchor_indices = None                     # opening indices of the grasped points
         self.last_error = None
+        self.body_margin_m = None     # perception/body.py clearance_margin of the captured cloud (status)
 
         sensor = sensor_data_qos(depth=1)  # only the newest frame matters; older ones would add latency
         self.create_subscription(Image, '/camera/color/image_raw', self._on_colour, sensor)
@@ -393,6 +396,7 @@ class PerceptionNode(Node):
         stamp = colour_msg.header.stamp
         if self.pipeline.body is None:
             self.pipeline.capture_body(rgb, depth, self.intrinsics)
+            self.body_margin_m = clearance_margin(self.pipeline.body, self.pipeline.config.body)
         self.body_tracking.on_frame(rgb, depth, self.intrinsics, colour_msg.header, base_T_camera)
         if not self.body_published and not self.body_tracking.active:   # as soon as captured, opening or not
             self.body_pub.publish(xyz_to_pointcloud2(self._in_output_frame(self.pipeline.body, base_T_camera),
@@ -421,6 +425,7 @@ class PerceptionNode(Node):
     def _publish_status(self, timings, source, stamp_ns=None, reason=None):
         """``stamp_ns``: the stamp of the frame this status describes (None: not about a frame)."""
         status = dict(self.counts, last_error=self.last_error, reason=reason, source=source, stamp_ns=stamp_ns,
+                      body_clearance_margin_m=self.body_margin_m,
                       timings_ms={k: round(v, 2) for k, v in (timings or {}).items()})
         self.status_pub.publish(String(data=json.dumps(status)))
 
