@@ -1,6 +1,6 @@
 # Defaults for bag_player_node (garment_insertion_ros/nodes/bag_player_node.py); override with
 # --ros-args -p name:=value or another --params-file.
-bag_player:
+/**/bag_player:   # any namespace (--ros-args -r __ns:=/robot1)
   ros__parameters:
     bag: ''
     rate: 1.0

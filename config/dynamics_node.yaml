@@ -1,5 +1,5 @@
 # dynamics_node parameters (garment_insertion_ros/nodes/dynamics_node.py declares each with its range).
-dynamics_node:
+/**/dynamics_node:   # any namespace (--ros-args -r __ns:=/robot1)
   ros__parameters:
     checkpoint: ''                    # empty: the shipped garment_insertion_ros/data/checkpoints/argcn.pt
     torch_threads: 1                  # more threads spin against the other nodes: p95 719 ms with 2
@@ -9,7 +9,7 @@ dynamics_node:
     worker_timeout_s: 10.0            # a silent worker is given up; its part is computed here
     native_attention: true            # the compiled attention kernel when built (status: native_attention)
     max_batch: 4096                   # the MPC asks for up to n_candidates (128 in the mpc_node) per request
-    opening_topic: /perception/opening_points
-    body_topic: /perception/body_points
+    opening_topic: perception/opening_points
+    body_topic: perception/body_points
     arrival_tolerance: 0.005          # m; same as mpc_node, so the error is measured on the frame it plans from
     error_log_period_s: 2.0

@@ -1,7 +1,7 @@
 # fake_robot_node (garment_insertion_ros/nodes/fake_robot_node.py): the simulated Baxter-like robot,
 # RGB-D camera and cloth scene. Lengths in metres, base frame (REP 103). Every parameter is documented
 # (with its allowed range) in the node's ParamSpecs and in the README.
-fake_robot_node:
+/**/fake_robot_node:   # any namespace (--ros-args -r __ns:=/robot1)
   ros__parameters:
     scene: scarf_head              # config/scenes/<name>.yaml, or a scene YAML path
     seed: 0                        # initial state rebuilt by /sim/reset

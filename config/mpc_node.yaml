@@ -1,7 +1,7 @@
 # mpc_node parameters (garment_insertion_ros/nodes/mpc_node.py declares each with its description and range;
 # values outside the range are refused at start-up and when set at run time, naming the allowed range).
 # Controller, guard and success settings are in config/control.yaml (lengths there in opening radii).
-mpc_node:
+/**/mpc_node:   # any namespace (--ros-args -r __ns:=/robot1)
   ros__parameters:
     scenario: scarf_head            # task (body axis, target depth, scale, step budget) of config/scenes/<name>.yaml
     scene_origin_in_base: []        # same as fake_robot_node's; [] = its default placement

@@ -2,7 +2,7 @@
 # The algorithm's own settings (N_o, MLS radius, depth gating...) are in config/perception.yaml; the colour
 # ranges below replace that file's (learn them from one frame: ros2 service call
 # /perception_node/calibrate_garment std_srvs/srv/Trigger).
-perception_node:
+/**/perception_node:   # any namespace (--ros-args -r __ns:=/robot1)
   ros__parameters:
     output_frame: base                # base (the planner's frame, through /camera/pose) or camera
     base_frame: base

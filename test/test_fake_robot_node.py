@@ -154,7 +154,7 @@ def test_fake_robot_node_end_to_end(robot_process, ros_node):
     here = positions_at_rest()
 
     # --- pause and resume ------------------------------------------------------------------------------
-    assert call_service(node, SetBool, '/sim/set_running', SetBool.Request(data=False)).success
+    assert call_service(node, SetBool, '/fake_robot_node/set_running', SetBool.Request(data=False)).success
     wait_until(lambda: latest_status().get('running') is False, 10.0, message='status saying paused')
     paused_target = here + [0.02, 0.0, 0.0]
     target_pub.publish(pose_array(paused_target))
@@ -162,12 +162,12 @@ def test_fake_robot_node_end_to_end(robot_process, ros_node):
     wait_until(lambda: ee.count() > count + 20, 10.0, message='ee poses while paused')
     np.testing.assert_allclose(positions(ee.last()), here, atol=1e-4)
     assert not any(joints.last().velocity), 'a paused robot reports zero joint velocities'
-    assert call_service(node, SetBool, '/sim/set_running', SetBool.Request(data=True)).success
+    assert call_service(node, SetBool, '/fake_robot_node/set_running', SetBool.Request(data=True)).success
     wait_until(lambda: np.abs(positions(ee.last()) - paused_target).max() < 0.003, MOTION_TIMEOUT_S,
                message='motion resuming after set_running true')
 
     # --- reset to the seeded start ---------------------------------------------------------------------
-    reply = call_service(node, Trigger, '/sim/reset', Trigger.Request(), timeout_s=60.0)
+    reply = call_service(node, Trigger, '/fake_robot_node/reset', Trigger.Request(), timeout_s=60.0)
     assert reply.success, reply.message
     wait_until(lambda: np.abs(positions(ee.last()) - start).max() < 1e-4, 10.0, message='ee back at the start')
     wait_until(lambda: latest_status().get('commands_accepted') == 0, 10.0, message='status of the new episode')
@@ -180,7 +180,7 @@ def test_fake_robot_node_end_to_end(robot_process, ros_node):
     assert not refused.successful and '2147483647' in refused.reason, refused.reason
     assert not set_parameter('scene', 'gown_head').successful, 'scene is read-only'
     assert set_parameter('seed', 1).successful
-    assert call_service(node, Trigger, '/sim/reset', Trigger.Request(), timeout_s=60.0).success
+    assert call_service(node, Trigger, '/fake_robot_node/reset', Trigger.Request(), timeout_s=60.0).success
     wait_until(lambda: latest_status().get('seed') == 1, 10.0, message='status of the seed-1 episode')
     assert np.abs(positions(ee.last()) - start).max() > 0.005, 'seed 1 starts elsewhere than seed 0'
 

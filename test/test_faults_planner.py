@@ -59,7 +59,7 @@ def test_emergency_stop_topic_and_service_halt_the_robot_and_restart_is_delibera
     status = wait_state(rig, 'estopped', 5)
     assert 'emergency_stop' in status['hold_reason']
     count = rig.monitor.target_count()
-    refused = call_service(client, Trigger, '/mpc/restart', Trigger.Request())
+    refused = call_service(client, Trigger, '/mpc_node/restart', Trigger.Request())
     assert not refused.success and 'still True' in refused.message
     time.sleep(1.0)
     assert rig.monitor.target_count() == count, 'motion published during an e-stop'
@@ -67,11 +67,11 @@ def test_emergency_stop_topic_and_service_halt_the_robot_and_restart_is_delibera
     estop_pub.publish(Bool(data=False))
     time.sleep(0.5)
     assert rig.monitor.target_count() == count, 'releasing the e-stop topic alone must not resume'
-    wait_until(lambda: call_service(client, Trigger, '/mpc/restart', Trigger.Request()).success, 10,
+    wait_until(lambda: call_service(client, Trigger, '/mpc_node/restart', Trigger.Request()).success, 10,
                interval_s=0.2, message='restart accepted')
     wait_targets(rig, 1, 20)
 
-    assert call_service(client, Trigger, '/mpc/emergency_stop', Trigger.Request()).success
+    assert call_service(client, Trigger, '/mpc_node/emergency_stop', Trigger.Request()).success
     wait_state(rig, 'estopped', 5)
     count = rig.monitor.target_count()
     time.sleep(1.0)
@@ -95,7 +95,7 @@ def test_halt_reaches_the_robot_from_inside_the_clearance_zone_and_repeats_until
     rig.follow = True
     rig.confirm_halts = False   # the robot does not confirm yet: the planner must keep sending the halt
     halts = rig.halts.count()
-    assert call_service(client, Trigger, '/mpc/emergency_stop', Trigger.Request()).success
+    assert call_service(client, Trigger, '/mpc_node/emergency_stop', Trigger.Request()).success
     wait_until(lambda: rig.halts.count() >= halts + 3, 5, interval_s=0.01, message='halts repeated each cycle')
     assert np.linalg.norm(rig.goal - rig.grippers) < 1e-6, 'the halt stopped the arms'
     rig.confirm_halts = True

@@ -132,14 +132,14 @@ def test_estop_with_a_gripper_inside_the_clearance_zone_halts_the_robot(stack, c
     target, body = _into_the_clearance_zone(world, 0.002)
     wait_until(lambda: _motion_statuses(world)[-1]['phase'] == 'moving', 10, message='moving again')
     asked = time.time_ns()
-    assert call_service(world.node, Trigger, '/mpc/emergency_stop', Trigger.Request()).success
+    assert call_service(world.node, Trigger, '/mpc_node/emergency_stop', Trigger.Request()).success
     status, service_latency = _halted_after(world, asked)
     assert 'halt requested on /robot/halt' in status['halt_reason'] and not status['estop']
     assert service_latency < STOP_BOUND_S
     _assert_at_rest(world)
     with capsys.disabled():
         print(f'\n[stop] /emergency_stop -> robot halted: {latency * 1e3:.1f} ms; '
-              f'/mpc/emergency_stop -> robot halted: {service_latency * 1e3:.1f} ms')
+              f'/mpc_node/emergency_stop -> robot halted: {service_latency * 1e3:.1f} ms')
 
 
 def test_planner_killed_mid_motion_halts_the_robot(stack, capsys):

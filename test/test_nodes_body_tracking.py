@@ -31,7 +31,7 @@ def test_a_moving_head_is_tracked_and_a_failed_registration_publishes_no_cloud(p
     body = Collector(node, PointCloud2, '/perception/body_points', latched_qos())
     pose = Collector(node, PoseStamped, '/perception/body_pose', sensor_data_qos())
     velocity = Collector(node, TwistStamped, '/perception/body_velocity', sensor_data_qos())
-    status = Collector(node, String, '/perception/body_tracking_status', 10)
+    status = Collector(node, String, '/perception_node/body_tracking_status', 10)
     truth = Collector(node, PointCloud2, '/sim/body_points', sensor_data_qos())
 
     def truth_shift():

@@ -45,7 +45,7 @@ def client(ros_node):
     node = ros_node('dynamics_test_client')
     node.request_pub = node.create_publisher(Float32MultiArray, '/dynamics/request', command_qos())
     node.replies = Collector(node, Float32MultiArray, '/dynamics/reply', command_qos())
-    node.statuses = Collector(node, String, '/dynamics/status', latched_qos())
+    node.statuses = Collector(node, String, '/dynamics_node/status', latched_qos())
     return node
 
 
@@ -122,8 +122,8 @@ def test_executed_action_prediction_error_is_published(processes, ros_node, tmp_
     body_pub = node.create_publisher(PointCloud2, '/test/body', latched_qos())
     ee_pub = node.create_publisher(PoseArray, '/ee_poses', sensor_data_qos())
     target_pub = node.create_publisher(PoseArray, '/bimanual_target', command_qos())
-    executed = Collector(node, PointCloud2, '/dynamics/executed_prediction', 10)
-    errors = Collector(node, Float32, '/dynamics/prediction_error', 10)
+    executed = Collector(node, PointCloud2, '/dynamics_node/executed_prediction', 10)
+    errors = Collector(node, Float32, '/dynamics_node/prediction_error', 10)
     opening = _ring()
     grippers = opening[[0, 20]]
     target = grippers + [0.0, 0.0, -0.02]

@@ -20,8 +20,8 @@ def test_in_process_model_markers_and_status(processes, rig, ros_node, tmp_path)
     control['mpc']['n_candidates'] = 40
     (tmp_path / 'control.yaml').write_text(yaml.safe_dump(control))
     node = ros_node('mpc_outputs')
-    markers = Collector(node, MarkerArray, '/mpc/markers', 10)
-    statuses = Collector(node, String, '/mpc/status', 10)
+    markers = Collector(node, MarkerArray, '/mpc_node/markers', 10)
+    statuses = Collector(node, String, '/mpc_node/status', 10)
     start_planner(processes, rig, controller='mpc', dynamics='in_process', checkpoint=str(checkpoint),
                   control_config=str(tmp_path / 'control.yaml'), n_candidates=24)
     wait_targets(rig, 2, 90)

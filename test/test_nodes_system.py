@@ -64,7 +64,7 @@ def test_controller_by_parameter_and_emergency_stop_mid_motion_on_the_full_stack
         # (the planner plans again from where the robot is) rather than wait for targets that never come.
         if monitor.state().get('state') == 'done' and len(restarts) < 5:
             restarts.append(monitor.state().get('result'))
-            assert call_service(node, Trigger, '/mpc/restart', Trigger.Request()).success
+            assert call_service(node, Trigger, '/mpc_node/restart', Trigger.Request()).success
             wait_until(lambda: monitor.state().get('state') != 'done', 10, message='the restarted episode')
         records = monitor.targets_since(0.0)
         return monitor.grippers is not None and records and \
@@ -75,7 +75,7 @@ def test_controller_by_parameter_and_emergency_stop_mid_motion_on_the_full_stack
         raise AssertionError(f'{exc}; planner {monitor.state()}, episodes restarted after {restarts}') from exc
     before = monitor.target_count()
     asked_ns = time.time_ns()
-    assert call_service(node, Trigger, '/mpc/emergency_stop', Trigger.Request()).success
+    assert call_service(node, Trigger, '/mpc_node/emergency_stop', Trigger.Request()).success
 
     def halted():
         hits = [json.loads(m.data) for m in motion.messages]
@@ -89,7 +89,7 @@ def test_controller_by_parameter_and_emergency_stop_mid_motion_on_the_full_stack
     assert monitor.target_count() == before, 'motion published during the e-stop'
     assert np.linalg.norm(monitor.grippers - here, axis=1).max() < 1e-4, 'arms did not stop'
     assert monitor.state()['state'] == 'estopped'
-    assert call_service(node, Trigger, '/mpc/restart', Trigger.Request()).success
+    assert call_service(node, Trigger, '/mpc_node/restart', Trigger.Request()).success
     _wait_targets(monitor, 1, 30)
 
     # The same stack with the paper's MPC, asking the dynamics_node over ROS.

@@ -2,7 +2,7 @@
 
 Starts fake_robot_node, perception_node, dynamics_node and mpc_node with the venv's python, shows the
 progress (step, depth, coverage from /sim/task_status; the planner's state and hold reasons from
-/mpc/status), and ends with the result as the simulator's ground truth reports it plus a trajectory
+mpc_node/status), and ends with the result as the simulator's ground truth reports it plus a trajectory
 figure. Ctrl-C stops every process (SIGINT, then SIGTERM/SIGKILL if one does not exit).
 Exit status: 0 success, 1 failure (or a process died / no result in time), 2 bad setup, 130 Ctrl-C.
 """
@@ -66,7 +66,7 @@ class Demo:
               f'{self.args.observation}, ROS_DOMAIN_ID {self.args.domain_id}; logs in {self.processes.log_dir}')
         try:
             with SpinningNode('demo_monitor', domain_id=self.args.domain_id) as session:
-                monitor = EpisodeMonitor(session.node, body_topic='/sim/body_points', body_latched=False)
+                monitor = EpisodeMonitor(session.node, body_topic='sim/body_points', body_latched=False)
                 for name in NODES:
                     process = self.processes.start(name, parameters=self.parameters[name])
                     print(f'started {name} (pid {process.pid})')

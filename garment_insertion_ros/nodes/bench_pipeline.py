@@ -4,11 +4,11 @@ Starts fake_robot_node, perception_node, dynamics_node and mpc_node as processes
 default) and measures, for every /bimanual_target, its arrival time minus its header stamp, which the
 planner sets to the stamp of the camera frame the target was planned from: segmentation, opening
 extraction, the request to the dynamics_node and back, the cost and the guard, and both DDS hops.
-Episodes that end, or hold for longer than ``--max-hold``, are restarted (/sim/reset + /mpc/restart) until
+Episodes that end, or hold for longer than ``--max-hold``, are restarted (fake_robot_node/reset + mpc_node/restart) until
 enough targets were measured. With
 ``--duration`` it is a soak: the resident memory of every process is sampled, and its growth reported.
 
-Where the time goes: the planner's /mpc/status splits each target's latency (``stages_ms``): the frame's
+Where the time goes: the planner's mpc_node/status splits each target's latency (``stages_ms``): the frame's
 trip through the camera driver, perception and DDS to the planner, the wait for the planning cycle, the
 controller's stages, and the dynamics round trip split into encoding, the server's decode and predict
 (reported in the reply), transport (DDS both ways and executor queueing) and the planner's wake-up. The
@@ -184,15 +184,15 @@ class Bench:
         try:
             with SpinningNode('bench_pipeline', domain_id=self.args.domain_id) as session:
                 node = session.node
-                node.create_subscription(PoseArray, '/bimanual_target', lambda m: self._on_target(node, m),
+                node.create_subscription(PoseArray, 'bimanual_target', lambda m: self._on_target(node, m),
                                          command_qos(depth=100))
                 planner = {}
-                node.create_subscription(String, '/mpc/status', lambda m: self._on_status(planner, m), 10)
-                node.create_subscription(Float32, '/perception/processing_ms',
+                node.create_subscription(String, 'mpc_node/status', lambda m: self._on_status(planner, m), 10)
+                node.create_subscription(Float32, 'perception_node/processing_ms',
                                          lambda m: self.stages.setdefault('perception_ms', []).append(m.data), 10)
-                reset = node.create_client(Trigger, '/sim/reset')
-                restart = node.create_client(Trigger, '/mpc/restart')
-                recapture = node.create_client(Trigger, '/perception/capture_body')
+                reset = node.create_client(Trigger, 'fake_robot_node/reset')
+                restart = node.create_client(Trigger, 'mpc_node/restart')
+                recapture = node.create_client(Trigger, 'perception_node/capture_body')
                 for name in NODES:
                     self.processes.start(name, parameters=self.parameters[name])
                 start = time.monotonic()

@@ -11,7 +11,7 @@ or the image's own frame):
                                    (identity at capture: current = pose * captured)
   /perception/body_velocity        geometry_msgs/TwistStamped: linear = velocity (m/s) of the captured cloud's
                                    centroid, angular (rad/s)
-  /perception/body_tracking_status std_msgs/String JSON per frame: ok, status (captured, tracking, or the
+  /perception_node/body_tracking_status std_msgs/String JSON per frame: ok, status (captured, tracking, or the
                                    failure: too_few_points, low_fitness, high_rmse, jump, stale_frame,
                                    not_captured, error), detail, fitness, inlier_rmse_mm, points, translation_mm,
                                    rotation_deg, speed_mps, angular_speed, timings_ms, frames, tracked, failures
@@ -89,9 +89,9 @@ class BodyTrackingPublisher:
         self.counts = {'frames': 0, 'tracked': 0, 'failures': 0}
         if not self.active:
             return
-        self.pose_pub = node.create_publisher(PoseStamped, '/perception/body_pose', sensor_data_qos())
-        self.velocity_pub = node.create_publisher(TwistStamped, '/perception/body_velocity', sensor_data_qos())
-        self.status_pub = node.create_publisher(String, '/perception/body_tracking_status', 10)
+        self.pose_pub = node.create_publisher(PoseStamped, 'perception/body_pose', sensor_data_qos())
+        self.velocity_pub = node.create_publisher(TwistStamped, 'perception/body_velocity', sensor_data_qos())
+        self.status_pub = node.create_publisher(String, '~/body_tracking_status', 10)
 
     def on_frame(self, rgb, depth, intrinsics, header, base_T_camera):
         """Track one frame (the pipeline has its body by now) and publish; never raises."""

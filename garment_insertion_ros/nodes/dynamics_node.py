@@ -7,10 +7,10 @@ Request/reply (layout in garment_insertion_ros/ros/prediction_msgs.py, matched b
                      CPU ms of this request), or an error block saying why not. The candidates are split over
                      this process and ``predict_workers - 1`` worker processes (dynamics/process_pool.py).
 Monitoring of the executed action (subscribes /bimanual_target, the opening and body clouds, /ee_poses):
-  /dynamics/executed_prediction  sensor_msgs/PointCloud2  the opening predicted for each published target
-  /dynamics/prediction_error     std_msgs/Float32  mean distance (m) between that prediction and the first
+  /dynamics_node/executed_prediction  sensor_msgs/PointCloud2  the opening predicted for each published target
+  /dynamics_node/prediction_error     std_msgs/Float32  mean distance (m) between that prediction and the first
                                  opening observed after the grippers arrived (points matched by order)
-  /dynamics/status               std_msgs/String JSON {checkpoint, model, loaded, error, native_attention
+  /dynamics_node/status               std_msgs/String JSON {checkpoint, model, loaded, error, native_attention
                                  (the compiled attention kernel is in use), requests, failed,
                                  last_predict_ms, last_batch, last_parts (processes it
                                  was split over), workers (running), last_prediction_error_m}
@@ -64,8 +64,8 @@ PARAMETERS = (
     ParamSpec('native_attention', True, 'use the compiled attention kernel when it is built (false: the '
               'torch-only attention, e.g. to compare them)', read_only=True),
     ParamSpec('max_batch', 4096, 'largest number of candidates served in one request', min=1, max=65536),
-    ParamSpec('opening_topic', '/perception/opening_points', 'observed opening, for the prediction error'),
-    ParamSpec('body_topic', '/perception/body_points', 'body cloud (latched), for the executed prediction'),
+    ParamSpec('opening_topic', 'perception/opening_points', 'observed opening, for the prediction error'),
+    ParamSpec('body_topic', 'perception/body_points', 'body cloud (latched), for the executed prediction'),
     ParamSpec('arrival_tolerance', 0.005, 'grippers within this (m) of the target count as arrived',
               min=1e-4, max=0.1),
     ParamSpec('error_log_period_s', 2.0, 'the same kind of error is logged at most once per this period',
@@ -102,13 +102,13 @@ class DynamicsNode(Node):
         self.gate = StepGate(self.params['arrival_tolerance'])
         self.pending_prediction = None
 
-        self.reply_pub = self.create_publisher(Float32MultiArray, '/dynamics/reply', command_qos())
-        self.create_subscription(Float32MultiArray, '/dynamics/request', self._on_request, command_qos())
-        self.executed_pub = self.create_publisher(PointCloud2, '/dynamics/executed_prediction', 10)
-        self.error_pub = self.create_publisher(Float32, '/dynamics/prediction_error', 10)
-        self.status_pub = self.create_publisher(String, '/dynamics/status', latched_qos())
-        self.create_subscription(PoseArray, '/bimanual_target', self._on_target, command_qos())
-        self.create_subscription(PoseArray, '/ee_poses', self._on_ee_poses, sensor_data_qos())
+        self.reply_pub = self.create_publisher(Float32MultiArray, 'dynamics/reply', command_qos())
+        self.create_subscription(Float32MultiArray, 'dynamics/request', self._on_request, command_qos())
+        self.executed_pub = self.create_publisher(PointCloud2, '~/executed_prediction', 10)
+        self.error_pub = self.create_publisher(Float32, '~/prediction_error', 10)
+        self.status_pub = self.create_publisher(String, '~/status', latched_qos())
+        self.create_subscription(PoseArray, 'bimanual_target', self._on_target, command_qos())
+        self.create_subscription(PoseArray, 'ee_poses', self._on_ee_poses, sensor_data_qos())
         self.create_subscription(PointCloud2, self.params['opening_topic'], self._on_opening, sensor_data_qos())
         self.create_subscription(PointCloud2, self.params['body_topic'], self._on_body, latched_qos())
         self.create_timer(1.0, self._publish_status)

@@ -33,7 +33,7 @@ def _positions(msg):
 
 
 class EpisodeMonitor:
-    def __init__(self, node, body_topic='/perception/body_points', body_latched=True, record_openings=True):
+    def __init__(self, node, body_topic='perception/body_points', body_latched=True, record_openings=True):
         self.node = node
         self.lock = threading.Lock()
         self.task_status = None
@@ -47,14 +47,14 @@ class EpisodeMonitor:
         self.gt_body = None
         self.latest_opening = None
         self._record_openings = record_openings
-        node.create_subscription(String, '/sim/task_status', self._on_task_status, 10)
-        node.create_subscription(String, '/mpc/status', self._on_planner_status, 10)
-        node.create_subscription(PoseArray, '/bimanual_target', self._on_target, command_qos(depth=100))
-        node.create_subscription(PoseArray, '/ee_poses', self._on_ee_poses, sensor_data_qos())
+        node.create_subscription(String, 'sim/task_status', self._on_task_status, 10)
+        node.create_subscription(String, 'mpc_node/status', self._on_planner_status, 10)
+        node.create_subscription(PoseArray, 'bimanual_target', self._on_target, command_qos(depth=100))
+        node.create_subscription(PoseArray, 'ee_poses', self._on_ee_poses, sensor_data_qos())
         node.create_subscription(PointCloud2, body_topic, self._on_body, latched_qos() if body_latched
                                  else sensor_data_qos())
-        node.create_subscription(PointCloud2, '/sim/body_points', self._on_gt_body, sensor_data_qos())
-        node.create_subscription(PointCloud2, '/sim/opening_points', self._on_gt_opening, sensor_data_qos())
+        node.create_subscription(PointCloud2, 'sim/body_points', self._on_gt_body, sensor_data_qos())
+        node.create_subscription(PointCloud2, 'sim/opening_points', self._on_gt_opening, sensor_data_qos())
 
     # --- callbacks --------------------------------------------------------------------------------------
 

@@ -64,8 +64,8 @@ Publishes:
                             accepted command or reset), halt_reason, halts, estop. The planner's lock-step
                             handshake (mpc_node wait_for_robot_settled) and its proof that a stop arrived.
 Services (std_srvs):
-  /sim/reset        Trigger: rebuild the scene at parameter ``seed`` (the seeded initial state)
-  /sim/set_running  SetBool: true runs the simulation and the arms, false pauses both (the camera keeps
+  /fake_robot_node/reset        Trigger: rebuild the scene at parameter ``seed`` (the seeded initial state)
+  /fake_robot_node/set_running  SetBool: true runs the simulation and the arms, false pauses both (the camera keeps
                     publishing the paused scene, as a real camera would)
 """
 import json
@@ -104,7 +104,7 @@ NODE_NAME = 'fake_robot_node'
 PARAMETERS = (
     ParamSpec('scene', 'scarf_head', 'scenario: a name in config/scenes/ (e.g. scarf_head) or a scene YAML path',
               read_only=True),
-    ParamSpec('seed', 0, 'seed of the initial state that /sim/reset rebuilds', min=0, max=2 ** 31 - 1),
+    ParamSpec('seed', 0, 'seed of the initial state that /fake_robot_node/reset rebuilds', min=0, max=2 ** 31 - 1),
     ParamSpec('body_motion', 'scene', "motion of the body on robot time (sim/body_motion.py); scene: the scene's "
               'motion section (static without one)', choices=('scene',) + MOTION_PROFILES, read_only=True),
     ParamSpec('body_motion_speed', 0.0, 'speed of body_motion (m/s for drifts and translations, rad/s for nod and '
@@ -115,7 +115,7 @@ PARAMETERS = (
     ParamSpec('base_frame', 'base', 'frame_id of the robot base (poses, targets, clouds)', read_only=True),
     ParamSpec('camera_frame', 'camera_color_optical_frame', 'frame_id of the images and CameraInfo',
               read_only=True),
-    ParamSpec('start_running', True, 'run the simulation from start-up (else wait for /sim/set_running)',
+    ParamSpec('start_running', True, 'run the simulation from start-up (else wait for /fake_robot_node/set_running)',
               read_only=True),
     ParamSpec('control_rate_hz', 50.0, 'arm control and joint-state rate (robot time per tick = 1/rate)',
               min=1.0, max=500.0, read_only=True),
@@ -180,18 +180,18 @@ class FakeRobotNode(Node):
         self._camera_pose_sent = None
 
         sensor = sensor_data_qos()
-        self.joint_pub = self.create_publisher(JointState, '/joint_states', 10)
-        self.ee_pubs = [self.create_publisher(PoseStamped, f'/{arm}_arm/ee_pose', 10) for arm in ('left', 'right')]
-        self.ee_array_pub = self.create_publisher(PoseArray, '/ee_poses', 10)
-        self.colour_pub = self.create_publisher(Image, '/camera/color/image_raw', sensor)
-        self.depth_pub = self.create_publisher(Image, '/camera/aligned_depth_to_color/image_raw', sensor)
-        self.info_pub = self.create_publisher(CameraInfo, '/camera/color/camera_info', sensor)
-        self.camera_pose_pub = self.create_publisher(PoseStamped, '/camera/pose', latched_qos())
-        self.opening_pub = self.create_publisher(PointCloud2, '/sim/opening_points', sensor)
-        self.body_pub = self.create_publisher(PointCloud2, '/sim/body_points', latched_qos())
-        self.status_pub = self.create_publisher(String, '/sim/task_status', 10)
-        self.command_status_pub = self.create_publisher(String, '/robot/command_status', 10)
-        self.motion_status_pub = self.create_publisher(String, '/robot/motion_status', latched_qos())
+        self.joint_pub = self.create_publisher(JointState, 'joint_states', 10)
+        self.ee_pubs = [self.create_publisher(PoseStamped, f'{arm}_arm/ee_pose', 10) for arm in ('left', 'right')]
+        self.ee_array_pub = self.create_publisher(PoseArray, 'ee_poses', 10)
+        self.colour_pub = self.create_publisher(Image, 'camera/color/image_raw', sensor)
+        self.depth_pub = self.create_publisher(Image, 'camera/aligned_depth_to_color/image_raw', sensor)
+        self.info_pub = self.create_publisher(CameraInfo, 'camera/color/camera_info', sensor)
+        self.camera_pose_pub = self.create_publisher(PoseStamped, 'camera/pose', latched_qos())
+        self.opening_pub = self.create_publisher(PointCloud2, 'sim/opening_points', sensor)
+        self.body_pub = self.create_publisher(PointCloud2, 'sim/body_points', latched_qos())
+        self.status_pub = self.create_publisher(String, 'sim/task_status', 10)
+        self.command_status_pub = self.create_publisher(String, 'robot/command_status', 10)
+        self.motion_status_pub = self.create_publisher(String, 'robot/motion_status', latched_qos())
         self._motion_key = None
 
         robot = build_robot(self.params)
@@ -208,16 +208,16 @@ class FakeRobotNode(Node):
         # The stop inputs have a group of their own and only set flags for the simulation thread, so neither a
         # reset (which waits for that thread) nor a burst of targets can delay them.
         stops_group = MutuallyExclusiveCallbackGroup()
-        self.create_subscription(Bool, '/emergency_stop', self._on_estop, command_qos(), callback_group=stops_group)
-        self.create_subscription(String, '/robot/halt', self._on_halt, command_qos(), callback_group=stops_group)
-        self.create_subscription(Header, '/robot/heartbeat', self._on_heartbeat, command_qos(),
+        self.create_subscription(Bool, 'emergency_stop', self._on_estop, command_qos(), callback_group=stops_group)
+        self.create_subscription(String, 'robot/halt', self._on_halt, command_qos(), callback_group=stops_group)
+        self.create_subscription(Header, 'robot/heartbeat', self._on_heartbeat, command_qos(),
                                  callback_group=stops_group)
         group = ReentrantCallbackGroup()  # a reset waits for the simulation thread; targets keep flowing
         if self.params['cartesian_targets']:
-            self.create_subscription(PoseArray, '/bimanual_target', self._on_bimanual_target, command_qos(),
+            self.create_subscription(PoseArray, 'bimanual_target', self._on_bimanual_target, command_qos(),
                                      callback_group=group)
             for index, arm in enumerate(('left', 'right')):
-                self.create_subscription(PoseStamped, f'/{arm}_arm/target_pose',
+                self.create_subscription(PoseStamped, f'{arm}_arm/target_pose',
                                          lambda msg, index=index: self._on_arm_target(index, msg), command_qos(),
                                          callback_group=group)
         for arm in ('left', 'right'):
@@ -225,8 +225,8 @@ class FakeRobotNode(Node):
             self.create_subscription(JointTrajectory, topic, lambda msg, arm=arm, topic=topic:
                                      self.runner.submit_arm_trajectory(arm, msg_to_arm_command(msg), topic),
                                      command_qos(), callback_group=group)
-        self.create_service(Trigger, '/sim/reset', self._on_reset, callback_group=group)
-        self.create_service(SetBool, '/sim/set_running', self._on_set_running, callback_group=group)
+        self.create_service(Trigger, '~/reset', self._on_reset, callback_group=group)
+        self.create_service(SetBool, '~/set_running', self._on_set_running, callback_group=group)
         self.runner.start()
         readiness = 'ready' if robot.ready else 'up but NOT READY (reset failed, see above)'
         self.get_logger().info(f"fake robot {readiness}: scene '{self.params['scene']}' at scale "
@@ -249,7 +249,7 @@ class FakeRobotNode(Node):
         self.runner.alive()
 
     def _on_bimanual_target(self, msg):
-        problem = message_refusal(msg.header.frame_id, self._base, '/bimanual_target', len(msg.poses))
+        problem = message_refusal(msg.header.frame_id, self._base, 'bimanual_target', len(msg.poses))
         if problem is not None:
             self.runner.refuse_input(problem, 'bimanual_target')
             return
@@ -260,7 +260,7 @@ class FakeRobotNode(Node):
 
     def _on_arm_target(self, index, msg):
         arm = ('left', 'right')[index]
-        problem = message_refusal(msg.header.frame_id, self._base, f'/{arm}_arm/target_pose')
+        problem = message_refusal(msg.header.frame_id, self._base, f'{arm}_arm/target_pose')
         if problem is not None:
             self.runner.refuse_input(problem, f'{arm}_arm/target_pose')
             return

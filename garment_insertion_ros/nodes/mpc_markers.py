@@ -1,4 +1,4 @@
-"""RViz markers of one planner decision (visualization_msgs/MarkerArray on /mpc/markers), namespaces:
+"""RViz markers of one planner decision (visualization_msgs/MarkerArray on /mpc_node/markers), namespaces:
 - ``candidates``: the sampled gripper targets (POINTS, grey; both grippers);
 - ``chosen_target``: the two published targets (SPHERE_LIST, yellow);
 - ``chosen_prediction``: the opening predicted for the chosen action (LINE_STRIP closed, red);

@@ -6,9 +6,9 @@ closed-loop evaluation applies, with the body's motion from control/motion.py). 
 ``control_rate_hz`` and at once when a new opening arrives, and publishes a heartbeat on /robot/heartbeat
 for the robot's dead-man. A target goes out on /bimanual_target only when the command guard accepted it;
 any watchdog reason, a guard refusal, a missing dynamics reply or a moving body makes it hold (no new
-motion, the reason in /mpc/status) and it resumes by itself. An e-stop (topic or service) sends a halt on
+motion, the reason in /mpc_node/status) and it resumes by itself. An e-stop (topic or service) sends a halt on
 /robot/halt at once, never guard-checked, and again every cycle until /robot/motion_status reports the
-robot halted; only /mpc/restart resumes. E-stop and restart bump an episode counter that a target must
+robot halted; only /mpc_node/restart resumes. E-stop and restart bump an episode counter that a target must
 still match when it is published, so nothing planned before them goes out. A decision that fails for want
 of a dynamics reply leaves the controller's random state as it was, so the retry samples the same
 candidates: with the lock-step and the controller seeded on reset, the same seed gives the same decisions
@@ -23,8 +23,8 @@ episode as 'robot_refused'), /emergency_stop (std_msgs/Bool, True stops), /dynam
 Publishes: /bimanual_target (geometry_msgs/PoseArray [left, right], frame base, stamped with the camera
 frame the target was planned from), /robot/halt (std_msgs/String, the reason), /robot/heartbeat
 (std_msgs/Header), /dynamics/request,
-/mpc/markers (visualization_msgs/MarkerArray), /mpc/status (std_msgs/String JSON).
-Services: /mpc/emergency_stop, /mpc/restart (std_srvs/Trigger; the new episode is planned from openings
+/mpc_node/markers (visualization_msgs/MarkerArray), /mpc_node/status (std_msgs/String JSON).
+Services: /mpc_node/emergency_stop, /mpc_node/restart (std_srvs/Trigger; the new episode is planned from openings
 received after the restart, not from a frame taken before it).
 """
 import dataclasses
@@ -154,24 +154,24 @@ class MpcNode(Node):
         self.halts_sent = 0
 
         source = self.params['observation_source']
-        prefix = '/perception' if source == 'perception' else '/sim'
+        prefix = 'perception' if source == 'perception' else 'sim'
         # depth 1: only the newest opening matters; one queued behind it would only be planned from late
         self.create_subscription(PointCloud2, f'{prefix}/opening_points', self._on_opening, sensor_data_qos(depth=1))
         self.create_subscription(PointCloud2, f'{prefix}/body_points', self._on_body,
                                  latched_qos() if source == 'perception' else sensor_data_qos())
-        self.create_subscription(PoseArray, '/ee_poses', self._on_ee_poses, sensor_data_qos())
+        self.create_subscription(PoseArray, 'ee_poses', self._on_ee_poses, sensor_data_qos())
         # the motion status also confirms that a halt arrived, so it is read with or without the lock-step
-        self.create_subscription(String, '/robot/motion_status', self._on_robot_motion, latched_qos(depth=10))
+        self.create_subscription(String, 'robot/motion_status', self._on_robot_motion, latched_qos(depth=10))
         if self.params['wait_for_robot_settled']:
-            self.create_subscription(String, '/robot/command_status', self._on_robot_command, 10)
-        self.create_subscription(Bool, '/emergency_stop', self._on_estop_topic, command_qos())
-        self.create_service(Trigger, '/mpc/emergency_stop', self._on_estop_service)
-        self.create_service(Trigger, '/mpc/restart', self._on_restart)
-        self.target_pub = self.create_publisher(PoseArray, '/bimanual_target', command_qos())
-        self.halt_pub = self.create_publisher(String, '/robot/halt', command_qos())
-        self.heartbeat_pub = self.create_publisher(Header, '/robot/heartbeat', command_qos())
-        self.marker_pub = self.create_publisher(MarkerArray, '/mpc/markers', 10)
-        self.status_pub = self.create_publisher(String, '/mpc/status', 10)
+            self.create_subscription(String, 'robot/command_status', self._on_robot_command, 10)
+        self.create_subscription(Bool, 'emergency_stop', self._on_estop_topic, command_qos())
+        self.create_service(Trigger, '~/emergency_stop', self._on_estop_service)
+        self.create_service(Trigger, '~/restart', self._on_restart)
+        self.target_pub = self.create_publisher(PoseArray, 'bimanual_target', command_qos())
+        self.halt_pub = self.create_publisher(String, 'robot/halt', command_qos())
+        self.heartbeat_pub = self.create_publisher(Header, 'robot/heartbeat', command_qos())
+        self.marker_pub = self.create_publisher(MarkerArray, '~/markers', 10)
+        self.status_pub = self.create_publisher(String, '~/status', 10)
 
         self._wake = threading.Event()
         self._running = True
@@ -256,10 +256,10 @@ class MpcNode(Node):
                     grippers_stamp_ns=time_msg_to_ns(msg.header.stamp))
 
     def _on_robot_motion(self, msg):
-        self._store_robot_json(msg, '/robot/motion_status', 'robot_motion')
+        self._store_robot_json(msg, 'robot/motion_status', 'robot_motion')
 
     def _on_robot_command(self, msg):
-        self._store_robot_json(msg, '/robot/command_status', 'robot_command')
+        self._store_robot_json(msg, 'robot/command_status', 'robot_command')
 
     def _store_robot_json(self, msg, topic, field):
         """The robot's JSON status message into ``inputs.<field>``, then wake the planner (the robot may have
@@ -284,7 +284,7 @@ class MpcNode(Node):
             self.halt_confirmed = False
         self._send_halt(why)   # at once; the planner thread repeats it until the robot reports halted
         if first:
-            self.get_logger().error(f'EMERGENCY STOP: {why}; robot halted, /mpc/restart resumes')
+            self.get_logger().error(f'EMERGENCY STOP: {why}; robot halted, /mpc_node/restart resumes')
         self._publish_status('estopped', why)
 
     def _send_halt(self, why):
@@ -310,8 +310,8 @@ class MpcNode(Node):
             self._emergency_stop('e-stop asserted on /emergency_stop')
 
     def _on_estop_service(self, request, response):
-        self._emergency_stop('e-stop requested on /mpc/emergency_stop')
-        response.success, response.message = True, 'stopped; call /mpc/restart to resume'
+        self._emergency_stop('e-stop requested on /mpc_node/emergency_stop')
+        response.success, response.message = True, 'stopped; call /mpc_node/restart to resume'
         return response
 
     def _on_restart(self, request, response):

@@ -19,8 +19,8 @@ from std_msgs.msg import Float32MultiArray
 from garment_insertion_ros.ros import prediction_msgs
 from garment_insertion_ros.ros.qos import command_qos
 
-REQUEST_TOPIC = '/dynamics/request'
-REPLY_TOPIC = '/dynamics/reply'
+REQUEST_TOPIC = 'dynamics/request'
+REPLY_TOPIC = 'dynamics/reply'
 
 
 class DynamicsUnavailable(RuntimeError):

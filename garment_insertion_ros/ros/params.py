@@ -172,7 +172,8 @@ def with_default_params(args, node_name):
 
 
 def read_node_parameters(path, node_name):
-    """The ros__parameters a file gives ``node_name`` (its '/**' section merged under the node's own).
+    """The ros__parameters a file gives ``node_name`` (its '/**' section, then '/**/<node_name>' - the node in any
+    namespace - then the node's own, each merged over the one before).
 
     Plain YAML reading, for checking shipped configs in tests without starting ROS.
     """
@@ -184,7 +185,7 @@ def read_node_parameters(path, node_name):
     if not isinstance(document, dict):
         raise ValueError(f'{path}: expected a mapping of node names, got {type(document).__name__}')
     merged = {}
-    for key in ('/**', node_name, '/' + node_name.lstrip('/')):
+    for key in ('/**', '/**/' + node_name.lstrip('/'), node_name, '/' + node_name.lstrip('/')):
         section = document.get(key)
         if section is None:
             continue
