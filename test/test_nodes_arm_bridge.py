@@ -269,27 +269,35 @@ def test_a_planner_episode_in_lock_step_through_the_bridge(processes, world, cap
     exactly as against the fake robot's; every target it publishes is accepted, executed and guard-safe."""
     scenario = 'jacket_hand'
     hardware = _hardware(processes, scene=scenario, camera_rate_hz=10.0, max_travel=0.5, max_tool_speed=0.1)
-    bridge = _bridge(processes, max_travel=0.5, max_tool_speed=0.1)
     monitor = EpisodeMonitor(world.node, body_topic='/sim/body_points', body_latched=False)
     world.beating = False   # the planner sends its own heartbeat
-    world.wait_up([hardware, bridge])
-    wait_until(lambda: monitor.grippers is not None and monitor.body is not None, 60, message='monitor inputs')
-    started = time.monotonic()
+    # The planner cannot plan before the bridge reports a motion status (the lock-step): the monitor sees the
+    # planner before its first target, and records and re-checks every one.
     planner = start_node(processes, 'mpc_node', {'scenario': scenario, 'controller': 'visual_feedback',
                                                  'observation_source': 'ground_truth', 'arrival_tolerance': 0.005})
+    wait_until(lambda: monitor.state() and world.node.count_publishers('/bimanual_target') >= 1 and
+               monitor.body is not None, 90, message='the planner and the body, seen by the monitor')
+    bridge_status = Collector(world.node, String, '/arm_bridge_node/status', 10)
+    bridge = _bridge(processes, max_travel=0.5, max_tool_speed=0.1)
+    world.wait_up([hardware, bridge, planner])
+    started = time.monotonic()
     ended = wait_until(lambda: monitor.state().get('state') == 'done', 120, interval_s=0.2,
                        message=f'the end of the episode (planner {monitor.state()})')
     assert ended
     seconds = time.monotonic() - started
     state = monitor.state()
     targets = monitor.targets_since(0.0)
-    verdicts = [json.loads(m.data) for m in world.verdicts.messages]
-    assert targets and len(verdicts) == len(targets) and all(v['accepted'] for v in verdicts), verdicts
+    # Counted by the nodes themselves (a reply published before this test's subscriber matched is not lost there).
+    assert targets and state['published'] == len(targets) and state['robot_refusals'] == 0
     assert world.statuses()[-1]['commands_accepted'] == len(targets)
-    assert state['robot_refusals'] == 0 and state['published'] == len(targets)
-    executed = [json.loads(m.data) for m in world.hardware_verdicts.messages]
-    assert len(executed) == 2 * len(targets) and all(v['accepted'] and v['reason'] == '' for v in executed), \
-        'every trajectory run by the robot as sent (lock-step: planned from the arms at rest, never slowed down)'
+    wait_until(lambda: bridge_status.count() and json.loads(bridge_status.last().data)['commands_accepted'] ==
+               len(targets), 5, message="the bridge's own status")
+    assert json.loads(bridge_status.last().data)['commands_refused'] == 0
+    wait_until(lambda: monitor.sim().get('arm_trajectories_accepted') == 2 * len(targets), 5,
+               message="the robot's status counting every trajectory")
+    assert monitor.sim()['arm_trajectories_refused'] == 0
+    slowed = [json.loads(m.data) for m in world.hardware_verdicts.messages if json.loads(m.data)['reason']]
+    assert not slowed, f'every trajectory run as sent (planned from the arms at rest, never slowed down): {slowed}'
     limits = guard_limits_for(scenario_task(scenario).scale, scenario)
     assert unsafe_targets(targets, limits, slack=0.005 + 1e-4) == []
     sim = monitor.sim()

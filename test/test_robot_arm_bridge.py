@@ -134,7 +134,8 @@ def test_the_bridge_refuses_a_bad_target_with_the_fake_robots_words(robot, rig, 
 def test_stale_targets_are_refused_as_the_fake_robots_runner_refuses_them(robot, rig, stamp):
     listener = Listener()
     runner = RobotRunner(robot, listener, stop_config=StopConfig(), clock_ns=rig.clock)
-    stamp_ns = {'unstamped': 0, '5 s old': rig.clock.now - 5_000_000_000, '60 s ahead': rig.clock.now + 60 * 10 ** 9}[stamp]
+    offsets_s = {'unstamped': None, '5 s old': -5, '60 s ahead': 60}
+    stamp_ns = 0 if offsets_s[stamp] is None else rig.clock.now + offsets_s[stamp] * 10 ** 9
     target = list(robot.tool_positions() + [0.0, 0.0, -0.01])
     runner.start()
     try:
@@ -309,6 +310,8 @@ def _start_moving(robot, rig, ticks=15):
 def test_a_stop_holds_the_arms_where_they_were_measured_and_repeats_until_they_are_at_rest(robot, rig, stop):
     target = _start_moving(robot, rig)
     measured = robot.joints
+    robot.tick()   # the arm moves on before the stop reaches it: it goes back to where it was measured
+    assert np.abs(robot.joints - measured).max() > 1e-4
     sent = len(rig.sent)
     if stop == 'estop':
         rig.bridge.set_estop(True, 'e-stop asserted on /emergency_stop')
@@ -320,15 +323,24 @@ def test_a_stop_holds_the_arms_where_they_were_measured_and_repeats_until_they_a
         assert command.times_s == (0.1,) and command.velocities == ((0.0,) * 7,)
         np.testing.assert_array_equal(command.positions[0], measured[part])
     assert rig.bridge.halted and rig.bridge.stopping and rig.bridge.trajectory is None
-    rig.run_on(robot)
-    statuses = []
-    for _ in range(40):
+    # The first stop is lost on its way: the arm moves on, and the bridge sends the stop again stop_time_s later
+    # (not every tick, which would start the controller's approach to the hold point over and over).
+    statuses, repeats = [], []
+    for step in range(60):
+        sent = len(rig.sent)
         status = rig.tick(robot)
         statuses += [status] if status else []
         if not rig.bridge.stopping:
             break
-        rig.run_on(robot)   # the repeated stop, as the controller gets it
+        if len(rig.sent) > sent:
+            repeats.append(step)
+            if len(repeats) == 2:   # the second repeat reaches the controller
+                rig.run_on(robot)
+        before = len(rig.sent)
+        rig.bridge.halt('halt requested on /robot/halt: again')   # as the planner repeats it
+        assert len(rig.sent) == before, 'a halt asked for again while stopping sends nothing new'
     assert not rig.bridge.stopping, 'the stop repeated until the measured joints were at rest'
+    assert len(repeats) >= 2 and repeats[0] == 4 and all(b - a == 5 for a, b in zip(repeats, repeats[1:])), repeats
     np.testing.assert_allclose(robot.joints, measured, atol=1e-12)
     assert np.abs(robot.tool_positions() - target).max() > 0.01, 'stopped short of the target'
     repeated = len(rig.sent)
@@ -419,6 +431,33 @@ def test_phase_follows_the_trajectory_timing_then_the_measured_joints_then_the_s
         assert len(phases) < 10
     assert phases == ['moving', 'settling', 'idle'], phases
     assert status['last_command_stamp_ns'] is not None and status['stamp_ns'] == rig.clock.now
+
+
+def test_an_arm_that_starts_late_counts_as_moving_until_it_got_there_or_the_goal_time_ran_out(robot, rig):
+    statuses = [s for s in (rig.tick(robot) for _ in range(20)) if s]
+    assert statuses[-1]['settled']
+    outcome = rig.command(robot, list(robot.tool_positions() + [0, 0, -0.02]))
+    assert outcome.accepted
+    duration_s = outcome.details['duration_s']
+    ticks = int(duration_s / 0.02) + 10   # the trajectory's time is over, the arm has not moved yet
+    statuses = [s for s in (rig.tick(robot) for _ in range(ticks)) if s]
+    assert [s['phase'] for s in statuses] == ['moving'] and statuses[0]['goal_reached'] is False
+    rig.run_on(robot)   # now it starts
+    while robot.moving:
+        statuses += [s for s in [rig.tick(robot)] if s]
+    for _ in range(20):
+        statuses += [s for s in [rig.tick(robot)] if s]
+    assert [s['phase'] for s in statuses] == ['moving', 'settling', 'idle'] and statuses[-1]['goal_reached']
+    # an arm that never moves: settled once goal_time_s is over, saying the goal was not reached
+    assert rig.command(robot, list(robot.tool_positions() + [0, 0, -0.02])).accepted
+    seconds, status = 0.0, None
+    while not (status and status['settled']):
+        rig.bridge.heartbeat()   # the commander is alive: no dead-man halt while the bridge waits for the arm
+        status = rig.tick(robot) or status
+        seconds += 0.02
+        assert seconds < 3.0
+    assert status['goal_reached'] is False
+    assert seconds >= duration_s + rig.bridge.config.goal_time_s + rig.bridge.config.settle_time_s - 0.03
 
 
 def test_measured_joints_in_pieces_and_velocities_from_positions():

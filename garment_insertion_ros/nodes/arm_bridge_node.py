@@ -15,8 +15,8 @@ Subscribes (reliable):
   emergency_stop          std_msgs/Bool: True stops the arms and refuses every target while True
   robot/halt              std_msgs/String (the reason): stop the current motion where the arms are now
   robot/heartbeat         std_msgs/Header from the commander: with the targets, it feeds the dead-man
-  A stop (e-stop, halt, dead-man) is never checked: each controller gets a stop (stop_message), repeated
-  every control period until the measured joints are at rest.
+  A stop (e-stop, halt, dead-man) is never checked: each controller gets a stop (stop_message) at once,
+  repeated every stop_time_s until the measured joints are at rest.
 Publishes:
   <left_arm_controller>/joint_trajectory, <right_arm_controller>/joint_trajectory
                           trajectory_msgs/JointTrajectory: that arm's 7 joints, points with positions,
@@ -24,7 +24,8 @@ Publishes:
   robot/command_status    std_msgs/String JSON per target: accepted, reason, source, stamp_ns, ik_ms, duration_s
   robot/motion_status     std_msgs/String JSON (latched) on every change: phase (moving, settling, idle),
                           settled, stamp_ns, commands_accepted, last_command_stamp_ns, seed (None), halted,
-                          halt_reason, halts, estop, joint_states ('ok' or why they cannot be used)
+                          halt_reason, halts, estop, joint_states ('ok' or why they cannot be used),
+                          goal_reached (the measured joints at the trajectory's end; None without one)
   ee_poses                geometry_msgs/PoseArray [left, right] by FK of the measured joints, frame base,
                           stamped like the joint_states they come from
   left_arm/ee_pose, right_arm/ee_pose  geometry_msgs/PoseStamped, the same
@@ -34,7 +35,6 @@ import json
 import sys
 import threading
 
-import rclpy
 from geometry_msgs.msg import PoseArray, PoseStamped
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.executors import MultiThreadedExecutor
@@ -63,7 +63,7 @@ PARAMETERS = (
               'its trajectories go to <name>/joint_trajectory', read_only=True),
     ParamSpec('right_arm_controller', 'right_arm_controller', "the right arm's joint_trajectory_controller",
               read_only=True),
-    ParamSpec('control_rate_hz', 50.0, 'rate of the stop repetition, the dead-man and the motion status',
+    ParamSpec('control_rate_hz', 50.0, 'rate of the dead-man, the stop repetition check and the motion status',
               min=1.0, max=500.0, read_only=True),
     ParamSpec('status_rate_hz', 2.0, '~/status rate', min=0.1, max=50.0, read_only=True),
     ParamSpec('joint_state_timeout_s', 0.5, 'targets are refused while a joint was not measured for this long '
@@ -72,11 +72,16 @@ PARAMETERS = (
               min=1e-5, max=1.0, read_only=True),
     ParamSpec('settle_time_s', 0.3, 'after the arms came to rest, the garment settles this long (s) before '
               'robot/motion_status says settled', min=0.0, max=10.0, read_only=True),
+    ParamSpec('goal_tolerance', 0.01, 'the arms count as moving while a measured joint is farther than this '
+              "(rad) from the end of the bridge's trajectory ...", min=1e-5, max=1.0, read_only=True),
+    ParamSpec('goal_time_s', 1.0, '... for at most this long (s) after its end (then settled, goal_reached '
+              'false)', min=0.0, max=60.0, read_only=True),
     ParamSpec('stop_message', 'hold_point', 'how a controller is stopped: hold_point (one point at the joints '
               'measured when the stop came, reached in stop_time_s, zero velocity; ros2_controllers refuse an '
               'empty trajectory since Humble) or empty (no points: ROS 1 and industrial drivers)',
               choices=STOP_MESSAGES, read_only=True),
-    ParamSpec('stop_time_s', 0.1, 'time_from_start of the hold point (s)', min=0.005, max=2.0, read_only=True),
+    ParamSpec('stop_time_s', 0.1, 'time_from_start of the hold point (s); the stop is sent again this often '
+              'until the measured joints are at rest', min=0.005, max=2.0, read_only=True),
     *MOTION_PARAMETERS,
     *STOP_PARAMETERS,
     ParamSpec('log_period_s', 2.0, 'the same kind of refusal is logged at most once per this period',
@@ -96,6 +101,8 @@ class ArmBridgeNode(Node):
                                  joint_state_timeout_s=self.params['joint_state_timeout_s'],
                                  at_rest_velocity_rad_s=self.params['at_rest_velocity'],
                                  settle_time_s=self.params['settle_time_s'],
+                                 goal_tolerance_rad=self.params['goal_tolerance'],
+                                 goal_time_s=self.params['goal_time_s'],
                                  stop_message=self.params['stop_message'], stop_time_s=self.params['stop_time_s'])
         self.trajectory_pubs = {
             arm: self.create_publisher(JointTrajectory, f"{self.params[f'{arm}_arm_controller']}/joint_trajectory",
@@ -128,8 +135,8 @@ class ArmBridgeNode(Node):
                 PoseStamped, f'{arm}_arm/target_pose', lambda msg, index=index: self._on_arm_target(index, msg),
                 command_qos(), callback_group=targets)
             self._target_topics[arm] = subscription.topic_name
-        self.get_logger().info(f'arm bridge up: trajectories on {[p.topic_name for p in self.trajectory_pubs.values()]}, '
-                               f"stop by {self.params['stop_message']}")
+        topics = [publisher.topic_name for publisher in self.trajectory_pubs.values()]
+        self.get_logger().info(f"arm bridge up: trajectories on {topics}, stop by {self.params['stop_message']}")
 
     # ---- out -----------------------------------------------------------------------------------------
     def _send(self, commands):
@@ -144,7 +151,8 @@ class ArmBridgeNode(Node):
             self.command_status_pub.publish(String(data=json.dumps(command_report(outcome, source, stamp_ns))))
         if not outcome.accepted:
             with self._log_lock:
-                self._warn(f'refused:{source}:{outcome.reason.split(":")[0]}', f'target refused ({source}): {outcome.reason}')
+                self._warn(f'refused:{source}:{outcome.reason.split(":")[0]}',
+                           f'target refused ({source}): {outcome.reason}')
 
     def _tick(self):
         status = self.bridge.tick()

@@ -9,14 +9,17 @@ planner's lock-step reads, judged from the bridge's own trajectory timing and th
   measured joints are missing or older than ``joint_state_timeout_s``, or for any reason the planning gives;
   an accepted one becomes an ``ArmCommand`` per arm (positions, velocities, time_from_start), both arms
   timed alike so they move as one;
-- e-stop, halt and the dead-man drop the bridge's trajectory and send each controller a stop, never checked,
-  again every ``tick`` until the measured joints are at rest: by default one point at the joints measured
+- e-stop, halt and the dead-man drop the bridge's trajectory and send each controller a stop at once, never
+  checked, and again every ``stop_time_s`` until the measured joints are at rest (a stop repeated sooner would
+  start the controller's approach to the hold point over again): by default one point at the joints measured
   when the stop came, reached in ``stop_time_s`` (``stop_message`` 'hold_point': ros2_controllers' controller
   since Humble refuses an empty trajectory), or an empty trajectory ('empty': the ROS 1 and industrial-driver
   convention for "stop and hold"); an empty one too whenever no fresh measurement is there to hold;
-- phase: 'moving' while the bridge's trajectory runs by its own timing, while the measured joints move, and
-  while they cannot be judged (joint states missing or stale); then 'settling' for ``settle_time_s`` (the
-  garment comes to rest after the arms) and 'idle' (``settled``).
+- phase: 'moving' while the bridge's trajectory runs by its own timing, while the measured joints move, while
+  they cannot be judged (joint states missing or stale), and while they are farther than ``goal_tolerance_rad``
+  from the trajectory's end, for up to ``goal_time_s`` after it (an arm that started late has not done the
+  motion yet, however still it is); then 'settling' for ``settle_time_s`` (the garment comes to rest after the
+  arms) and 'idle' (``settled``). ``goal_reached`` says whether the measured joints got there.
 
 Commands go out through ``send({arm: ArmCommand})``, called under the bridge's lock: no stop can come between
 accepting a target and sending its trajectories, nor a repeated stop after a newer accepted target. Every
@@ -48,15 +51,18 @@ class ArmBridgeConfig:
     settle_time_s: float = 0.3
     stop_message: str = 'hold_point'
     stop_time_s: float = 0.1
+    goal_tolerance_rad: float = 0.01
+    goal_time_s: float = 1.0
 
     def __post_init__(self):
         if self.stop_message not in STOP_MESSAGES:
             raise ValueError(f'stop_message must be one of {STOP_MESSAGES}, got {self.stop_message!r}')
-        for name in ('joint_state_timeout_s', 'at_rest_velocity_rad_s', 'stop_time_s'):
+        for name in ('joint_state_timeout_s', 'at_rest_velocity_rad_s', 'stop_time_s', 'goal_tolerance_rad'):
             if not getattr(self, name) > 0:
                 raise ValueError(f'{name} must be > 0, got {getattr(self, name)}')
-        if not self.settle_time_s >= 0:
-            raise ValueError(f'settle_time_s must be >= 0, got {self.settle_time_s}')
+        for name in ('settle_time_s', 'goal_time_s'):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f'{name} must be >= 0, got {getattr(self, name)}')
 
 
 class MeasuredJoints:
@@ -115,8 +121,9 @@ class ArmBridge:
         self._send = send
         self.config = config or ArmBridgeConfig()
         motion = self.config.motion
-        self.kinematics = kinematics or BimanualKinematics(position_tolerance_m=motion.ik_position_tolerance_m,
-                                                           orientation_tolerance_rad=motion.ik_orientation_tolerance_rad)
+        self.kinematics = kinematics or BimanualKinematics(
+            position_tolerance_m=motion.ik_position_tolerance_m,
+            orientation_tolerance_rad=motion.ik_orientation_tolerance_rad)
         self._fk = BimanualKinematics()   # the measured tool poses, from another thread than the planning
         self.planner = CommandPlanner.from_config(self.kinematics, motion)
         self.joint_names = list(self.kinematics.joint_names)
@@ -131,9 +138,11 @@ class ArmBridge:
         self.halt_reason, self.halts = '', 0
         self._stop_epoch = 0        # bumped by every halt: a plan that a halt overtook is refused
         self._hold = None           # (14,) the measured joints the arms stop at
+        self._stop_sent_ns = None
         self._last_alive_ns = None
         self._rest_since_ns = None
         self._phase = 'moving'
+        self._goal_reached = None   # None: no trajectory of ours to reach (none yet, or stopped)
         self._motion_key = None
 
     # ---- measurements ------------------------------------------------------------------------------
@@ -217,17 +226,23 @@ class ArmBridge:
     def _halt(self, reason):
         now_ns = self._clock_ns()
         was_moving = self._update_phase(now_ns) == 'moving'
-        if not self.stopping:   # a stop repeated by the planner keeps the point the first one stopped at
+        new_stop = not self.stopping   # a stop repeated by the planner changes neither the point nor the schedule
+        if new_stop:
             fresh = self.measured.problem(now_ns, self.config.joint_state_timeout_s) is None
             self._hold = self.measured.positions.copy() if fresh else None
         self.trajectory, self.trajectory_start_ns = None, None
         self.stopping = True
         self._stop_epoch += 1
         if not self.halted or was_moving:
-            self.halts += 1
+            self.halts += int(new_stop)   # counted once per stop, however often it is asked for
             self.halt_reason = str(reason)
         self.halted = True
+        if new_stop:
+            self._send_stop(now_ns)
+
+    def _send_stop(self, now_ns):
         self._send(self._stop_commands())
+        self._stop_sent_ns = now_ns
 
     def _stop_commands(self):
         """{arm: ArmCommand} that stop each controller: the hold point, or an empty trajectory."""
@@ -256,16 +271,22 @@ class ArmBridge:
                 if self.measured.at_rest(now_ns, self.config.joint_state_timeout_s,
                                          self.config.at_rest_velocity_rad_s):
                     self.stopping = False
-                else:
-                    self._send(self._stop_commands())
+                elif (now_ns - self._stop_sent_ns) * 1e-9 >= self.config.stop_time_s:
+                    self._send_stop(now_ns)
             self._update_phase(now_ns)
             return self._motion_status_if_changed(now_ns)
 
     def _update_phase(self, now_ns):
-        running = self.trajectory is not None and \
-            now_ns < self.trajectory_start_ns + self.trajectory.duration * 1e9
-        if running or not self.measured.at_rest(now_ns, self.config.joint_state_timeout_s,
-                                                self.config.at_rest_velocity_rad_s):
+        running = short_of_goal = False
+        self._goal_reached = None
+        if self.trajectory is not None:
+            elapsed_s = (now_ns - self.trajectory_start_ns) * 1e-9
+            running = elapsed_s < self.trajectory.duration
+            error = float(np.max(np.abs(self.measured.positions - self.trajectory.final)))
+            self._goal_reached = bool(error <= self.config.goal_tolerance_rad)
+            short_of_goal = not self._goal_reached and elapsed_s < self.trajectory.duration + self.config.goal_time_s
+        if running or short_of_goal or not self.measured.at_rest(now_ns, self.config.joint_state_timeout_s,
+                                                                 self.config.at_rest_velocity_rad_s):
             self._rest_since_ns, self._phase = None, 'moving'
         else:
             if self._rest_since_ns is None:
@@ -284,19 +305,19 @@ class ArmBridge:
         return {'phase': self._phase, 'settled': self._phase == 'idle', 'stamp_ns': int(now_ns),
                 'commands_accepted': self.commands_accepted, 'last_command_stamp_ns': self.last_command_stamp_ns,
                 'seed': None, 'halted': self.halted, 'halt_reason': self.halt_reason, 'halts': self.halts,
-                'estop': self.estop, 'joint_states': problem or 'ok'}
+                'estop': self.estop, 'joint_states': problem or 'ok', 'goal_reached': self._goal_reached}
 
     def status(self):
         """JSON-ready counters for the node's own status topic."""
         with self._lock:
             now_ns = self._clock_ns()
-            received = self.measured.received_ns
+            oldest = int(self.measured.received_ns.min())
             return {'phase': self._phase, 'commands_accepted': self.commands_accepted,
                     'commands_refused': self.commands_refused, 'last_refusal': self.last_refusal,
                     'halted': self.halted, 'halt_reason': self.halt_reason, 'halts': self.halts,
                     'estop': self.estop, 'stopping': self.stopping,
                     'joint_states': self.measured.problem(now_ns, self.config.joint_state_timeout_s) or 'ok',
-                    'joint_state_age_s': None if not received.min() else round((now_ns - int(received.min())) * 1e-9, 3)}
+                    'joint_state_age_s': round((now_ns - oldest) * 1e-9, 3) if oldest else None}
 
     def close(self):
         self.kinematics.close()
