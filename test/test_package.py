@@ -17,7 +17,7 @@ from helpers.processes import executable
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = 'garment_insertion_ros'
 CONSOLE_SCRIPTS = ('garment-insertion', 'perception_node', 'dynamics_node', 'mpc_node', 'fake_robot_node',
-                   'bag_player_node')
+                   'bag_player_node', 'arm_bridge_node')
 
 
 @pytest.mark.parametrize('name', CONSOLE_SCRIPTS)
