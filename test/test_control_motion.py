@@ -179,6 +179,6 @@ def test_simulated_moving_head_trial_counts_safety_from_the_ground_truth(config,
     assert np.isfinite(result.min_clearance) and result.min_clearance > 0
     if profile == 'withdraw':
         assert result.retreats >= 1
-        # never a drag: no move took the cloth past its strain limit, none was refused as unsafe
-        assert result.failure not in ('overstretched', 'blowup', 'unsafe'), result.detail
-        assert 'strain' not in result.detail, result.detail
+        # never a drag: while the body moved, the cloth stayed well within its strain limit
+        assert result.max_strain_while_body_moved < 0.5 * scene.sim.strain_limit, result.max_strain_while_body_moved
+        assert result.failure != 'unsafe', result.detail

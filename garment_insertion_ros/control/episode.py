@@ -231,6 +231,9 @@ class EpisodeResult:
     # a still gripper does not count).
     min_clearance: float = float('inf')
     robot_caused_clearance_violations: int = 0
+    # The simulator's largest edge strain seen while the body moved (after every move and wait then): a
+    # person who moves must not be dragged by the garment the robot holds. None: the body never moved.
+    max_strain_while_body_moved: float = None
     openings: list = field(default_factory=list)   # (N_o, 3) per step, when recorded
     grippers: list = field(default_factory=list)   # (2, 3) per step, when recorded
     strains: list = field(default_factory=list)    # the simulator's largest edge strain per move, when recorded
@@ -281,6 +284,12 @@ def run_episode(env, controller, task, config, seed, record=False, observe=obser
             result.grippers.append(observation.grippers.copy())
 
     def track_clearance(before_grippers, before_body, moved):
+        state = observe_body(env)
+        world = getattr(env, 'world', None)
+        if state is not None and world is not None and state.max_speed(env.body_points()) > 0:
+            strain = float(world.max_strain())
+            previous = result.max_strain_while_body_moved
+            result.max_strain_while_body_moved = strain if previous is None else max(previous, strain)
         after = env.gripper_positions()
         result.min_clearance = min(result.min_clearance, float(_distances(after, env.body_points()).min()))
         if moved:

@@ -133,6 +133,8 @@ def run_trial(spec):
            'guard_rejections': result.guard_rejections,
            'min_clearance_m': float(result.min_clearance) * float(scene.scale),
            'robot_caused_clearance_violations': int(result.robot_caused_clearance_violations),
+           'max_strain_while_body_moved': result.max_strain_while_body_moved,
+           'strain_limit': float(scene.sim.strain_limit),
            'coverage': result.coverage, 'depth_quantile': result.depth_quantile,
            'median_decision_ms': float(np.median(result.decision_ms)) if result.decision_ms else 0.0,
            'decision_ms': [float(v) for v in result.decision_ms], 'detail': result.detail,
@@ -256,6 +258,9 @@ def summarise(rows):
             'min_clearance_m': float(min(clearances)) if clearances else None,
             'robot_caused_clearance_violations': int(sum(r.get('robot_caused_clearance_violations', 0)
                                                          for r in group)),
+            'max_strain_while_body_moved': max((r['max_strain_while_body_moved'] for r in group
+                                                if r.get('max_strain_while_body_moved') is not None), default=None),
+            'strain_limit': group[0].get('strain_limit'),
             'mean_steps_success': float(np.mean([r['steps'] for r in wins])) if wins else None,
             'mean_steps': float(np.mean([r['steps'] for r in group])),
             'median_decision_ms': float(np.median(decisions)) if len(decisions) else None,
@@ -270,6 +275,11 @@ def _column(row):
     """A table column: the scenario, with its body motion when the body moves."""
     motion = row.get('motion', 'static')
     return row['scenario'] if motion == 'static' else f'{row["scenario"]} ({motion})'
+
+
+def _strain_cell(row):
+    strain = row.get('max_strain_while_body_moved')
+    return '-' if strain is None else f'{strain:.3f} ({row.get("strain_limit") or 0:g})'
 
 
 def markdown_table(summary, controllers, command=None, wall_s=None, model=None):
@@ -293,8 +303,8 @@ def markdown_table(summary, controllers, command=None, wall_s=None, model=None):
     lines += ['', '## Details', '',
               '| scenario | controller | successes | mean steps (successes) | mean steps (all) | '
               'decision ms (median / p95) | model error (median, R) | min clearance mm | robot-caused clearance '
-              'violations | failure reasons |',
-              '|---|---|---|---|---|---|---|---|---|---|']
+              'violations | max strain while the body moved (limit) | failure reasons |',
+              '|---|---|---|---|---|---|---|---|---|---|---|']
     fmt = lambda v, spec='.1f': '-' if v is None else format(v, spec)  # noqa: E731
     for r in summary:
         failures = ', '.join(f'{k} {v}' for k, v in sorted(r['failures'].items())) or '-'
@@ -304,7 +314,7 @@ def markdown_table(summary, controllers, command=None, wall_s=None, model=None):
                      f'{fmt(r["median_decision_ms"])} / {fmt(r["p95_decision_ms"])} | '
                      f'{fmt(r.get("median_prediction_error"), ".3f")} | '
                      f'{fmt(None if clearance is None else clearance * 1e3)} | '
-                     f'{r.get("robot_caused_clearance_violations", "-")} | {failures} |')
+                     f'{r.get("robot_caused_clearance_violations", "-")} | {_strain_cell(r)} | {failures} |')
     return '\n'.join(lines) + '\n'
 
 
