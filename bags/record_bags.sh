@@ -17,7 +17,7 @@ max_seconds=${MAX_SECONDS:-60}
 bags=("gown_head 0 mcap"
       "jacket_hand 0 sqlite3")
 topics=(/camera/color/image_raw /camera/aligned_depth_to_color/image_raw /camera/color/camera_info /camera/pose
-        /sim/opening_points /sim/body_points /sim/task_status /ee_poses /bimanual_target /mpc/status
+        /sim/opening_points /sim/body_points /sim/task_status /ee_poses /bimanual_target /mpc_node/status
         /robot/motion_status)
 
 # A ROS domain no test or benchmark holds (the package's flock lease, garment_insertion_ros/ros/domains.py).

@@ -38,7 +38,7 @@ def test_bad_camera_input_is_reported_rate_limited_without_crash_or_publication(
     info_pub = node.create_publisher(CameraInfo, '/camera/color/camera_info', sensor_data_qos())
     node.create_publisher(PoseStamped, '/camera/pose', latched_qos())
     opening = Collector(node, PointCloud2, '/perception/opening_points', sensor_data_qos())
-    status = Collector(node, String, '/perception/status', 10)
+    status = Collector(node, String, '/perception_node/status', 10)
     wait_until(lambda: colour_pub.get_subscription_count() and depth_pub.get_subscription_count(), 60,
                message='perception_node subscriptions')
     frame = _good_frame()

@@ -2,6 +2,7 @@
 (``--ros-args -r __ns:=/robotN``, nothing else changed), both planners ask one shared dynamics_node, and
 neither robot executes the other planner's targets nor does a planner take the other's predictions."""
 import json
+from pathlib import Path
 
 import numpy as np
 from geometry_msgs.msg import PoseArray
@@ -15,6 +16,7 @@ from node_fixtures import Collector, start_node
 # namespace: (scene seed, candidates). Different starts give different targets; different batch sizes make a
 # reply taken by the wrong planner visible (its shape would not match the request).
 STACKS = {'/robot1': (0, 64), '/robot2': (1, 48)}
+BAGS = Path(__file__).resolve().parents[1] / 'bags'
 SHARED_DYNAMICS = {'dynamics/request': '/dynamics/request', 'dynamics/reply': '/dynamics/reply'}
 
 
@@ -54,3 +56,20 @@ def test_two_namespaced_stacks_share_a_graph_and_a_dynamics_node_without_cross_t
     first = {ns: np.array([[p.position.x, p.position.y, p.position.z] for p in seen[ns]['targets'].messages[0].poses])
              for ns in STACKS}
     assert np.abs(first['/robot1'] - first['/robot2']).max() > 1e-3, 'the two stacks planned different moves'
+
+
+def test_a_bag_replayed_into_a_namespace_reaches_the_perception_of_that_namespace_only(processes, ros_node):
+    from sensor_msgs.msg import PointCloud2
+
+    from garment_insertion_ros.ros.qos import sensor_data_qos
+    node = ros_node('namespaced_replay_check')
+    inside = Collector(node, PointCloud2, '/robot1/perception/opening_points', sensor_data_qos())
+    outside = Collector(node, PointCloud2, '/perception/opening_points', sensor_data_qos())
+    start_node(processes, 'perception_node', remaps={'__ns': '/robot1'})
+    wait_until(lambda: node.count_subscribers('/robot1/camera/color/image_raw') >= 1, 60,
+               message='perception_node subscribed in /robot1')
+    player = start_node(processes, 'bag_player_node', {'bag': str(BAGS / 'gown_head'), 'rate': 2.0},
+                        {'__ns': '/robot1'})
+    assert player.wait(timeout_s=120) == 0, player.output
+    wait_until(lambda: inside.count() >= 5, 30, message='openings perceived in /robot1')
+    assert outside.count() == 0, 'the namespaced replay leaked into the root namespace'

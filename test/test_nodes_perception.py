@@ -31,8 +31,8 @@ def test_opening_and_body_from_the_live_camera_match_the_ground_truth(processes,
     truth = Collector(node, PointCloud2, '/sim/opening_points', sensor_data_qos())
     truth_body = Collector(node, PointCloud2, '/sim/body_points', sensor_data_qos())
     camera_pose = Collector(node, PoseStamped, '/camera/pose', latched_qos())
-    timing = Collector(node, Float32, '/perception/processing_ms', 10)
-    status = Collector(node, String, '/perception/status', 10)
+    timing = Collector(node, Float32, '/perception_node/processing_ms', 10)
+    status = Collector(node, String, '/perception_node/status', 10)
     wait_until(lambda: opening.count() >= 5 and body.count() and truth_body.count(), 90,
                message=f'perception output (log so far:\n{perception.output})')
 
@@ -118,7 +118,7 @@ def test_a_blue_garment_is_learned_by_the_calibrate_service_and_the_body_comes_f
     publishers = _camera_rig(node)
     opening = Collector(node, PointCloud2, '/perception/opening_points', sensor_data_qos())
     body = Collector(node, PointCloud2, '/perception/body_points', latched_qos())
-    status = Collector(node, String, '/perception/status', 50)
+    status = Collector(node, String, '/perception_node/status', 50)
     wait_until(lambda: publishers['colour'].get_subscription_count(), 60, message='perception_node subscriptions')
     stamps = []
 

@@ -117,7 +117,7 @@ def test_bag_replay_through_perception_matches_the_ground_truth_across_the_motio
     perception = processes.python('-m', 'garment_insertion_ros.nodes.perception_node')
     node = ros_node('replay_check')
     perceived, status = [], []
-    node.create_subscription(String, '/perception/status', lambda m: status.append(m.data), 10)
+    node.create_subscription(String, '/perception_node/status', lambda m: status.append(m.data), 10)
     node.create_subscription(PointCloud2, '/perception/opening_points', perceived.append, sensor_data_qos())
     # Best effort matches whatever QoS the player replays (the recorded one). Every played topic gets a
     # subscriber, so the player's wait for subscribers ends as soon as perception_node is up. The truth

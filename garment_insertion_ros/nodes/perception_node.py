@@ -12,18 +12,18 @@ Subscribes (sensor-data QoS unless said):
                                           on that frame and the grippers, not on which earlier frames came in
 Publishes:
   /perception/body_points     sensor_msgs/PointCloud2, latched (transient local): the body, captured once from
-                              the first good frame (again after /perception/capture_body)
+                              the first good frame (again after /perception_node/capture_body)
   /perception/opening_points  sensor_msgs/PointCloud2 (sensor-data QoS): N_o ordered opening points every
                               frame, stamped with the frame's stamp (the latency chain starts there)
-  /perception/processing_ms   std_msgs/Float32: time spent on the frame
-  /perception/status          std_msgs/String JSON {frames, published, errors, last_error, reason, source,
+  /perception_node/processing_ms   std_msgs/Float32: time spent on the frame
+  /perception_node/status          std_msgs/String JSON {frames, published, errors, last_error, reason, source,
                               timings_ms, stamp_ns (the stamp of the frame it describes; null for an input
                               that is not a frame, e.g. a bad CameraInfo), body_clearance_margin_m (what a
                               planner keeping a clearance from the body cloud should add: perception/body.py)}
   With body_tracking (nodes/body_tracking_publisher.py): /perception/body_points is the captured cloud moved
   to where the body is, on every tracked frame (nothing on a frame where tracking fails), with
-  /perception/body_pose, /perception/body_velocity and /perception/body_tracking_status.
-Services: /perception/capture_body (std_srvs/Trigger): re-capture the body and restart the opening ordering.
+  /perception/body_pose, /perception/body_velocity and /perception_node/body_tracking_status.
+Services: /perception_node/capture_body (std_srvs/Trigger): re-capture the body and restart the opening ordering.
   ~/calibrate_garment (std_srvs/Trigger): learn the garment's colour ranges from the last frame's pixels around
   the grippers (/ee_poses), set them as the garment_* parameters, re-capture the body and restart the ordering.
 
@@ -190,17 +190,17 @@ class PerceptionNode(Node):
         self.body_margin_m = None     # perception/body.py clearance_margin of the captured cloud (status)
 
         sensor = sensor_data_qos(depth=1)  # only the newest frame matters; older ones would add latency
-        self.create_subscription(Image, '/camera/color/image_raw', self._on_colour, sensor)
-        self.create_subscription(Image, '/camera/aligned_depth_to_color/image_raw', self._on_depth, sensor)
-        self.create_subscription(CameraInfo, '/camera/color/camera_info', self._on_camera_info, sensor_data_qos())
-        self.create_subscription(PoseStamped, '/camera/pose', self._on_camera_pose, latched_qos())
+        self.create_subscription(Image, 'camera/color/image_raw', self._on_colour, sensor)
+        self.create_subscription(Image, 'camera/aligned_depth_to_color/image_raw', self._on_depth, sensor)
+        self.create_subscription(CameraInfo, 'camera/color/camera_info', self._on_camera_info, sensor_data_qos())
+        self.create_subscription(PoseStamped, 'camera/pose', self._on_camera_pose, latched_qos())
         # The grippers gate the garment's depth and anchor the ordering (anchor_grippers).
-        self.create_subscription(PoseArray, '/ee_poses', self._on_ee_poses, sensor_data_qos())
-        self.body_pub = self.create_publisher(PointCloud2, '/perception/body_points', latched_qos())
-        self.opening_pub = self.create_publisher(PointCloud2, '/perception/opening_points', sensor_data_qos())
-        self.time_pub = self.create_publisher(Float32, '/perception/processing_ms', 10)
-        self.status_pub = self.create_publisher(String, '/perception/status', 10)
-        self.create_service(Trigger, '/perception/capture_body', self._on_capture_body)
+        self.create_subscription(PoseArray, 'ee_poses', self._on_ee_poses, sensor_data_qos())
+        self.body_pub = self.create_publisher(PointCloud2, 'perception/body_points', latched_qos())
+        self.opening_pub = self.create_publisher(PointCloud2, 'perception/opening_points', sensor_data_qos())
+        self.time_pub = self.create_publisher(Float32, '~/processing_ms', 10)
+        self.status_pub = self.create_publisher(String, '~/status', 10)
+        self.create_service(Trigger, '~/capture_body', self._on_capture_body)
         self.create_service(Trigger, '~/calibrate_garment', self._on_calibrate_garment)
         self.body_tracking = BodyTrackingPublisher(self, self.params, self.pipeline, self.body_pub)
 

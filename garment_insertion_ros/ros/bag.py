@@ -65,7 +65,7 @@ def qos_to_rosbags(profile):
 # Topics a camera driver and this package's nodes publish latched (transient local): played so without
 # QoS metadata, so late subscribers (perception_node's /camera/pose) still get them.
 LATCHED_TOPICS = ('/camera/pose', '/camera/color/camera_info', '/perception/body_points', '/robot/motion_status',
-                  '/dynamics/status', '/tf_static')
+                  '/dynamics_node/status', '/dynamics/status', '/tf_static')
 
 
 def default_playback_qos(topic):
@@ -372,8 +372,9 @@ class BagPlayer:
         publishers = {}
         for connection in self._connections:
             if connection.topic not in publishers:
+                # relative: a player started in a namespace (-r __ns:=/robot1) plays the bag into it
                 publishers[connection.topic] = self.node.create_publisher(
-                    self._classes[connection.msgtype], connection.topic, self.playback_qos(connection))
+                    self._classes[connection.msgtype], connection.topic.lstrip('/'), self.playback_qos(connection))
         for topic in sorted(set(self._qos_overrides) - set(publishers)):
             self._on_event(f'warning: the QoS override for {topic} matches no played topic')
         return publishers
