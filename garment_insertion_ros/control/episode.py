@@ -9,7 +9,8 @@ The rules, in the order they apply before each decision:
    ``body_moving``; withdrawing -> a back-out move along the axis, guard-checked;
 4. otherwise the controller decides, in the body's frame. Its answer is a move when the command guard
    accepts the target (in the world, against the current body cloud, with the clearance grown by the body's
-   speed); a controller hold or a target the guard refuses is a hold: nothing moves and the next decision
+   speed and by the observation's own ``extra_clearance``: how far a perceived body cloud may be off); a
+   controller hold or a target the guard refuses is a hold: nothing moves and the next decision
    plans again from the same state. ``evaluation.max_consecutive_holds`` holds in a row end the episode:
    ``unsafe`` when the guard refused the last of them, else the success rule's reason.
 A target the robot refuses (mpc_node only) is a hold too, and that many refusals in a row end the episode
@@ -130,7 +131,9 @@ class EpisodeRules:
             self._waiting_since_s = now_s
         if verdict.action == 'hold':
             return self._motion_wait(verdict.reason, now_s, assessment)
-        guard = self.guard(obs.body, verdict.extra_clearance)
+        # the observation's own margin (how far its body cloud may be off) plus what the body's speed calls for
+        extra = obs.extra_clearance + verdict.extra_clearance
+        guard = self.guard(obs.body, extra)
         if verdict.action == 'retreat':
             targets = self.motion.retreat_targets(state, obs.grippers)
             check = guard.check(obs.grippers, targets, obs.body)
@@ -138,7 +141,7 @@ class EpisodeRules:
                 return self._motion_wait(f'{verdict.reason}; the back-out move breaks a guard rule: '
                                          + '; '.join(check.reasons), now_s, assessment)
             return Step('move', verdict.reason, targets=targets, retreat=True, assessment=assessment)
-        return Step('decide', observation=self._in_body_frame(obs, state, verdict.extra_clearance),
+        return Step('decide', observation=self._in_body_frame(obs, state, extra),
                     assessment=assessment)
 
     def _motion_wait(self, reason, now_s, assessment):
@@ -151,7 +154,7 @@ class EpisodeRules:
 
     def _in_body_frame(self, obs, state, extra_clearance):
         if state is None or not state.moved:
-            return replace(obs, extra_clearance=extra_clearance) if extra_clearance else obs
+            return replace(obs, extra_clearance=extra_clearance) if extra_clearance != obs.extra_clearance else obs
         body = self.captured_body if len(self.captured_body) == len(obs.body) else state.to_body_frame(obs.body)
         return Observation(state.to_body_frame(obs.opening), body, state.to_body_frame(obs.grippers),
                            extra_clearance=extra_clearance)

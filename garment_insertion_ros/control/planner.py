@@ -38,6 +38,7 @@ class PlannerInputs:
     grippers_received_s: float = None
     robot_motion: dict = None      # the robot's latest motion status (lock-step)
     robot_command: dict = None     # the robot's latest command status (lock-step)
+    body_margin: float = 0.0       # how far the body cloud may be off (perception's body_clearance_margin_m)
 
 
 @dataclass
@@ -183,7 +184,7 @@ class PlanningCycle:
         waiting = self._waiting_for(inputs, now_s)
         if waiting:
             return CycleResult('moving', None, status={'waiting_for': waiting})
-        obs = Observation(inputs.opening, body, inputs.grippers)
+        obs = Observation(inputs.opening, body, inputs.grippers, extra_clearance=inputs.body_margin or 0.0)
         step = self.rules.next_step(obs, state, now_s)
         status = {'waiting_for': None, 'body_speed': round(state.max_speed(body), 4) if state else 0.0,
                   'body_shift': round(float(np.linalg.norm(body.mean(axis=0) - self.bodies.captured.mean(axis=0))), 4)}

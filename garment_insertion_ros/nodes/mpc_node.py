@@ -14,8 +14,10 @@ of a dynamics reply leaves the controller's random state as it was, so the retry
 candidates: with the lock-step and the controller seeded on reset, the same seed gives the same decisions
 whatever the timing of the processes.
 
-Subscribes: /perception/opening_points, /perception/body_points (latched) (or /sim/opening_points,
-/sim/body_points with observation_source=ground_truth), /ee_poses (geometry_msgs/PoseArray [left, right]),
+Subscribes: /perception/opening_points, /perception/body_points (latched), /perception_node/status (its
+body_clearance_margin_m, how far the perceived body may be off, is added to the guard's clearance) (or
+/sim/opening_points, /sim/body_points with observation_source=ground_truth), /ee_poses (geometry_msgs/PoseArray
+[left, right]),
 /robot/motion_status (std_msgs/String JSON, latched: the lock-step and the halt's confirmation), /robot/command_status
 (std_msgs/String JSON; with wait_for_robot_settled: a refusal of the target the planner waits on makes it
 hold and plan again from the unchanged state, and evaluation.max_consecutive_holds refusals in a row end the
@@ -160,6 +162,8 @@ class MpcNode(Node):
         self.create_subscription(PointCloud2, f'{prefix}/body_points', self._on_body,
                                  latched_qos() if source == 'perception' else sensor_data_qos())
         self.create_subscription(PoseArray, 'ee_poses', self._on_ee_poses, sensor_data_qos())
+        if source == 'perception':   # how far the perceived body may be off: added to the guard's clearance
+            self.create_subscription(String, 'perception_node/status', self._on_perception_status, 10)
         # the motion status also confirms that a halt arrived, so it is read with or without the lock-step
         self.create_subscription(String, 'robot/motion_status', self._on_robot_motion, latched_qos(depth=10))
         if self.params['wait_for_robot_settled']:
@@ -254,6 +258,14 @@ class MpcNode(Node):
             self.orientations = [p.orientation for p in msg.poses]
         self._store(grippers=positions, grippers_received_s=self._now_s(),
                     grippers_stamp_ns=time_msg_to_ns(msg.header.stamp))
+
+    def _on_perception_status(self, msg):
+        try:
+            margin = json.loads(msg.data).get('body_clearance_margin_m')
+        except (ValueError, AttributeError):
+            return
+        if isinstance(margin, (int, float)) and np.isfinite(margin) and margin >= 0:
+            self._store(body_margin=float(margin))
 
     def _on_robot_motion(self, msg):
         self._store_robot_json(msg, 'robot/motion_status', 'robot_motion')
