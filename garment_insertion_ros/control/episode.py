@@ -65,7 +65,10 @@ class EpisodeRules:
     """The rules of one episode (module docstring). ``body`` is the cloud captured before it: the body's
     frame, where the task and the success rule are defined. Clouds and times in the caller's units."""
 
-    def __init__(self, task, config, body):
+    def __init__(self, task, config, body, perceived=False):
+        """``perceived``: the observations come from a camera, not the simulator: success then needs the
+        opening ``success.perceived_depth_margin`` deeper, so a perception error does not end an episode the
+        ground truth would not call a success."""
         self.task = task
         self.guard_config = config['guard']
         self.success_section = config['success']
@@ -74,7 +77,10 @@ class EpisodeRules:
         self.motion = MotionRules(MotionLimits.from_config(motion, task.scale), task.axis_direction)
         self.max_motion_hold_s = float(motion['max_hold_s'])
         self.captured_body = np.asarray(body, dtype=np.float64)
-        self.rule = SuccessRule(task, self.captured_body, self.success_section)
+        section = dict(self.success_section)
+        if perceived:
+            section['depth_tolerance'] = float(section['depth_tolerance']) - float(section.get('perceived_depth_margin', 0.0))
+        self.rule = SuccessRule(task, self.captured_body, section)
         self._guards = (None, None)
         self.decisions = self.moves = self.holds = self.retreats = 0
         self.guard_rejections = self.robot_refusals = 0
@@ -276,7 +282,9 @@ def run_episode(env, controller, task, config, seed, record=False, observe=obser
     controller.reset(seed)
     obs = observe(env)
     truth_body = env.body_points()
-    rules = EpisodeRules(task, config, truth_body)
+    # The rules see what the controller sees; success and failure are judged from the ground truth at the end.
+    rules = EpisodeRules(task, config, obs.body, perceived=observe is not observe_ground_truth)
+    truth_rule = SuccessRule(task, truth_body, config['success'])
     clearance = float(config['guard']['clearance']) * task.scale
     wait_s = float(config['motion']['wait_s'])
     result = EpisodeResult(success=False)
@@ -300,13 +308,15 @@ def run_episode(env, controller, task, config, seed, record=False, observe=obser
             result.robot_caused_clearance_violations += int(np.sum((now < clearance) & (now < was - 1e-9)))
 
     def finish(step):
-        truth = rules.assess(env.opening_points(), observe_body(env)) \
-            if np.all(np.isfinite(env.opening_points())) else None
+        opening, state = env.opening_points(), observe_body(env)
+        truth = None
+        if np.all(np.isfinite(opening)):
+            truth = truth_rule.assess(state.to_body_frame(opening) if state is not None and state.moved else opening)
         if truth is not None:
             result.coverage, result.depth_quantile = truth.coverage, truth.depth_quantile
         result.success = step.failure == '' and truth is not None and truth.success
         result.failure = step.failure if step.failure or result.success else \
-            ('blowup' if truth is None else rules.rule.failure_reason(truth))
+            ('blowup' if truth is None else truth_rule.failure_reason(truth))
         result.detail = step.reason if step.failure or result.success else \
             f'the observation showed success, the ground truth does not ({step.reason})'
         result.steps, result.holds, result.retreats = rules.decisions, rules.holds, rules.retreats

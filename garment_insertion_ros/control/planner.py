@@ -73,11 +73,12 @@ def axis_offset(points, task):
 
 
 class PlanningCycle:
-    def __init__(self, task, config, controller, limits, lock_step=True, seed=0, retry_errors=()):
+    def __init__(self, task, config, controller, limits, lock_step=True, seed=0, retry_errors=(), perceived=False):
         """``retry_errors``: exceptions of ``controller.act`` that mean "ask again later" (a dynamics reply
         missed): the cycle holds and the controller's random state is put back, so the retry samples the
         same candidates."""
         self.task, self.config, self.controller, self.limits = task, config, controller, limits
+        self.perceived = perceived            # observations from a camera (EpisodeRules' success margin)
         self.seed = seed
         self.retry_errors = tuple(retry_errors)
         self.lock = threading.Lock()          # act() and reset() never overlap
@@ -171,7 +172,7 @@ class PlanningCycle:
         body = np.asarray(inputs.body, dtype=np.float64)
         state = self.bodies.update(body, (inputs.body_stamp_ns or 0) * 1e-9)
         if self.rules is None:
-            self.rules = EpisodeRules(self.task, self.config, self.bodies.captured)
+            self.rules = EpisodeRules(self.task, self.config, self.bodies.captured, perceived=self.perceived)
         refusal = self._refusal(inputs.robot_command)
         if refusal:
             self.settled_gate.clear()

@@ -139,7 +139,8 @@ class MpcNode(Node):
         controller = make_controller(self.params['controller'], self.task, self.config, self.predictor)
         self.planner = PlanningCycle(self.task, self.config, controller, self._limits(),
                                      lock_step=self.params['wait_for_robot_settled'], seed=self.params['seed'],
-                                     retry_errors=(DynamicsUnavailable,))
+                                     retry_errors=(DynamicsUnavailable,),
+                                     perceived=self.params['observation_source'] == 'perception')
 
         self.inputs = PlannerInputs()
         self.orientations = None   # of the newest gripper poses: targets keep them (the task is positional)
