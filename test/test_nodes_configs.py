@@ -19,12 +19,13 @@ def test_shipped_config_sets_every_declared_parameter_within_its_range(module):
     assert all(spec.description for spec in module.PARAMETERS)
 
 
-def test_launch_file_starts_the_four_nodes_with_their_configs():
+def test_launch_file_starts_the_stack_with_its_configs():
+    """The four nodes, with arm_bridge_node in place of the fake robot for a real one."""
     source = (ROOT / 'launch' / 'garment_insertion.launch.py').read_text()
     tree = ast.parse(source)
     executables = {kw.value.value for node in ast.walk(tree) if isinstance(node, ast.Call)
                    for kw in node.keywords if kw.arg == 'executable'}
-    assert executables == {'fake_robot_node', 'perception_node', 'dynamics_node', 'mpc_node'}
+    assert executables == {'fake_robot_node', 'arm_bridge_node', 'perception_node', 'dynamics_node', 'mpc_node'}
     setup = (ROOT / 'setup.py').read_text()
     for name in executables:
         assert f"'{name} = garment_insertion_ros.nodes.{name}:main'" in setup

@@ -79,7 +79,8 @@ class EpisodeRules:
         self.captured_body = np.asarray(body, dtype=np.float64)
         section = dict(self.success_section)
         if perceived:
-            section['depth_tolerance'] = float(section['depth_tolerance']) - float(section.get('perceived_depth_margin', 0.0))
+            margin = float(section.get('perceived_depth_margin', 0.0))
+            section['depth_tolerance'] = float(section['depth_tolerance']) - margin
         self.rule = SuccessRule(task, self.captured_body, section)
         self._guards = (None, None)
         self.decisions = self.moves = self.holds = self.retreats = 0
