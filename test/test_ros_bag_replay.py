@@ -37,7 +37,7 @@ MIN_TRAVEL_RADII = 0.5
 # gown_head point 10.3, curve 6.7-6.8 (6 mm at rest, up to 20 mm per point around the head); jacket_hand
 # point 23.3-23.5, curve 7.8 (about 9 mm at rest, up to 88 mm per point while the hand occludes the
 # armhole: the whole-ring fallback, a known limitation in the README).
-# With the inner-contour hand perception (5db926f), session 3, six replays: jacket_hand point 29.2-37.2,
+# With the inner-contour hand perception (5db926f), round 3, six replays: jacket_hand point 29.2-37.2,
 # curve 9.4-11.7 mm, 107-140 of 143 frames. The middle third (the occlusion) is 52-55 mm in every replay;
 # the first third is 8-9 mm when perception sees nearly every frame and 20-43 mm when it misses early
 # ones, because those change how it numbers the ring from the start. The limits leave room for that.

@@ -65,8 +65,8 @@ class Demo:
         print(f'demo: scenario {self.args.scenario}, controller {self.args.controller}, observation '
               f'{self.args.observation}, ROS_DOMAIN_ID {self.args.domain_id}; logs in {self.processes.log_dir}')
         try:
-            with SpinningNode('demo_monitor', domain_id=self.args.domain_id) as session:
-                monitor = EpisodeMonitor(session.node, body_topic='sim/body_points', body_latched=False)
+            with SpinningNode('demo_monitor', domain_id=self.args.domain_id) as spinning:
+                monitor = EpisodeMonitor(spinning.node, body_topic='sim/body_points', body_latched=False)
                 for name in NODES:
                     process = self.processes.start(name, parameters=self.parameters[name])
                     print(f'started {name} (pid {process.pid})')

@@ -30,9 +30,9 @@ def run(args):
 
     stop = threading.Event()
     stop_on_signals(stop)
-    with SpinningNode('bag_player') as session:
+    with SpinningNode('bag_player') as spinning:
         try:
-            published = play_bag(session.node, args.bag, rate=args.rate, loop=args.loop, topics=args.topics,
+            published = play_bag(spinning.node, args.bag, rate=args.rate, loop=args.loop, topics=args.topics,
                                  clock=args.clock, wait_for_subscribers_s=args.wait_for_subscribers,
                                  stop=stop, say=_say, qos_overrides_path=args.qos_profile_overrides_path)
         except BagError as exc:

@@ -30,9 +30,9 @@ def run(args):
         return 2
     stop = threading.Event()
     stop_on_signals(stop)
-    with SpinningNode('bag_recorder') as session:
+    with SpinningNode('bag_recorder') as spinning:
         try:
-            recorder = BagRecorder(session.node, args.out, args.topics, args.storage, compress=args.compress,
+            recorder = BagRecorder(spinning.node, args.out, args.topics, args.storage, compress=args.compress,
                                    on_event=_say)
         except BagError as exc:
             print(f'error: {exc}', file=sys.stderr)
@@ -43,7 +43,7 @@ def run(args):
         while not stop.is_set() and (deadline is None or time.monotonic() < deadline):
             stop.wait(0.05 if deadline is None else max(0.0, min(0.05, deadline - time.monotonic())))
         recorder.drain(time.time_ns())  # messages DDS received before the stop still get written
-        session.stop_spinning()  # no callback may write while the bag is being closed
+        spinning.stop_spinning()  # no callback may write while the bag is being closed
         recorder.close()
     counts = ', '.join(f'{topic}: {n}' for topic, n in recorder.counts.items()) or 'no topic appeared'
     _say(f'wrote {args.out} ({sum(recorder.counts.values())} messages; {counts})')

@@ -38,8 +38,8 @@ def main(args=None):
         print(f'bag_player_node takes ROS arguments only (got {extra}); use --ros-args -p bag:=PATH',
               file=sys.stderr)
         return 2
-    with SpinningNode(NODE_NAME, args=ros_args) as session:
-        node = session.node
+    with SpinningNode(NODE_NAME, args=ros_args) as spinning:
+        node = spinning.node
         try:
             params = declare_parameters(node, PARAMETERS)
         except ParameterError as exc:

@@ -182,8 +182,8 @@ class Bench:
         episodes, memory, p95_per_period = 1, [], []
         load_average = [[round(v, 2) for v in os.getloadavg()]]
         try:
-            with SpinningNode('bench_pipeline', domain_id=self.args.domain_id) as session:
-                node = session.node
+            with SpinningNode('bench_pipeline', domain_id=self.args.domain_id) as spinning:
+                node = spinning.node
                 node.create_subscription(PoseArray, 'bimanual_target', lambda m: self._on_target(node, m),
                                          command_qos(depth=100))
                 planner = {}

@@ -1,9 +1,9 @@
 #!/bin/sh
-# On-policy fine-tune of the shipped ARGCN (session 7; results/control/README.md "Session 7"). Rerun to resume.
+# On-policy fine-tune of the shipped ARGCN (round 7; results/control/README.md "Round 7"). Rerun to resume.
 #   data/train12k:  the first 12,000 default tuples (shards 0-47 of data/train, the shipped model's data), as links
 #   data/onpolicy:  6,000 tuples from the shipped model's own MPC episodes on training bodies
 #                   (garment-insertion collect-onpolicy, config/datagen/onpolicy.yaml)
-# 6 epochs at lr 5e-4 from a copy of the shipped checkpoint, as the session-6 fine-tunes (finetune_materials.sh).
+# 6 epochs at lr 5e-4 from a copy of the shipped checkpoint, as the round-6 fine-tunes (finetune_materials.sh).
 # Data (from the repository root, deterministic, resumable):
 #   garment-insertion generate --out data/train --tuples 12000 --objects train --seed 0 --workers 2
 #   garment-insertion collect-onpolicy --out data/onpolicy --tuples 6000 --seed 0 --workers 2 \
