@@ -108,9 +108,9 @@ def test_half_stretch_of_rest_stretched_and_batched_openings():
     np.testing.assert_allclose(half_stretch(batch, grasped), [half_stretch(o, grasped)[0] for o in batch])
 
 
-def stretch_config(fraction=0.7):
-    config = load_control_config(overrides={'mpc': {'n_candidates': 256, 'stretch_reject_fraction': fraction}})
-    return config
+def stretch_config(fraction=0.7, optimiser='random'):
+    return load_control_config(overrides={'mpc': {'n_candidates': 256, 'stretch_reject_fraction': fraction,
+                                                  'optimiser': optimiser, 'margin_weight': 0.0}})
 
 
 def wide_start(distance):
@@ -118,17 +118,16 @@ def wide_start(distance):
     return Observation(ring_through(grippers[None])[0], BODY, grippers)
 
 
-def test_mpc_drops_candidates_predicted_past_the_permitted_strain():
+@pytest.mark.parametrize('optimiser', ['random', 'cem'])
+def test_mpc_drops_candidates_predicted_past_the_permitted_strain(optimiser):
     """In the fake world the opening is the circle through the grippers, so pulling them apart stretches
-    it, and the coverage cost rewards that. With the check no pick is predicted past the limit."""
-    config = stretch_config()
+    it. With the check no pick is predicted past the limit; without it the picks go past it."""
+    config = stretch_config(optimiser=optimiser)
     task = garment_task(0.2)
     controller = make_controller('mpc', task, config, RingPredictor())
     limit = config['mpc']['stretch_reject_fraction'] * 0.2 / config['mpc']['strain_gain']
     assert controller.stretch_limit == pytest.approx(limit)
-    unchecked = make_controller('mpc', garment_task(0.2), dict(config, mpc=dict(config['mpc'],
-                                                                              stretch_reject_fraction=0.0)),
-                                RingPredictor())
+    unchecked = make_controller('mpc', garment_task(0.2), stretch_config(fraction=0.0), RingPredictor())
     assert unchecked.stretch_limit is None
     spreads, unchecked_spreads = [], []
     for seed in range(6):

@@ -15,7 +15,9 @@ BODY = cylinder_cloud(radius=0.5)
 
 @pytest.fixture(scope='module')
 def config():
-    return load_control_config(overrides={'mpc': {'n_candidates': 128}, 'mpc_centroid': {'n_candidates': 128}})
+    # The paper's method (one batch of random shooting, no tightness term) unless a test asks for more.
+    return load_control_config(overrides={'mpc': {'n_candidates': 128, 'optimiser': 'random', 'margin_weight': 0.0},
+                                          'mpc_centroid': {'n_candidates': 128}})
 
 
 @pytest.fixture(scope='module')

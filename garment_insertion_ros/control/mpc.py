@@ -92,7 +92,7 @@ class MPCController(Controller):
         def lap(stage):
             nonlocal clock
             now = time.perf_counter()
-            timings[stage] = (now - clock) * 1e3
+            timings[stage] = timings.get(stage, 0.0) + (now - clock) * 1e3   # summed over CEM rounds
             clock = now
 
         context = self.bodies.get(obs.body, obs.extra_clearance)
