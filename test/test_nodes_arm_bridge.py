@@ -16,6 +16,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Header, String
 from trajectory_msgs.msg import JointTrajectory
 
+from garment_insertion_ros.nodes.dynamics_node import SHIPPED_CHECKPOINT
 from garment_insertion_ros.nodes.episode_monitor import EpisodeMonitor, unsafe_targets
 from garment_insertion_ros.nodes.scenario_task import scenario_task
 from garment_insertion_ros.ros.header import time_msg_to_ns
@@ -265,21 +266,25 @@ def test_estop_halt_and_dead_man_through_the_bridge_stop_the_robot_mid_motion(pr
 
 
 def test_a_planner_episode_in_lock_step_through_the_bridge(processes, world, capsys):
-    """mpc_node (visual feedback on the simulator's ground truth) plans against the bridge's motion status
-    exactly as against the fake robot's; every target it publishes is accepted, executed and guard-safe."""
+    """mpc_node (the MPC on the simulator's ground truth) plans against the bridge's motion status exactly as
+    against the fake robot's; every target it publishes is accepted, executed and guard-safe."""
     scenario = 'jacket_hand'
     hardware = _hardware(processes, scene=scenario, camera_rate_hz=10.0, max_travel=0.5, max_tool_speed=0.1)
     monitor = EpisodeMonitor(world.node, body_topic='/sim/body_points', body_latched=False)
     world.beating = False   # the planner sends its own heartbeat
-    # The planner cannot plan before the bridge reports a motion status (the lock-step): the monitor sees the
-    # planner before its first target, and records and re-checks every one.
-    planner = start_node(processes, 'mpc_node', {'scenario': scenario, 'controller': 'visual_feedback',
-                                                 'observation_source': 'ground_truth', 'arrival_tolerance': 0.005})
-    wait_until(lambda: monitor.state() and world.node.count_publishers('/bimanual_target') >= 1 and
-               monitor.body is not None, 90, message='the planner and the body, seen by the monitor')
     bridge_status = Collector(world.node, String, '/arm_bridge_node/status', 10)
     bridge = _bridge(processes, max_travel=0.5, max_tool_speed=0.1)
-    world.wait_up([hardware, bridge, planner])
+    wait_until(lambda: monitor.grippers is not None and monitor.body is not None, 90,
+               message="the bridge's tool poses and the body at the monitor")
+    planner = start_node(processes, 'mpc_node', {'scenario': scenario, 'controller': 'mpc', 'dynamics': 'remote',
+                                                 'n_candidates': 128, 'observation_source': 'ground_truth',
+                                                 'arrival_tolerance': 0.005})
+    # The planner cannot decide before the dynamics_node answers: the monitor sees it before its first target,
+    # and records and re-checks every one.
+    wait_until(lambda: monitor.state() and world.node.count_publishers('/bimanual_target') >= 1, 90,
+               message='the planner, seen by the monitor')
+    dynamics = start_node(processes, 'dynamics_node', {'checkpoint': str(SHIPPED_CHECKPOINT)})
+    world.wait_up([hardware, bridge, planner, dynamics])
     started = time.monotonic()
     ended = wait_until(lambda: monitor.state().get('state') == 'done', 120, interval_s=0.2,
                        message=f'the end of the episode (planner {monitor.state()})')
@@ -303,7 +308,7 @@ def test_a_planner_episode_in_lock_step_through_the_bridge(processes, world, cap
     sim = monitor.sim()
     assert planner.stop() == 0 and 'Traceback' not in bridge.output
     with capsys.disabled():
-        print(f"\n[arm bridge] {scenario} visual_feedback episode through the bridge: {state.get('result')} after "
+        print(f"\n[arm bridge] {scenario} MPC episode through the bridge: {state.get('result')} after "
               f"{len(targets)} targets in {seconds:.1f} s (simulator success {sim.get('success')}, "
               f"failure {sim.get('failure')})")
 
