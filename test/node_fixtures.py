@@ -177,7 +177,7 @@ def guard_limits_for(scale, scenario=None):
     guard = load_control_config()['guard']
     if scenario is None:
         return lambda body: safety_limits(guard, scale, body)
-    from garment_insertion_ros.nodes.scenario_task import scenario_task
+    from garment_insertion_ros.control.task_parameters import scenario_task
     task = scenario_task(scenario)
     assert task.scale == scale, f'scale {scale} is not the scenario {scenario!r} scale {task.scale}'
     return lambda body: task_safety_limits(guard, task, body)   # as the planner builds them

@@ -11,7 +11,7 @@ from garment_insertion_ros.control.costs import grasped_indices, half_stretch
 from garment_insertion_ros.control.evaluate import task_from_scene
 from garment_insertion_ros.control.factory import make_controller
 from garment_insertion_ros.control.interface import Observation, Task
-from garment_insertion_ros.nodes.scenario_task import explicit_task, scenario_task
+from garment_insertion_ros.control.task_parameters import explicit_task, scenario_task
 from garment_insertion_ros.sim.garments import GARMENT_KINDS, garment_from_dict
 from garment_insertion_ros.sim.scene import load_scene, resolve_scene_path
 

@@ -165,7 +165,7 @@ def test_a_scene_can_allow_its_garment_a_wider_grasp_and_leave_the_other_guard_r
         {k: v for k, v in guard.items() if k != 'gripper_distance_max'}
     # what the MPC filter, the episode guard and the mpc_node all build their limits with
     from garment_insertion_ros.control.context import task_safety_limits
-    from garment_insertion_ros.nodes.scenario_task import scenario_task
+    from garment_insertion_ros.control.task_parameters import scenario_task
     task = scenario_task('scarf_head')
     limits = task_safety_limits(guard, task, np.zeros((1, 3)))
     assert limits.gripper_distance_max == pytest.approx(3.0 * task.scale)

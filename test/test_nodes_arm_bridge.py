@@ -18,7 +18,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from garment_insertion_ros.nodes.dynamics_node import SHIPPED_CHECKPOINT
 from garment_insertion_ros.nodes.episode_monitor import EpisodeMonitor, unsafe_targets
-from garment_insertion_ros.nodes.scenario_task import scenario_task
+from garment_insertion_ros.control.task_parameters import scenario_task
 from garment_insertion_ros.ros.header import time_msg_to_ns
 from garment_insertion_ros.ros.motion_parameters import MOTION_PARAMETERS, STOP_PARAMETERS
 from garment_insertion_ros.ros.params import check_parameters, default_params_file, read_node_parameters

@@ -4,7 +4,7 @@ against the simulator's ground-truth body where it was when the target arrived (
 planner used): none may break a guard rule."""
 from garment_insertion_ros.nodes.dynamics_node import SHIPPED_CHECKPOINT
 from garment_insertion_ros.nodes.episode_monitor import EpisodeMonitor, unsafe_targets
-from garment_insertion_ros.nodes.scenario_task import scenario_task
+from garment_insertion_ros.control.task_parameters import scenario_task
 from helpers.polling import wait_until
 from node_fixtures import guard_limits_for, start_node
 

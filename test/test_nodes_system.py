@@ -10,7 +10,7 @@ from std_srvs.srv import Trigger
 
 from garment_insertion_ros.nodes.dynamics_node import SHIPPED_CHECKPOINT
 from garment_insertion_ros.nodes.episode_monitor import EpisodeMonitor, unsafe_targets
-from garment_insertion_ros.nodes.scenario_task import scenario_task
+from garment_insertion_ros.control.task_parameters import scenario_task
 from garment_insertion_ros.ros.qos import latched_qos
 from helpers.polling import wait_until
 from node_fixtures import Collector, call_service, guard_limits_for, start_node, untrained_checkpoint

@@ -23,7 +23,7 @@ TARGETS = {
     'perception': ('garment_insertion_ros.perception.bench', 'time per RGB-D frame, MLS vs PCL'),
     'perception-accuracy': ('garment_insertion_ros.perception.accuracy',
                             'opening and body error on realistic frames per scene, artefact level and garment'),
-    'pipeline': ('garment_insertion_ros.nodes.bench_pipeline', 'camera frame -> published target latency'),
+    'pipeline': ('garment_insertion_ros.commands.bench_pipeline', 'camera frame -> published target latency'),
     'robot': ('garment_insertion_ros.robot.bench', 'IK and bimanual motion planning time'),
 }
 

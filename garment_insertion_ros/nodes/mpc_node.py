@@ -53,7 +53,7 @@ from garment_insertion_ros.control.watchdog import RateLimitedLogger, finite_rea
 from garment_insertion_ros.dynamics.checkpoint import CheckpointError
 from garment_insertion_ros.nodes import mpc_markers
 from garment_insertion_ros.nodes.remote_predictor import DynamicsUnavailable, RecordingPredictor, RemotePredictor
-from garment_insertion_ros.nodes.scenario_task import TASK_PARAMETER_DOCS, task_from_parameters
+from garment_insertion_ros.control.task_parameters import TASK_PARAMETER_DOCS, task_from_parameters
 from garment_insertion_ros.ros.header import time_msg_to_ns
 from garment_insertion_ros.nodes.node_main import run_node
 from garment_insertion_ros.ros.params import ParamSpec, declare_parameters

@@ -5,7 +5,7 @@ import pytest
 import yaml
 
 from garment_insertion_ros.control.evaluate import task_from_scene
-from garment_insertion_ros.nodes.scenario_task import scenario_task
+from garment_insertion_ros.control.task_parameters import scenario_task
 from garment_insertion_ros.sim.scene import load_scene, resolve_scene_path
 
 
