@@ -234,6 +234,17 @@ class PlanningCycle:
         return 0 if self.rules is None else self.rules.decisions
 
 
+def latency_stages(stamp, received, cycle_start, frame_to_target_ms, timings, dynamics_timings):
+    """Where the frame -> target latency went (ms): the frame's trip through perception to this node, the
+    wait for the planning cycle, the controller's stages with the dynamics round trip split up (remote),
+    and the rest (watchdogs, success rule, guard, publication)."""
+    stages = {'frame_to_receive_ms': (received - stamp) * 1e3, 'receive_to_cycle_ms': (cycle_start - received) * 1e3}
+    stages.update({f'controller_{k}': v for k, v in timings.items() if k != 'total_ms'})
+    stages.update({f'dynamics_{k}': v for k, v in dynamics_timings.items()})
+    stages['other_ms'] = frame_to_target_ms - (cycle_start - stamp) * 1e3 - timings.get('total_ms', 0.0)
+    return {k: round(v, 2) for k, v in stages.items()}
+
+
 def _random_state(controller):
     """The controller's numpy Generator state (the MPC's candidate sampling), or None if it has none."""
     rng = getattr(controller, 'rng', None)

@@ -48,7 +48,8 @@ from visualization_msgs.msg import MarkerArray
 from garment_insertion_ros.control.config import load_control_config
 from garment_insertion_ros.control.factory import make_controller
 from garment_insertion_ros.control.interface import CONTROLLER_NAMES
-from garment_insertion_ros.control.planner import PlannerInputs, PlannerLimits, PlanningCycle
+from garment_insertion_ros.control.planner import PlannerInputs, PlannerLimits, PlanningCycle, latency_stages
+from garment_insertion_ros.control.stop_state import PlannerStops
 from garment_insertion_ros.control.watchdog import RateLimitedLogger, finite_reason
 from garment_insertion_ros.dynamics.checkpoint import CheckpointError
 from garment_insertion_ros.nodes import mpc_markers
@@ -145,16 +146,9 @@ class MpcNode(Node):
         self.inputs = PlannerInputs()
         self.orientations = None   # of the newest gripper poses: targets keep them (the task is positional)
         self._inputs_lock = threading.Lock()
-        self._publish_lock = threading.Lock()   # e-stop, restart and publication exclude each other
-        self.episode_id = 0        # bumped by every e-stop and restart; a target carries the id it was planned in
-        self.restart_pending = False
-        self.halt_confirmed = True
-        self.estopped = False
-        self.estop_asserted = False
-        self.estop_reason = None
+        self.stops = PlannerStops()
         self.status = {}
         self._status_lock = threading.Lock()
-        self.halts_sent = 0
 
         source = self.params['observation_source']
         prefix = 'perception' if source == 'perception' else 'sim'
@@ -290,55 +284,32 @@ class MpcNode(Node):
     # --- e-stop and restart -----------------------------------------------------------------------------
 
     def _emergency_stop(self, why):
-        with self._publish_lock:  # no target can be published after this returns
-            first = not self.estopped
-            self.estopped, self.estop_reason = True, why
-            self.episode_id += 1   # a decision in flight belongs to the stopped episode: it is never published
-            self.halt_confirmed = False
+        if self.stops.estop(why):   # from here on no target of this episode can be published
+            self.get_logger().error(f'EMERGENCY STOP: {why}; robot halted, restart resumes')
         self._send_halt(why)   # at once; the planner thread repeats it until the robot reports halted
-        if first:
-            self.get_logger().error(f'EMERGENCY STOP: {why}; robot halted, /mpc_node/restart resumes')
         self._publish_status('estopped', why)
 
     def _send_halt(self, why):
         """Ask the robot to stop where it is. Never guard-checked: a stop must reach the robot from any state
         (a gripper inside the clearance distance or outside the workspace included)."""
         self.halt_pub.publish(String(data=why))
-        self.halts_sent += 1
-
-    def _confirm_halt(self):
-        """While e-stopped: repeat the halt every cycle until /robot/motion_status says halted (at rest)."""
-        if self.halt_confirmed:
-            return
-        with self._inputs_lock:
-            motion = self.inputs.robot_motion
-        if motion is not None and motion.get('halted') and motion.get('phase') != 'moving':
-            self.halt_confirmed = True
-            return
-        self._send_halt(self.estop_reason)
+        self.stops.halt_sent()
 
     def _on_estop_topic(self, msg):
-        self.estop_asserted = bool(msg.data)
+        self.stops.asserted = bool(msg.data)
         if msg.data:
-            self._emergency_stop('e-stop asserted on /emergency_stop')
+            self._emergency_stop('e-stop asserted on emergency_stop')
 
     def _on_estop_service(self, request, response):
-        self._emergency_stop('e-stop requested on /mpc_node/emergency_stop')
-        response.success, response.message = True, 'stopped; call /mpc_node/restart to resume'
+        self._emergency_stop('e-stop requested on mpc_node/emergency_stop')
+        response.success, response.message = True, 'stopped; call mpc_node/restart to resume'
         return response
 
     def _on_restart(self, request, response):
-        if self.estop_asserted:
-            response.success = False
-            response.message = 'refused: /emergency_stop is still True; publish False first'
-            return response
-        with self._publish_lock:
-            self.estopped, self.estop_reason = False, None
-            self.episode_id += 1           # a decision planned before this is never published
-            self.restart_pending = True    # the planner thread starts the new episode (it alone calls act())
-        self.get_logger().info('restarted: new episode from the current state')
-        response.success, response.message = True, 'restarted'
-        self._wake.set()
+        response.success, response.message = self.stops.restart()
+        if response.success:
+            self.get_logger().info('restarted: new episode from the current state')
+            self._wake.set()
         return response
 
     # --- the planning cycle (planner thread) -------------------------------------------------------------
@@ -368,13 +339,14 @@ class MpcNode(Node):
             return dataclasses.replace(self.inputs), self.orientations
 
     def _cycle(self):
-        if self.estopped:
+        if self.stops.estopped:
             self.planner.stop_motion()
-            self._confirm_halt()
-            return self._publish_status('estopped', self.estop_reason)
-        with self._publish_lock:
-            restart, self.restart_pending = self.restart_pending, False
-            episode_id = self.episode_id   # a target planned in this cycle is published only in this episode
+            with self._inputs_lock:
+                motion = self.inputs.robot_motion
+            if self.stops.halt_needed(motion):
+                self._send_halt(self.stops.reason)
+            return self._publish_status('estopped', self.stops.reason)
+        restart, episode_id = self.stops.begin_cycle()   # a target of this cycle goes out only in this episode
         if restart:
             self.planner.restart(self._now_s())
         now = self._now_s()
@@ -394,15 +366,15 @@ class MpcNode(Node):
                 self.report_hold(result.reason.split(':')[0], f'holding: {result.reason}')
             return self._publish_status(result.state, result.reason)
         if not self._publish_target(result, orientations, now, episode_id):
-            return self._publish_status('estopped' if self.estopped else 'holding',
-                                        self.estop_reason or 'the episode restarted while this target was planned')
+            return self._publish_status('estopped' if self.stops.estopped else 'holding',
+                                        self.stops.reason or 'the episode restarted while this target was planned')
         self._report_decision(result, inputs, now)
         self._publish_status('moving', result.reason)
 
     def _publish_target(self, result, orientations, now, episode_id):
         """Publish unless an e-stop or a restart came after the cycle that planned the target began."""
-        with self._publish_lock:
-            if self.estopped or episode_id != self.episode_id:
+        with self.stops.publishing(episode_id) as allowed:
+            if not allowed:
                 return False
             self.target_pub.publish(self._pose_array(result.targets, orientations, result.stamp_ns))
             self.planner.published(result, now)
@@ -447,20 +419,9 @@ class MpcNode(Node):
             self.status.update(state=state, hold_reason=reason, step=planner.counts['published'],
                                decisions=planner.step, result=planner.result, controller=self.params['controller'],
                                dynamics=self.params['dynamics'], scenario=self.params['scenario'],
-                               estop=self.estopped, halts_sent=self.halts_sent, **planner.counts)
+                               estop=self.stops.estopped, halts_sent=self.stops.halts_sent, **planner.counts)
             text = json.dumps(self.status, default=float)
         self.status_pub.publish(String(data=text))
-
-
-def latency_stages(stamp, received, cycle_start, frame_to_target_ms, timings, dynamics_timings):
-    """Where the frame -> target latency went (ms): the frame's trip through perception to this node, the
-    wait for the planning cycle, the controller's stages with the dynamics round trip split up (remote),
-    and the rest (watchdogs, success rule, guard, publication)."""
-    stages = {'frame_to_receive_ms': (received - stamp) * 1e3, 'receive_to_cycle_ms': (cycle_start - received) * 1e3}
-    stages.update({f'controller_{k}': v for k, v in timings.items() if k != 'total_ms'})
-    stages.update({f'dynamics_{k}': v for k, v in dynamics_timings.items()})
-    stages['other_ms'] = frame_to_target_ms - (cycle_start - stamp) * 1e3 - timings.get('total_ms', 0.0)
-    return {k: round(v, 2) for k, v in stages.items()}
 
 
 def main(args=None):
