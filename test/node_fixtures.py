@@ -199,7 +199,8 @@ def rig(ros_node):
 
 
 def start_planner(processes, rig, **parameters):
-    # The rig publishes no /robot/motion_status: the planner uses the arrival + settle_time rule.
+    # The rig reports halts on robot/motion_status, never that it settled: the planner uses the arrival +
+    # settle_time rule.
     params = dict(rig.task_parameters(), controller='visual_feedback', control_rate_hz=1.0 / CYCLE_S,
                   arrival_tolerance=ARRIVAL, wait_for_robot_settled=False)
     params.update(parameters)

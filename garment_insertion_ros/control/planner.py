@@ -126,7 +126,7 @@ class PlanningCycle:
                 reasons.append(f'body cloud centroid is {offset:.3f} m from the expected body axis '
                                f'(body_max_offset {limits.body_max_offset:.3f} m)')
         if self.settled_gate is not None and inputs.robot_motion is None:
-            reasons.append('no /robot/motion_status received yet (a robot that does not publish it needs '
+            reasons.append('no robot/motion_status received yet (a robot that does not publish it needs '
                            'wait_for_robot_settled:=false)')
         reasons.append(tracking_reason(inputs.grippers, self.gate.command, limits.tracking_tolerance,
                                        self.gate.seconds_since_command(now_s), limits.motion_timeout_s))
@@ -187,8 +187,9 @@ class PlanningCycle:
             return CycleResult('moving', None, status={'waiting_for': waiting})
         obs = Observation(inputs.opening, body, inputs.grippers, extra_clearance=inputs.body_margin or 0.0)
         step = self.rules.next_step(obs, state, now_s)
+        shift = float(np.linalg.norm(body.mean(axis=0) - self.bodies.captured.mean(axis=0)))
         status = {'waiting_for': None, 'body_speed': round(state.max_speed(body), 4) if state else 0.0,
-                  'body_shift': round(float(np.linalg.norm(body.mean(axis=0) - self.bodies.captured.mean(axis=0))), 4)}
+                  'body_shift': round(shift, 4)}
         if step.assessment is not None:
             status.update(coverage=round(step.assessment.coverage, 4), depth=round(step.assessment.depth_quantile, 4))
         if step.kind == 'end':
