@@ -24,6 +24,10 @@ mpc:                      # Sec. VI: random shooting, C = C_prog + w * C_cov (eq
                           # gowns; about 2, as the band's diagonal edges stretch more than its centre line)
   stretch_reject_fraction: 0.7   # candidates predicted past this fraction of the permitted strain are dropped
   relief_share: 0.1       # when every candidate is past it: only this share, the least stretching, remain
+  # Sleeve (results/control/README.md, 10 trials per seed): on the tuning seeds 1000-4000 random shooting
+  # 17/40, cem with the tightness term 1.0 25/40 (1000 + 2000 only: the term 8/20, 3.0 7/20, cem 10/20); but
+  # on Table I's seeds 0 + 7000 cem with the term inserted 68/80 against 71/80 (sleeve 14/20 against 13/20,
+  # scarf 15/20 against 18/20), so the paper's random shooting stays
   margin_weight: 0.0      # w_t of the tightness term (costs.tightness_cost; 0: off) ...
   margin: 0.3             # ... which counts outline points of the cross-section closer than this to the opening
   optimiser: random       # random (the paper's random shooting) or cem (cross-entropy method over the same
