@@ -5,13 +5,15 @@
   ros__parameters:
     scenario: scarf_head            # task (body axis, target depth, scale, step budget) of config/scenes/<name>.yaml
     scene_origin_in_base: []        # same as fake_robot_node's; [] = its default placement
-    axis_origin: []                 # set these five on a real robot instead of a scenario (m, base frame)
+    axis_origin: []                 # set these on a real robot instead of a scenario (m, base frame)
     axis_direction: [0.0, 0.0, -1.0]
     target_depth: 0.1
     scale: 0.1
     step_budget: 0
+    garment_kind: ''                # with an explicit axis: gown, scarf, sleeve, jacket, stiff_ring, trouser
+    garment_permitted_strain: 0.0   # 0: the garment kind's own
     controller: mpc                 # mpc (the paper) | mpc_centroid | visual_feedback
-    dynamics: remote                # remote (dynamics_node over /dynamics/request) | in_process
+    dynamics: remote                # remote (dynamics_node over dynamics/request) | in_process
     checkpoint: ''                  # for in_process; '' = the shipped checkpoint
     control_config: ''              # controller/guard/success YAML; '' = config/control.yaml
     n_candidates: 0                 # per decision (mpc, mpc_centroid); 0 = control.yaml's (512), as the tables

@@ -56,6 +56,7 @@ from garment_insertion_ros.nodes import mpc_markers
 from garment_insertion_ros.nodes.remote_predictor import DynamicsUnavailable, RecordingPredictor, RemotePredictor
 from garment_insertion_ros.control.task_parameters import TASK_PARAMETER_DOCS, task_from_parameters
 from garment_insertion_ros.ros.header import time_msg_to_ns
+from garment_insertion_ros.sim.garments import GARMENT_KINDS
 from garment_insertion_ros.nodes.node_main import run_node
 from garment_insertion_ros.ros.params import ParamSpec, declare_parameters
 from garment_insertion_ros.ros.pointcloud import pointcloud2_to_xyz
@@ -73,6 +74,9 @@ PARAMETERS = (
     ParamSpec('target_depth', 0.1, TASK_PARAMETER_DOCS['target_depth'], min=0.0, max=5.0),
     ParamSpec('scale', 0.1, TASK_PARAMETER_DOCS['scale'], min=0.001, max=5.0),
     ParamSpec('step_budget', 0, TASK_PARAMETER_DOCS['step_budget'], min=0, max=100000),
+    ParamSpec('garment_kind', '', TASK_PARAMETER_DOCS['garment_kind'] + ' (with an explicit axis_origin; a '
+              "scenario's garment comes from its scene)", choices=('',) + tuple(GARMENT_KINDS)),
+    ParamSpec('garment_permitted_strain', 0.0, TASK_PARAMETER_DOCS['garment_permitted_strain'], min=0.0, max=4.0),
     ParamSpec('controller', 'mpc', 'mpc (the paper), mpc_centroid or visual_feedback (Sec. VII-B baselines)',
               choices=CONTROLLER_NAMES),
     ParamSpec('dynamics', 'remote', 'remote: ask the dynamics_node; in_process: load the model here',
