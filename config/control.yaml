@@ -4,17 +4,13 @@
 # (normalised) and the robot (metres). Costs are computed in normalised units too.
 
 mpc:                      # Sec. VI: random shooting, C = C_prog + w * C_cov (eqs. 5-8)
-  n_candidates: 512       # N random bimanual actions per decision, chosen on trial seeds 1000 + 2000 (session 4,
-                          # shipped ARGCN): 128 -> 62/80, 512 -> 69/80 (sleeve 7/20 -> 11/20, scarf 15/20 ->
-                          # 18/20; gown, jacket 20/20 both); 256 -> sleeve 9/20, 1024 -> sleeve 11/20. The
-                          # mpc_node uses 128 by default (its n_candidates parameter) to stay at camera rate
+  n_candidates: 512       # random bimanual actions per decision: on the tuning seeds 1000 + 2000, 512 inserted
+                          # 69/80 against 62/80 with 128, and 1024 no more (results/control/README.md);
+                          # mpc_node draws the same by default
   delta: 0.3              # fixed step length of each gripper (paper: 0.3 for a 1 m ring)
-  cost_weight: 5.0        # w in eq. 5, chosen on trial seeds 1000 and 2000 with the 4,000-tuple ARGCN (results/control/README.md):
-                          # w = 2 -> 1/20 sleeve trials, w = 5 -> 7/20; gown + jacket 19/20 and 20/20. With 512
-                          # candidates (session 4): w = 10 -> sleeve 5/20 against 11/20 with w = 5
-  horizon: 1              # prediction steps, 1 or 2. 1 as in the paper, which found no gain from more; here 2
-                          # (16 branches x 64 second steps) inserted the sleeve in 2/20 tuning trials against
-                          # 7/20 with 1 (results/control/README.md, session 4)
+  cost_weight: 5.0        # w in eq. 5, the best of 2, 5 and 10 on the tuning seeds (results/control/README.md)
+  horizon: 1              # prediction steps, 1 or 2: one as in the paper; two inserted fewer sleeves on the
+                          # tuning seeds (results/control/README.md)
   horizon_branches: 16    # horizon 2: the cheapest first steps that get a second step
   second_step_candidates: 64   # horizon 2: random second steps per branch
   cross_section_samples: 300
@@ -24,10 +20,8 @@ mpc:                      # Sec. VI: random shooting, C = C_prog + w * C_cov (eq
                           # gowns; about 2, as the band's diagonal edges stretch more than its centre line)
   stretch_reject_fraction: 0.7   # candidates predicted past this fraction of the permitted strain are dropped
   relief_share: 0.1       # when every candidate is past it: only this share, the least stretching, remain
-  # Sleeve (results/control/README.md, 10 trials per seed): on the tuning seeds 1000-4000 random shooting
-  # 17/40, cem with the tightness term 1.0 25/40 (1000 + 2000 only: the term 8/20, 3.0 7/20, cem 10/20); but
-  # on Table I's seeds 0 + 7000 cem with the term inserted 68/80 against 71/80 (sleeve 14/20 against 13/20,
-  # scarf 15/20 against 18/20), so the paper's random shooting stays
+  # Options for the sleeve, off: cem with the tightness term inserted more sleeves on the tuning seeds but fewer
+  # garments in all on Table I's seeds, so the paper's random shooting stays (results/control/README.md)
   margin_weight: 0.0      # w_t of the tightness term (costs.tightness_cost; 0: off) ...
   margin: 0.3             # ... which counts outline points of the cross-section closer than this to the opening
   optimiser: random       # random (the paper's random shooting) or cem (cross-entropy method over the same

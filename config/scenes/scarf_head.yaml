@@ -1,6 +1,6 @@
 # Scenario 2: a circular scarf around the head. The scarf is SMALLER than the head's girth
 # (0.53 m around vs about 0.57 m at the ears) and elastic: it must be hooked on one side first.
-# Three settings make it possible at all (measured in session 3, results/control/README.md): without
+# Three settings make it possible at all (results/control/README.md): without
 # any one of them neither the MPC nor any of 14 hand-scripted strategies got the scarf on.
 name: scarf_head
 description: "Circular knitted scarf (narrow, elastic, light), smaller than the head's girth"
