@@ -74,7 +74,7 @@ import threading
 
 import numpy as np
 import rclpy
-from geometry_msgs.msg import Pose, PoseArray, PoseStamped
+from geometry_msgs.msg import PoseArray, PoseStamped
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
@@ -98,6 +98,7 @@ from garment_insertion_ros.ros.joint_trajectory import msg_to_arm_command
 from garment_insertion_ros.ros.motion_parameters import MOTION_PARAMETERS, STOP_PARAMETERS
 from garment_insertion_ros.ros.params import ParamSpec, ParameterError, declare_parameters, with_default_params
 from garment_insertion_ros.ros.pointcloud import xyz_to_pointcloud2
+from garment_insertion_ros.ros.poses import pose_msg, pose_orientation, pose_position
 from garment_insertion_ros.ros.qos import command_qos, latched_qos, sensor_data_qos
 
 NODE_NAME = 'fake_robot_node'
@@ -151,21 +152,6 @@ def build_robot(params):
         track_orientation=params['track_orientation'], settle_chunk_steps=params['settle_chunk_steps'],
         settle_max_steps=params['settle_max_steps'])
     return FakeRobot(env, frame, config, task_monitor_factory=task_monitor_factory)
-
-
-def _pose(position, quaternion):
-    pose = Pose()
-    pose.position.x, pose.position.y, pose.position.z = (float(v) for v in position)
-    pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = (float(v) for v in quaternion)
-    return pose
-
-
-def _position_of(pose):
-    return np.array([pose.position.x, pose.position.y, pose.position.z], float)
-
-
-def _orientation_of(pose):
-    return np.array([pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w], float)
 
 
 class FakeRobotNode(Node):
@@ -253,8 +239,8 @@ class FakeRobotNode(Node):
         if problem is not None:
             self.runner.refuse_input(problem, 'bimanual_target')
             return
-        positions = [_position_of(pose) for pose in msg.poses]
-        orientations = [_orientation_of(pose) for pose in msg.poses]
+        positions = [pose_position(pose) for pose in msg.poses]
+        orientations = [pose_orientation(pose) for pose in msg.poses]
         stamp_ns = time_msg_to_ns(msg.header.stamp)
         self.runner.submit_target(positions, orientations, 'bimanual_target', tag=stamp_ns, stamp_ns=stamp_ns)
 
@@ -265,7 +251,7 @@ class FakeRobotNode(Node):
             self.runner.refuse_input(problem, f'{arm}_arm/target_pose')
             return
         positions, orientations = [None, None], [None, None]
-        positions[index], orientations[index] = _position_of(msg.pose), _orientation_of(msg.pose)
+        positions[index], orientations[index] = pose_position(msg.pose), pose_orientation(msg.pose)
         stamp_ns = time_msg_to_ns(msg.header.stamp)
         self.runner.submit_target(positions, orientations, f'{arm}_arm/target_pose', tag=stamp_ns, stamp_ns=stamp_ns)
 
@@ -300,7 +286,7 @@ class FakeRobotNode(Node):
                             position=[float(v) for v in state.joint_positions],
                             velocity=[float(v) for v in state.joint_velocities])
         self.joint_pub.publish(joints)
-        poses = [_pose(position, quaternion) for position, quaternion in state.tool_poses]
+        poses = [pose_msg(position, quaternion) for position, quaternion in state.tool_poses]
         for publisher, pose in zip(self.ee_pubs, poses):
             publisher.publish(PoseStamped(header=make_header(self._base, stamp), pose=pose))
         self.ee_array_pub.publish(PoseArray(header=make_header(self._base, stamp), poses=poses))
@@ -339,7 +325,7 @@ class FakeRobotNode(Node):
         key = np.round(base_T_camera, 9).tobytes()
         if key == self._camera_pose_sent:
             return
-        pose = _pose(base_T_camera[:3, 3], matrix_to_quat(base_T_camera[:3, :3]))
+        pose = pose_msg(base_T_camera[:3, 3], matrix_to_quat(base_T_camera[:3, :3]))
         self.camera_pose_pub.publish(PoseStamped(header=make_header(self._base, stamp), pose=pose))
         self._camera_pose_sent = key
 

@@ -23,7 +23,7 @@ from garment_insertion_ros.robot.urdf_builder import ARMS
 
 @dataclass
 class MotionConfig:
-    """The planning limits (FakeRobotConfig carries the same fields, with the same defaults)."""
+    """The planning limits, shared by the fake robot (FakeRobotConfig extends it) and the arm bridge."""
     speed_scale: float = 0.3             # fraction of the joint velocity limits
     max_tool_speed_mps: float = 0.1
     cartesian_step_m: float = 0.01
@@ -81,7 +81,7 @@ class CommandPlanner:
 
     @classmethod
     def from_config(cls, kinematics, config):
-        """From a MotionConfig, or any config with its fields (FakeRobotConfig)."""
+        """From a MotionConfig (FakeRobotConfig is one)."""
         motion_planner = BimanualMotionPlanner(
             kinematics, cartesian_step_m=config.cartesian_step_m, max_joint_step_rad=config.max_joint_step_rad,
             speed_scale=config.speed_scale, max_travel_m=config.max_travel_m,

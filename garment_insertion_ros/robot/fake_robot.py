@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from garment_insertion_ros.control.motion import inverse_rigid, transform_points
-from garment_insertion_ros.robot.command_planning import CommandPlanner, Outcome
+from garment_insertion_ros.robot.command_planning import CommandPlanner, MotionConfig, Outcome
 from garment_insertion_ros.robot.joint_commands import ArmsTrajectory, arm_trajectory
 from garment_insertion_ros.robot.kinematics import BimanualKinematics
 from garment_insertion_ros.robot.sim_adapter import ClothDriver
@@ -42,16 +42,9 @@ from garment_insertion_ros.robot.urdf_builder import ARMS, joint_names as arm_jo
 
 
 @dataclass
-class FakeRobotConfig:
+class FakeRobotConfig(MotionConfig):
+    """The planning limits the bridge shares (MotionConfig) and the simulation's own."""
     control_period_s: float = 0.02
-    speed_scale: float = 0.3             # fraction of the joint velocity limits
-    max_tool_speed_mps: float = 0.1
-    cartesian_step_m: float = 0.01
-    max_joint_step_rad: float = 0.35
-    max_travel_m: float = 0.5
-    ik_position_tolerance_m: float = 0.002
-    ik_orientation_tolerance_rad: float = 0.05
-    track_orientation: bool = False      # False: the targets' orientations are ignored (position-only IK)
     settle_chunk_steps: int = 20         # cloth settling work per tick once a motion has ended
     settle_max_steps: int = 1500         # settling gives up after this many steps (the sim's own cap)
 
