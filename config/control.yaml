@@ -74,6 +74,9 @@ motion:                   # a person who moves (control/motion.py); speeds in op
                           # plus one command's execution)
   retreat_step: 0.3       # one back-out move along the axis (<= guard.delta_max)
   max_hold_s: 20.0        # a body that keeps moving this long ends the episode (body_moving)
+  still_shift: 0.03       # a tracked body shifted less than this (4 mm on the gown) ...
+  still_angle_deg: 1.5    # ... and turned less than this has not moved: perception's registration jitter
+  speed_floor: 0.1        # a body speed under this (1.3 cm/s on the gown) counts as still (the same jitter)
   wait_s: 0.1             # closed-loop evaluation: simulated time that passes per wait
 
 success:                  # control/success.py

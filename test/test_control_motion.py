@@ -182,3 +182,18 @@ def test_simulated_moving_head_trial_counts_safety_from_the_ground_truth(config,
         # never a drag: while the body moved, the cloth stayed well within its strain limit
         assert result.max_strain_while_body_moved < 0.5 * scene.sim.strain_limit, result.max_strain_while_body_moved
         assert result.failure != 'unsafe', result.detail
+
+
+def test_registration_jitter_below_the_noise_floor_is_no_motion():
+    from garment_insertion_ros.control.motion import BodyStateEstimator
+    estimator = BodyStateEstimator(still_shift=0.004, still_angle_deg=1.5, speed_floor=0.013)
+    rng = np.random.default_rng(0)
+    captured = rng.normal(scale=0.05, size=(200, 3))
+    assert not estimator.update(captured, 0.0).moved
+    for k in range(1, 6):   # a still body seen through 1 mm / 0.3 deg of registration jitter
+        jitter = rotation_z(np.deg2rad(rng.uniform(-0.3, 0.3))) @ translation(rng.uniform(-0.001, 0.001, 3))
+        state = estimator.update(captured @ jitter[:3, :3].T + jitter[:3, 3], 0.1 * k)
+        assert not state.moved and state.max_speed(captured) == 0.0
+    for k in range(6, 12):  # then a real drift of 2 cm/s
+        state = estimator.update(captured + [0.02 * 0.1 * (k - 5), 0.0, 0.0], 0.1 * k)
+    assert state.moved and state.max_speed(captured) > 0.013

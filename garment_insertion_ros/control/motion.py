@@ -187,10 +187,17 @@ class BodyStateEstimator:
     """The body's state from stamped body clouds that keep the captured cloud's point order (perception's
     tracked cloud, the simulator's ground truth): each cloud's rigid fit to the first one, and the velocity
     between the oldest and the newest fit within ``window_s``. A cloud with another number of points is a
-    new capture and starts again (velocity zero until a second cloud arrives)."""
+    new capture and starts again (velocity zero until a second cloud arrives).
 
-    def __init__(self, window_s=0.3):
+    Below the tracker's noise the body counts as not moved: a displacement that shifts the captured cloud's
+    centroid less than ``still_shift`` and turns it less than ``still_angle_deg`` is none, and a speed under
+    ``speed_floor`` (cloud units/s; the fastest point) is zero, so a person sitting still is planned around as
+    still instead of being held off by the registration's jitter."""
+
+    def __init__(self, window_s=0.3, still_shift=0.0, still_angle_deg=0.0, speed_floor=0.0):
         self.window_s = float(window_s)
+        self.still_shift, self.still_angle = float(still_shift), np.deg2rad(float(still_angle_deg))
+        self.speed_floor = float(speed_floor)
         self.reset()
 
     def reset(self):
@@ -198,14 +205,21 @@ class BodyStateEstimator:
         self._history = []      # (stamp_s, displacement, centre)
         self.state = None
 
+    def _fit(self, cloud):
+        if np.array_equal(cloud, self.captured):   # a static body: exactly no motion, not a fit's rounding
+            return np.eye(4)
+        displacement = rigid_fit(self.captured, cloud)
+        shift = np.linalg.norm(cloud.mean(axis=0) - self.captured.mean(axis=0))
+        angle = np.linalg.norm(_rotation_vector(displacement[:3, :3]))
+        return np.eye(4) if shift < self.still_shift and angle < self.still_angle else displacement
+
     def update(self, cloud, stamp_s):
         cloud = np.asarray(cloud, dtype=np.float64)
         if self.captured is None or len(cloud) != len(self.captured):
             self.captured, self._history = cloud.copy(), []
         if self._history and stamp_s <= self._history[-1][0]:
             return self.state      # the same or an older cloud again: nothing new
-        # the captured cloud itself (a static body): exactly no motion, not a fit's rounding
-        displacement = np.eye(4) if np.array_equal(cloud, self.captured) else rigid_fit(self.captured, cloud)
+        displacement = self._fit(cloud)
         centre = cloud.mean(axis=0)
         self._history = [h for h in self._history if stamp_s - h[0] <= self.window_s] + \
             [(float(stamp_s), displacement, centre)]
@@ -215,6 +229,9 @@ class BodyStateEstimator:
         if dt > 0:
             linear = (centre - first_centre) / dt
             angular = _rotation_vector(displacement[:3, :3] @ first[:3, :3].T) / dt
+        moving = BodyState(displacement, linear, angular, centre)
+        if moving.max_speed(cloud) < self.speed_floor:
+            linear, angular = np.zeros(3), np.zeros(3)
         if np.array_equal(displacement, np.eye(4)) and not linear.any() and not angular.any():
             self.state = BodyState(centre=centre)
         else:

@@ -84,7 +84,10 @@ class PlanningCycle:
         self.lock = threading.Lock()          # act() and reset() never overlap
         self.gate = StepGate(limits.arrival_tolerance, limits.settle_time_s)
         self.settled_gate = SettledGate() if lock_step else None
-        self.bodies = BodyStateEstimator()
+        motion = config['motion']
+        self.bodies = BodyStateEstimator(still_shift=float(motion.get('still_shift', 0.0)) * task.scale,
+                                         still_angle_deg=float(motion.get('still_angle_deg', 0.0)),
+                                         speed_floor=float(motion.get('speed_floor', 0.0)) * task.scale)
         self.counts = {'published': 0, 'guard_rejections': 0, 'holds': 0, 'robot_refusals': 0, 'retreats': 0,
                        'motion_waits': 0}
         self.rules = None

@@ -84,6 +84,7 @@ from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from garment_insertion_ros.control.watchdog import RateLimitedLogger
+from garment_insertion_ros.nodes.node_main import shutting_down
 from garment_insertion_ros.robot.command_planning import command_report, message_refusal
 from garment_insertion_ros.robot.fake_robot import FakeRobot, FakeRobotConfig
 from garment_insertion_ros.robot.frames import scene_frame_for
@@ -378,6 +379,9 @@ def main(args=None):
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        if not shutting_down():
+            raise  # a real failure while running
     finally:
         executor.shutdown(timeout_sec=1.0)
         node.destroy_node()

@@ -5,11 +5,23 @@ SIGTERM shut rclpy down; a callback still running at that moment may fail to pub
 context, which is part of a normal shutdown, not an error.
 """
 import sys
+import time
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
 from garment_insertion_ros.ros.params import ParameterError, with_default_params
+
+
+def shutting_down(wait_s=1.0):
+    """True when rclpy is shutting down: a callback that fails while the signal handler tears the context
+    down (in its own thread) is part of a normal shutdown, so wait a moment for the shutdown to show."""
+    deadline = time.monotonic() + wait_s
+    while rclpy.ok():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.02)
+    return True
 
 
 def run_node(node_name, build, args=None, make_executor=SingleThreadedExecutor, expected_errors=()):
@@ -31,7 +43,7 @@ def run_node(node_name, build, args=None, make_executor=SingleThreadedExecutor, 
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:
-        if rclpy.ok():
+        if not shutting_down():
             raise  # a real failure while running
     finally:
         stop = getattr(node, 'stop', None)
