@@ -45,16 +45,19 @@ def test_a_moving_head_is_tracked_and_a_failed_registration_publishes_no_cloud(p
     wait_until(lambda: body.count() > 5 + 5, 60, message='tracked frames after the step')
 
     truths = {time_msg_to_ns(m.header.stamp): pointcloud2_to_xyz(m) for m in truth.matching(lambda m: True)}
-    rest = truths[min(truths)]
+    # Poses are relative to the frame perception captured the body in, which on a loaded machine can come
+    # after the step began: judge each pose's motion since the first pose that has a ground-truth frame.
+    tracked = [(time_msg_to_ns(m.header.stamp), m) for m in pose.matching(lambda m: True)]
+    tracked = [(stamp, m) for stamp, m in tracked if stamp in truths]
+    assert tracked, 'tracked poses stamped like ground-truth frames'
+    base_stamp, base_msg = tracked[0]
+    rest, base_inverse = truths[base_stamp], np.linalg.inv(pose_to_matrix(base_msg.pose))
     top = rest[:, 2] > rest[:, 2].max() - 0.05        # the skull's cap: what the camera above sees of it
     surface_errors, cloud_errors = [], []
-    for msg in pose.matching(lambda m: True):
-        reference = truths.get(time_msg_to_ns(msg.header.stamp))
-        if reference is None:
-            continue
+    for stamp, msg in tracked[1:]:
         assert msg.header.frame_id == 'base'
-        displacement = pose_to_matrix(msg.pose)
-        error = np.linalg.norm(rest @ displacement[:3, :3].T + displacement[:3, 3] - reference, axis=1)
+        displacement = pose_to_matrix(msg.pose) @ base_inverse
+        error = np.linalg.norm(rest @ displacement[:3, :3].T + displacement[:3, 3] - truths[stamp], axis=1)
         surface_errors.append(error[top].max())
         cloud_errors.append(error.max())
     assert len(surface_errors) >= 5, 'tracked poses stamped like ground-truth frames'
