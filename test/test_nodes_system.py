@@ -44,7 +44,7 @@ def _wait_targets(monitor, count, timeout_s):
 
 
 def test_controller_by_parameter_and_emergency_stop_mid_motion_on_the_full_stack(processes, ros_node, tmp_path):
-    scenario = 'scarf_head'
+    scenario = 'gown_head'
     _stack(processes, scenario, untrained_checkpoint(tmp_path / 'argcn.pt'))
     node = ros_node('system_check')
     monitor = EpisodeMonitor(node)
