@@ -85,8 +85,9 @@ success:                  # control/success.py
   depth_quantile: 0.1        # this quantile of the opening's point depths must have reached the target
   slice_thickness: 0.3       # body band just above the target depth whose cross-section must be enclosed
   contact_distance: 0.12     # opening points this close to the body count as touching it
-  perceived_depth_margin: 0.05   # from a camera's observations the planner wants the opening this much deeper
-                                 # before it calls it a success (perception's depth error; 6 mm on the jacket)
+  perceived_depth_margin: 0.0    # from a camera's observations the planner wants the opening this much deeper
+                                 # before it calls it a success (0: the ground truth's rule; a margin made the
+                                 # gown push on past success into its strain limit: results/perception)
 
 evaluation:
   max_consecutive_holds: 5   # a controller that holds this many decisions in a row ends its trial

@@ -5,7 +5,7 @@ import pytest
 
 from control_fixtures import FakeRingEnv, RingPredictor, cylinder_cloud, head_task, ring
 from garment_insertion_ros.control.config import load_control_config
-from garment_insertion_ros.control.episode import run_episode
+from garment_insertion_ros.control.episode import EpisodeRules, run_episode
 from garment_insertion_ros.control.evaluate import markdown_table, summarise, trial_seed
 from garment_insertion_ros.control.factory import make_controller
 from garment_insertion_ros.control.interface import Decision
@@ -29,6 +29,16 @@ def test_success_rule_on_hand_made_openings(config):
     assert beside.coverage == 0.0 and not beside.success and rule.failure_reason(beside) == 'step_budget'
     snagged = rule.assess(ring([0.9, 0, -0.3], radius=0.5))             # resting against the side
     assert snagged.touching and rule.failure_reason(snagged) == 'caught_on_body'
+
+
+def test_perceived_depth_margin_asks_a_camera_for_a_deeper_opening(config):
+    task = head_task(target_depth=1.5)
+    section = dict(config['success'], perceived_depth_margin=0.1)
+    rules = dict(config, success=section)
+    just_deep_enough = ring([0, 0, -(1.5 - float(section['depth_tolerance']) + 0.05)])
+    assert EpisodeRules(task, rules, BODY).assess(just_deep_enough).success
+    assert not EpisodeRules(task, rules, BODY, perceived=True).assess(just_deep_enough).success
+    assert EpisodeRules(task, rules, BODY, perceived=True).assess(ring([0, 0, -1.5])).success
 
 
 def test_mpc_episode_succeeds_and_records(config):
