@@ -192,8 +192,16 @@ def test_registration_jitter_below_the_noise_floor_is_no_motion():
     assert not estimator.update(captured, 0.0).moved
     for k in range(1, 6):   # a still body seen through 1 mm / 0.3 deg of registration jitter
         jitter = rotation_z(np.deg2rad(rng.uniform(-0.3, 0.3))) @ translation(rng.uniform(-0.001, 0.001, 3))
-        state = estimator.update(captured @ jitter[:3, :3].T + jitter[:3, 3], 0.1 * k)
+        seen = captured @ jitter[:3, :3].T + jitter[:3, 3]
+        state = estimator.update(seen, 0.1 * k)
         assert not state.moved and state.max_speed(captured) == 0.0
+        # planned around as the captured cloud, the clearance grown by how far the jittered one lies from it
+        planned, extra = estimator.planning_cloud(seen)
+        assert planned is estimator.captured
+        assert np.isclose(extra, np.linalg.norm(seen - captured, axis=1).max()) and 0 < extra < 0.002
     for k in range(6, 12):  # then a real drift of 2 cm/s
-        state = estimator.update(captured + [0.02 * 0.1 * (k - 5), 0.0, 0.0], 0.1 * k)
+        seen = captured + [0.02 * 0.1 * (k - 5), 0.0, 0.0]
+        state = estimator.update(seen, 0.1 * k)
     assert state.moved and state.max_speed(captured) > 0.013
+    planned, extra = estimator.planning_cloud(seen)
+    assert np.array_equal(planned, seen) and extra == 0.0

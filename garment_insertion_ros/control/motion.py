@@ -61,6 +61,11 @@ class BodyState:
     def moved(self):
         return not np.array_equal(self.displacement, np.eye(4))
 
+    @property
+    def still(self):
+        """Neither displaced from the captured cloud nor moving."""
+        return not self.moved and not self.linear.any() and not self.angular.any()
+
     def point_velocities(self, points):
         return self.linear + np.cross(self.angular, np.asarray(points, dtype=np.float64) - self.centre)
 
@@ -237,3 +242,13 @@ class BodyStateEstimator:
         else:
             self.state = BodyState(displacement, linear, angular, centre)
         return self.state
+
+    def planning_cloud(self, cloud):
+        """(cloud to plan around, clearance to add) for the latest ``cloud``. While the body counts as still
+        that is the captured cloud, so the tracker's jitter does not change the plan from frame to frame, with
+        the farthest any point of ``cloud`` lies from it: clearance kept from the captured cloud plus that
+        distance is clearance kept from ``cloud``. Otherwise ``cloud`` itself and 0."""
+        cloud = np.asarray(cloud, dtype=np.float64)
+        if self.state is None or not self.state.still or self.captured is None or cloud.shape != self.captured.shape:
+            return cloud, 0.0
+        return self.captured, float(np.linalg.norm(cloud - self.captured, axis=1).max())

@@ -7,7 +7,8 @@ Each cycle, from the newest inputs (``PlannerInputs``):
 3. the step gate: wait until the robot executed the last command and came to rest, and an opening observed
    after that came in (``SettledGate`` with a robot that reports it, else ``StepGate``);
 4. the episode's rules (control/episode.py) with the body's state (control/motion.py) estimated from the
-   body clouds: success or budget ends it, a fast body waits, a withdrawing one gets a back-out move, else
+   body clouds (a still body is planned around as its captured cloud, the clearance grown by the tracker's
+   jitter): success or budget ends it, a fast body waits, a withdrawing one gets a back-out move, else
    the controller decides (under a lock: a restart resets it only between decisions) and the rules review
    its target through the command guard.
 ``cycle`` returns a ``CycleResult``; a target in it goes out only if the caller calls ``published`` (an
@@ -188,11 +189,14 @@ class PlanningCycle:
         waiting = self._waiting_for(inputs, now_s)
         if waiting:
             return CycleResult('moving', None, status={'waiting_for': waiting})
-        obs = Observation(inputs.opening, body, inputs.grippers, extra_clearance=inputs.body_margin or 0.0)
-        step = self.rules.next_step(obs, state, now_s)
         shift = float(np.linalg.norm(body.mean(axis=0) - self.bodies.captured.mean(axis=0)))
         status = {'waiting_for': None, 'body_speed': round(state.max_speed(body), 4) if state else 0.0,
                   'body_shift': round(shift, 4)}
+        planned_body, jitter = self.bodies.planning_cloud(body)
+        status['body_jitter'] = round(jitter, 4)
+        obs = Observation(inputs.opening, planned_body, inputs.grippers,
+                          extra_clearance=(inputs.body_margin or 0.0) + jitter)
+        step = self.rules.next_step(obs, state, now_s)
         if step.assessment is not None:
             status.update(coverage=round(step.assessment.coverage, 4), depth=round(step.assessment.depth_quantile, 4))
         if step.kind == 'end':
