@@ -60,8 +60,9 @@ def test_controller_by_parameter_and_emergency_stop_mid_motion_on_the_full_stack
     restarts = []
 
     def moving():
-        # The visual-feedback episode on the scarf can end (caught) before a motion is seen: restart it
-        # (the planner plans again from where the robot is) rather than wait for targets that never come.
+        # A visual-feedback episode can end (held by the guard) before a motion is seen: restart it (the
+        # planner plans again from where the robot is) rather than wait for targets that never come. The
+        # gown, not the scarf: on a loaded machine visual feedback on the scarf held on every restart.
         if monitor.state().get('state') == 'done' and len(restarts) < 5:
             restarts.append(monitor.state().get('result'))
             assert call_service(node, Trigger, '/mpc_node/restart', Trigger.Request()).success
