@@ -91,3 +91,5 @@ success:                  # control/success.py
 
 evaluation:
   max_consecutive_holds: 5   # a controller that holds this many decisions in a row ends its trial
+  max_lost_frames: 5         # perception refusing this many camera frames in a row after the first, while the
+                             # planner needs an opening, ends the trial as perception_lost

@@ -1,6 +1,7 @@
 """Fault injection against the planner as a real process (mpc_node, dynamics_node over DDS), driven by a
 stand-in robot and perception in the test process (node_fixtures.RigWorld). Every test records every
 published target and re-checks it against the guard's rules: the count of unsafe targets must be 0."""
+import json
 import time
 
 import numpy as np
@@ -9,7 +10,7 @@ from geometry_msgs.msg import PoseArray
 from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import PointCloud2, PointField
-from std_msgs.msg import Bool
+from std_msgs.msg import Bool, String
 from std_srvs.srv import Trigger
 
 from garment_insertion_ros.ros.pointcloud import xyz_to_pointcloud2
@@ -38,6 +39,28 @@ def test_camera_stream_stopped_then_restored_holds_and_resumes(processes, rig):
     rig.publish_opening = True
     wait_targets(rig, 2, 20)
     assert assert_all_targets_safe(rig) >= 4
+
+
+def test_camera_frames_perception_keeps_refusing_end_the_episode_as_perception_lost(processes, rig, ros_node):
+    # Unlike a stopped camera (above: hold, then resume), frames that come and are refused say perception
+    # cannot see the opening: past evaluation.max_lost_frames the episode ends, as in the offline evaluation.
+    start_planner(processes, rig, perception_max_age_s=0.5)
+    wait_targets(rig, 2, 60)
+    status_pub = ros_node('perception_status').create_publisher(String, '/perception_node/status', 10)
+    rig.publish_opening = False
+    count = rig.monitor.target_count()
+    for k in range(60):
+        refused = {'stamp_ns': time.time_ns(), 'reason': 'too_few_points', 'source': None,
+                   'last_error': '10 opening contour points with valid depth after filtering (need 12)'}
+        status_pub.publish(String(data=json.dumps(refused)))
+        if rig.monitor.state().get('state') == 'done':
+            break
+        time.sleep(0.1)
+    status = rig.monitor.state()
+    assert status.get('state') == 'done' and status.get('result') == 'perception_lost', status
+    assert 'too_few_points' in status['end_reason'] and 'frames in a row' in status['end_reason']
+    assert rig.monitor.target_count() == count, 'published motion while perception refused every frame'
+    assert assert_all_targets_safe(rig) >= 2
 
 
 def test_emergency_stop_topic_and_service_halt_the_robot_and_restart_is_deliberate(processes, rig, ros_node):

@@ -119,7 +119,7 @@ def run_trial(spec):
     motion = scene.motion if spec.motion == 'scene' else MotionSpec(profile=spec.motion)
     env.set_motion(motion.with_overrides(speed=spec.motion_speed) if spec.motion_speed else motion)
     started = time.perf_counter()
-    observe = observer_for(spec.observation, spec.seed)
+    observe = observer_for(spec.observation, spec.seed, int(spec.config['evaluation']['max_lost_frames']))
     try:
         result = run_episode(env, controller, task, spec.config, spec.seed, record=spec.record, observe=observe)
     except LookupError as lost:       # perception lost the opening for good (PerceptionLost): a failure, with why
@@ -151,7 +151,7 @@ def run_trial(spec):
 OBSERVATIONS = ('ground_truth', 'perception')
 
 
-def observer_for(observation, seed):
+def observer_for(observation, seed, max_lost_frames=5):
     """The ``observe`` callable of run_episode: the simulator's ground truth, or perception on realistic
     camera frames (perception/sim_observer.py, one per episode)."""
     if observation == 'ground_truth':
@@ -159,7 +159,7 @@ def observer_for(observation, seed):
         return observe_ground_truth
     if observation == 'perception':
         from garment_insertion_ros.perception.sim_observer import SimObserver
-        return SimObserver(seed=seed)
+        return SimObserver(seed=seed, max_lost_frames=max_lost_frames)
     raise ValueError(f'observation must be one of {OBSERVATIONS}, got {observation!r}')
 
 

@@ -19,10 +19,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from garment_insertion_ros.control.episode import EpisodeRules
+from garment_insertion_ros.control.episode import EpisodeRules, Step
 from garment_insertion_ros.control.interface import Observation
 from garment_insertion_ros.control.motion import BodyStateEstimator
-from garment_insertion_ros.control.watchdog import SettledGate, StepGate, staleness_reason, tracking_reason
+from garment_insertion_ros.control.watchdog import (WAITING_FOR_OPENING, SettledGate, StepGate, staleness_reason,
+                                                    tracking_reason)
 
 
 @dataclass
@@ -40,6 +41,8 @@ class PlannerInputs:
     robot_motion: dict = None      # the robot's latest motion status (lock-step)
     robot_command: dict = None     # the robot's latest command status (lock-step)
     body_margin: float = 0.0       # how far the body cloud may be off (perception's body_clearance_margin_m)
+    refused_frames: int = 0        # camera frames perception refused in a row (0 after one it took)
+    last_refusal: str = ''         # perception's reason for the last refused frame
 
 
 @dataclass
@@ -80,6 +83,7 @@ class PlanningCycle:
         same candidates."""
         self.task, self.config, self.controller, self.limits = task, config, controller, limits
         self.perceived = perceived            # observations from a camera (EpisodeRules' success margin)
+        self.max_lost_frames = int(config['evaluation']['max_lost_frames'])
         self.seed = seed
         self.retry_errors = tuple(retry_errors)
         self.lock = threading.Lock()          # act() and reset() never overlap
@@ -167,9 +171,24 @@ class PlanningCycle:
         return CycleResult('done', step.reason if step.failure else None, step=step,
                            status={'result': self.result, 'end_reason': step.reason})
 
+    def _perception_lost(self, inputs, now_s):
+        """Why the episode cannot go on blind, or None: perception refused more frames in a row than
+        ``evaluation.max_lost_frames`` while the planner needs a new opening (the offline evaluation's
+        perception_lost, perception/sim_observer.py). Not before the first decision: frames refused while
+        the stack starts (no CameraInfo or camera pose yet) end nothing."""
+        if inputs.refused_frames <= self.max_lost_frames or self.rules is None or not self.rules.decisions:
+            return None
+        stale = staleness_reason('opening', inputs.opening_received_s, now_s, self.limits.perception_max_age_s)
+        if not stale and self._waiting_for(inputs, now_s) != WAITING_FOR_OPENING:
+            return None
+        return f'perception found no opening in {inputs.refused_frames} frames in a row (last: {inputs.last_refusal})'
+
     def cycle(self, inputs, now_s, extra_reasons=()):
         if self.result is not None:
             return self._done()
+        lost = self._perception_lost(inputs, now_s)
+        if lost:
+            return self._end(Step('end', lost, failure='perception_lost'))
         reasons = list(extra_reasons) + self.hold_reasons(inputs, now_s)
         if reasons:
             return CycleResult('holding', '; '.join(reasons))

@@ -89,6 +89,10 @@ class StepGate:
         return observation_stamp_s is not None and observation_stamp_s > self.arrival_time_s + self.settle_time_s
 
 
+# What SettledGate.waiting_for says while the robot is at rest and no opening observed since came in.
+WAITING_FOR_OPENING = 'an opening observed after the robot settled'
+
+
 @dataclass
 class SettledGate:
     """Lock-step with a robot that says when it is at rest (the fake robot's /robot/motion_status): a step
@@ -121,7 +125,7 @@ class SettledGate:
         if since is None:
             return 'a robot motion status with a stamp'
         if opening_stamp_ns is None or opening_stamp_ns < since:
-            return 'an opening observed after the robot settled'
+            return WAITING_FOR_OPENING
         if grippers_stamp_ns is None or grippers_stamp_ns < since:
             return 'gripper poses measured after the robot settled'
         return None

@@ -15,7 +15,8 @@ candidates: with the lock-step and the controller seeded on reset, the same seed
 whatever the timing of the processes.
 
 Subscribes: /perception/opening_points, /perception/body_points (latched), /perception_node/status (its
-body_clearance_margin_m, how far the perceived body may be off, is added to the guard's clearance) (or
+body_clearance_margin_m, how far the perceived body may be off, is added to the guard's clearance; its frames
+refused in a row can end the episode as perception_lost) (or
 /sim/opening_points, /sim/body_points with observation_source=ground_truth), /ee_poses (geometry_msgs/PoseArray
 [left, right]),
 /robot/motion_status (std_msgs/String JSON, latched: the lock-step and the halt's confirmation), /robot/command_status
@@ -260,11 +261,19 @@ class MpcNode(Node):
 
     def _on_perception_status(self, msg):
         try:
-            margin = json.loads(msg.data).get('body_clearance_margin_m')
+            status = json.loads(msg.data)
+            margin = status.get('body_clearance_margin_m')
         except (ValueError, AttributeError):
             return
         if isinstance(margin, (int, float)) and np.isfinite(margin) and margin >= 0:
             self._store(body_margin=float(margin))
+        if status.get('stamp_ns') is not None:      # a status about one camera frame: taken or refused
+            if status.get('reason'):
+                with self._inputs_lock:
+                    self.inputs.refused_frames += 1
+                    self.inputs.last_refusal = f"{status['reason']}: {status.get('last_error') or ''}"
+            else:
+                self._store(refused_frames=0, last_refusal='')
 
     def _on_robot_motion(self, msg):
         self._store_robot_json(msg, 'robot/motion_status', 'robot_motion')

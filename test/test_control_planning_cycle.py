@@ -1,0 +1,47 @@
+"""PlanningCycle (control/planner.py) without ROS: perception refusing frames ends an episode as
+perception_lost, as the offline evaluation's SimObserver does, but not while the stack starts."""
+import numpy as np
+
+from control_fixtures import cylinder_cloud, head_task, start_observation
+from garment_insertion_ros.control.config import load_control_config
+from garment_insertion_ros.control.factory import make_controller
+from garment_insertion_ros.control.planner import PlannerInputs, PlannerLimits, PlanningCycle
+
+
+def _cycle_and_inputs():
+    config = load_control_config()
+    task = head_task()
+    body = cylinder_cloud(radius=0.5)
+    obs = start_observation(body)
+    planner = PlanningCycle(task, config, make_controller('visual_feedback', task, config), PlannerLimits(),
+                            lock_step=True)
+    inputs = PlannerInputs(opening=obs.opening, opening_stamp_ns=2, opening_received_s=0.0, body=body,
+                           body_stamp_ns=2, body_received_s=0.0, grippers=obs.grippers, grippers_stamp_ns=2,
+                           grippers_received_s=0.0,
+                           robot_motion={'settled': True, 'stamp_ns': 1, 'last_command_stamp_ns': None})
+    return planner, inputs, config['evaluation']['max_lost_frames']
+
+
+def test_refused_frames_before_the_first_decision_end_nothing():
+    planner, inputs, max_lost = _cycle_and_inputs()
+    inputs.refused_frames, inputs.last_refusal = max_lost + 1, 'no_camera_info'
+    result = planner.cycle(inputs, now_s=0.1)
+    assert result.state == 'moving' and result.targets is not None, result
+
+
+def test_refused_frames_while_waiting_for_an_opening_end_the_episode_as_perception_lost():
+    planner, inputs, max_lost = _cycle_and_inputs()
+    first = planner.cycle(inputs, now_s=0.1)
+    assert first.state == 'moving' and first.targets is not None, first
+    planner.published(first, now_s=0.1)
+    # the robot executed it and is at rest again; perception refuses every frame since
+    inputs.robot_motion = {'settled': True, 'stamp_ns': 10, 'last_command_stamp_ns': first.stamp_ns}
+    inputs.grippers, inputs.grippers_stamp_ns, inputs.grippers_received_s = np.asarray(first.targets), 11, 0.3
+    inputs.opening_received_s = 0.3       # the last opening is not stale yet: the planner waits for a new one
+    inputs.refused_frames, inputs.last_refusal = max_lost, 'too_few_points: 10 contour points'
+    waiting = planner.cycle(inputs, now_s=0.4)
+    assert waiting.state == 'moving' and waiting.targets is None and planner.result is None, waiting
+    inputs.refused_frames += 1
+    lost = planner.cycle(inputs, now_s=0.5)
+    assert lost.state == 'done' and planner.result == 'perception_lost'
+    assert 'too_few_points' in lost.status['end_reason'] and f'{max_lost + 1} frames' in lost.status['end_reason']
