@@ -24,7 +24,7 @@ def _cycle_and_inputs():
 
 def test_refused_frames_before_the_first_decision_end_nothing():
     planner, inputs, max_lost = _cycle_and_inputs()
-    inputs.refused_frames, inputs.last_refusal = max_lost + 1, 'no_camera_info'
+    inputs.refused_stamps_ns, inputs.last_refusal = tuple(range(max_lost + 1)), 'no_camera_info'
     result = planner.cycle(inputs, now_s=0.1)
     assert result.state == 'moving' and result.targets is not None, result
 
@@ -38,10 +38,12 @@ def test_refused_frames_while_waiting_for_an_opening_end_the_episode_as_percepti
     inputs.robot_motion = {'settled': True, 'stamp_ns': 10, 'last_command_stamp_ns': first.stamp_ns}
     inputs.grippers, inputs.grippers_stamp_ns, inputs.grippers_received_s = np.asarray(first.targets), 11, 0.3
     inputs.opening_received_s = 0.3       # the last opening is not stale yet: the planner waits for a new one
-    inputs.refused_frames, inputs.last_refusal = max_lost, 'too_few_points: 10 contour points'
+    inputs.last_refusal = 'too_few_points: 10 contour points'
+    # frames refused while the cloth still moved (stamped before the robot settled at 10) do not count
+    inputs.refused_stamps_ns = (5, 6, 7, 8, 9) + tuple(range(12, 12 + max_lost))
     waiting = planner.cycle(inputs, now_s=0.4)
     assert waiting.state == 'moving' and waiting.targets is None and planner.result is None, waiting
-    inputs.refused_frames += 1
+    inputs.refused_stamps_ns += (12 + max_lost,)
     lost = planner.cycle(inputs, now_s=0.5)
     assert lost.state == 'done' and planner.result == 'perception_lost'
     assert 'too_few_points' in lost.status['end_reason'] and f'{max_lost + 1} frames' in lost.status['end_reason']

@@ -41,7 +41,7 @@ class PlannerInputs:
     robot_motion: dict = None      # the robot's latest motion status (lock-step)
     robot_command: dict = None     # the robot's latest command status (lock-step)
     body_margin: float = 0.0       # how far the body cloud may be off (perception's body_clearance_margin_m)
-    refused_frames: int = 0        # camera frames perception refused in a row (0 after one it took)
+    refused_stamps_ns: tuple = ()  # stamps of the camera frames perception refused since the last one it took
     last_refusal: str = ''         # perception's reason for the last refused frame
 
 
@@ -173,15 +173,22 @@ class PlanningCycle:
 
     def _perception_lost(self, inputs, now_s):
         """Why the episode cannot go on blind, or None: perception refused more frames in a row than
-        ``evaluation.max_lost_frames`` while the planner needs a new opening (the offline evaluation's
-        perception_lost, perception/sim_observer.py). Not before the first decision: frames refused while
-        the stack starts (no CameraInfo or camera pose yet) end nothing."""
-        if inputs.refused_frames <= self.max_lost_frames or self.rules is None or not self.rules.decisions:
+        ``evaluation.max_lost_frames`` while the planner needs a new opening - its opening gone stale, or (lock-step)
+        every frame since the robot settled refused (the offline evaluation's perception_lost,
+        perception/sim_observer.py). Not before the first decision: frames refused while the stack starts (no
+        CameraInfo or camera pose yet) end nothing."""
+        if self.rules is None or not self.rules.decisions or not inputs.refused_stamps_ns:
             return None
-        stale = staleness_reason('opening', inputs.opening_received_s, now_s, self.limits.perception_max_age_s)
-        if not stale and self._waiting_for(inputs, now_s) != WAITING_FOR_OPENING:
+        if staleness_reason('opening', inputs.opening_received_s, now_s, self.limits.perception_max_age_s):
+            refused = len(inputs.refused_stamps_ns)
+        elif self._waiting_for(inputs, now_s) == WAITING_FOR_OPENING:
+            since = inputs.robot_motion['stamp_ns']      # refusals while the cloth still moved do not count
+            refused = sum(1 for stamp in inputs.refused_stamps_ns if stamp >= since)
+        else:
             return None
-        return f'perception found no opening in {inputs.refused_frames} frames in a row (last: {inputs.last_refusal})'
+        if refused <= self.max_lost_frames:
+            return None
+        return f'perception found no opening in {refused} frames in a row (last: {inputs.last_refusal})'
 
     def cycle(self, inputs, now_s, extra_reasons=()):
         if self.result is not None:

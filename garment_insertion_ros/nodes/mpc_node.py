@@ -65,6 +65,7 @@ from garment_insertion_ros.ros.qos import command_qos, latched_qos, sensor_data_
 from garment_insertion_ros.ros.poses import pose_array_positions
 
 NODE_NAME = 'mpc_node'
+MAX_REFUSALS_KEPT = 100   # perception's refused frames remembered (far more than evaluation.max_lost_frames)
 PARAMETERS = (
     ParamSpec('scenario', 'scarf_head', 'scene whose task (body axis, target depth, scale, step budget) is '
               'planned for; config/scenes/<name>.yaml'),
@@ -267,13 +268,14 @@ class MpcNode(Node):
             return
         if isinstance(margin, (int, float)) and np.isfinite(margin) and margin >= 0:
             self._store(body_margin=float(margin))
-        if status.get('stamp_ns') is not None:      # a status about one camera frame: taken or refused
+        stamp_ns = status.get('stamp_ns')
+        if isinstance(stamp_ns, int):                 # a status about one camera frame: taken or refused
             if status.get('reason'):
                 with self._inputs_lock:
-                    self.inputs.refused_frames += 1
+                    self.inputs.refused_stamps_ns = (self.inputs.refused_stamps_ns + (stamp_ns,))[-MAX_REFUSALS_KEPT:]
                     self.inputs.last_refusal = f"{status['reason']}: {status.get('last_error') or ''}"
             else:
-                self._store(refused_frames=0, last_refusal='')
+                self._store(refused_stamps_ns=(), last_refusal='')
 
     def _on_robot_motion(self, msg):
         self._store_robot_json(msg, 'robot/motion_status', 'robot_motion')
