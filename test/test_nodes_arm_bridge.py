@@ -44,8 +44,12 @@ def _hardware(processes, scene='scarf_head', **parameters):
 
 
 def _bridge(processes, **parameters):
+    # A target age limit well above DDS's delivery delays on a loaded machine (a reliable sample repaired after
+    # a loss has come 1-3 s late), so that a target is refused for its own reason; the age refusal is tested
+    # with a target older than that.
     return start_node(processes, 'arm_bridge_node', dict(
-        {'max_travel': MAX_TRAVEL_M, 'max_tool_speed': TOOL_SPEED, 'log_period_s': 0.5}, **parameters))
+        {'max_travel': MAX_TRAVEL_M, 'max_tool_speed': TOOL_SPEED, 'log_period_s': 0.5, 'max_target_age_s': 10.0},
+        **parameters))
 
 
 class World:
@@ -115,7 +119,7 @@ def test_targets_move_the_robot_through_its_controllers_and_bad_ones_are_refused
     assert node.count_publishers('/robot/motion_status') == 1, 'only the bridge reports to the planner'
     # The bridge's tool poses are FK of the joints the robot measured: the robot's own poses, stamp for stamp.
     wait_until(lambda: world.hardware_ee.count() > 20 and world.ee.count() > 20, 20, message='poses')
-    ours = {time_msg_to_ns(m.header.stamp): pose_array_positions(m) for m in world.ee.messages[-20:]}
+    ours = {time_msg_to_ns(m.header.stamp): pose_array_positions(m) for m in world.ee.messages}
     theirs = {time_msg_to_ns(m.header.stamp): pose_array_positions(m) for m in world.hardware_ee.messages}
     common = sorted(set(ours) & set(theirs))
     assert len(common) >= 5
@@ -153,7 +157,7 @@ def test_targets_move_the_robot_through_its_controllers_and_bad_ones_are_refused
            (dict(positions=here + 0.01, frame_id='world'),
             "/bimanual_target is in frame 'world', expected 'base'"),
            (dict(positions=here[:1]), '/bimanual_target holds 1 poses, expected 2 [left, right]'),
-           (dict(positions=here + 0.01, stamp_ns=time.time_ns() - 5 * 10 ** 9), 's old (max_target_age_s 1 s)'),
+           (dict(positions=here + 0.01, stamp_ns=time.time_ns() - 30 * 10 ** 9), 's old (max_target_age_s 10 s)'),
            (dict(positions=here + 0.01, stamp_ns=0), 'target is not stamped')]
     for arguments, reason in bad:
         verdict, _ = world.send(**arguments)
