@@ -151,7 +151,7 @@ def run_trial(spec):
 OBSERVATIONS = ('ground_truth', 'perception')
 
 
-def observer_for(observation, seed, max_lost_frames=5):
+def observer_for(observation, seed, max_lost_frames):
     """The ``observe`` callable of run_episode: the simulator's ground truth, or perception on realistic
     camera frames (perception/sim_observer.py, one per episode)."""
     if observation == 'ground_truth':
