@@ -110,9 +110,20 @@ def ros_node(ros_context):
         node.destroy_node()
 
 
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    outcome = yield
+    report = outcome.get_result()
+    if report.when == 'call':
+        item.call_failed = report.failed
+
+
 @pytest.fixture
-def processes(ros_domain_id):
-    """ProcessFactory whose children inherit this test's ROS domain; leftovers are killed."""
+def processes(ros_domain_id, request):
+    """ProcessFactory whose children inherit this test's ROS domain; leftovers are killed. When the test
+    failed, the children's last output lines go to the test's report ("Captured stdout teardown")."""
     factory = ProcessFactory(env=dict(os.environ, PYTHONUNBUFFERED='1'))
     yield factory
     factory.cleanup()
+    if getattr(request.node, 'call_failed', False):
+        print(factory.report())

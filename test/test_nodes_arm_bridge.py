@@ -44,12 +44,13 @@ def _hardware(processes, scene='scarf_head', **parameters):
 
 
 def _bridge(processes, **parameters):
-    # A target age limit well above DDS's delivery delays on a loaded machine (a reliable sample repaired after
-    # a loss has come 1-3 s late), so that a target is refused for its own reason; the age refusal is tested
-    # with a target older than that.
+    # A target age limit and a dead-man well above DDS's delivery delays on a loaded machine (a reliable sample
+    # repaired after a loss has come 1-3 s late), so that a target is refused for its own reason and a motion
+    # is halted only when a test stops the heartbeat; the age refusal is tested with a target older than that,
+    # the dead-man with a shorter timeout.
     return start_node(processes, 'arm_bridge_node', dict(
-        {'max_travel': MAX_TRAVEL_M, 'max_tool_speed': TOOL_SPEED, 'log_period_s': 0.5, 'max_target_age_s': 10.0},
-        **parameters))
+        {'max_travel': MAX_TRAVEL_M, 'max_tool_speed': TOOL_SPEED, 'log_period_s': 0.5, 'max_target_age_s': 10.0,
+         'deadman_timeout_s': 10.0}, **parameters))
 
 
 class World:
@@ -223,7 +224,7 @@ def _assert_still(world, seconds=0.6):
 @pytest.mark.parametrize('stop_message', ['hold_point', 'empty'])
 def test_estop_halt_and_dead_man_through_the_bridge_stop_the_robot_mid_motion(processes, world, capsys,
                                                                                stop_message):
-    hardware, bridge = _hardware(processes), _bridge(processes, stop_message=stop_message)
+    hardware, bridge = _hardware(processes), _bridge(processes, stop_message=stop_message, deadman_timeout_s=1.0)
     world.wait_up([hardware, bridge])
     figures = []
 

@@ -37,10 +37,13 @@ def _assert_safe(monitor, scenario):
     return len(records)
 
 
-def _wait_targets(monitor, count, timeout_s):
+def _wait_targets(monitor, planner, count, timeout_s):
     start = monitor.target_count()
-    wait_until(lambda: monitor.target_count() >= start + count, timeout_s,
-               message=f'{count} more targets (planner status {monitor.state()})')
+
+    def arrived():
+        assert planner.popen.poll() is None, f'the planner exited:\n{planner.output[-3000:]}'
+        return monitor.target_count() >= start + count
+    wait_until(arrived, timeout_s, message=f'{count} more targets (planner status {monitor.state()})')
 
 
 def test_controller_by_parameter_and_emergency_stop_mid_motion_on_the_full_stack(processes, ros_node, tmp_path):
@@ -52,7 +55,7 @@ def test_controller_by_parameter_and_emergency_stop_mid_motion_on_the_full_stack
     wait_until(lambda: monitor.grippers is not None and monitor.body is not None, 120,
                message='gripper poses and body cloud at the monitor')
     planner = _planner(processes, scenario, controller='visual_feedback')
-    _wait_targets(monitor, 2, 120)
+    _wait_targets(monitor, planner, 2, 120)
     assert monitor.state()['controller'] == 'visual_feedback'
 
     # E-stop while the arms move: the robot reports a halt (sent by the planner on /robot/halt), then nothing.
@@ -91,13 +94,13 @@ def test_controller_by_parameter_and_emergency_stop_mid_motion_on_the_full_stack
     assert np.linalg.norm(monitor.grippers - here, axis=1).max() < 1e-4, 'arms did not stop'
     assert monitor.state()['state'] == 'estopped'
     assert call_service(node, Trigger, '/mpc_node/restart', Trigger.Request()).success
-    _wait_targets(monitor, 1, 30)
+    _wait_targets(monitor, planner, 1, 30)
 
     # The same stack with the paper's MPC, asking the dynamics_node over ROS.
     assert planner.stop() == 0, planner.output[-2000:]
-    _planner(processes, scenario, controller='mpc', dynamics='remote')
+    planner = _planner(processes, scenario, controller='mpc', dynamics='remote')
     wait_until(lambda: monitor.state().get('controller') == 'mpc', 60, message='the mpc planner status')
-    _wait_targets(monitor, 2, 60)
+    _wait_targets(monitor, planner, 2, 60)
     _assert_safe(monitor, scenario)
 
 

@@ -123,3 +123,11 @@ class ProcessFactory:
     def cleanup(self):
         for process in self._processes:
             process.kill()
+
+    def report(self, lines=40):
+        """The last ``lines`` of every child's output, with how it ended: what a failed test needs to say."""
+        parts = []
+        for process in self._processes:
+            name = ' '.join(Path(a).name for a in process.argv[:3])
+            parts.append(f'--- {name} (exit code {process.popen.poll()}) ---\n' + '\n'.join(process.lines[-lines:]))
+        return '\n'.join(parts)
