@@ -195,10 +195,13 @@ def test_registration_jitter_below_the_noise_floor_is_no_motion():
         seen = captured @ jitter[:3, :3].T + jitter[:3, 3]
         state = estimator.update(seen, 0.1 * k)
         assert not state.moved and state.max_speed(captured) == 0.0
-        # planned around as the captured cloud, the clearance grown by how far the jittered one lies from it
+        # planned around as the captured cloud, the clearance grown by the most a still body's points can move
+        # (the same for every frame, whatever the jitter), which is more than the jittered cloud moved
         planned, extra = estimator.planning_cloud(seen)
         assert planned is estimator.captured
-        assert np.isclose(extra, np.linalg.norm(seen - captured, axis=1).max()) and 0 < extra < 0.002
+        radius = np.linalg.norm(captured - captured.mean(axis=0), axis=1).max()
+        assert np.isclose(extra, 0.004 + 2 * np.sin(np.deg2rad(0.75)) * radius)
+        assert np.linalg.norm(seen - captured, axis=1).max() < extra
     for k in range(6, 12):  # then a real drift of 2 cm/s
         seen = captured + [0.02 * 0.1 * (k - 5), 0.0, 0.0]
         state = estimator.update(seen, 0.1 * k)

@@ -197,7 +197,10 @@ class BodyStateEstimator:
     Below the tracker's noise the body counts as not moved: a displacement that shifts the captured cloud's
     centroid less than ``still_shift`` and turns it less than ``still_angle_deg`` is none, and a speed under
     ``speed_floor`` (cloud units/s; the fastest point) is zero, so a person sitting still is planned around as
-    still instead of being held off by the registration's jitter."""
+    still instead of being held off by the registration's jitter. Such a body is planned around as the captured
+    cloud, with the clearance grown by the farthest a point can move under those two thresholds
+    (``still_bound``): a bound, not the jitter seen in the latest cloud, so the plan does not change with the
+    frames the tracker happened to see."""
 
     def __init__(self, window_s=0.3, still_shift=0.0, still_angle_deg=0.0, speed_floor=0.0):
         self.window_s = float(window_s)
@@ -207,8 +210,20 @@ class BodyStateEstimator:
 
     def reset(self):
         self.captured = None
+        self.still_bound = 0.0
         self._history = []      # (stamp_s, displacement, centre)
         self.state = None
+
+    def _capture(self, cloud):
+        """A new captured cloud, and the farthest any of its points moves under a rigid motion that shifts its
+        centroid less than ``still_shift`` and turns it less than ``still_angle`` (about the centroid:
+        |t| + 2 sin(angle / 2) x the point's distance from it)."""
+        self.captured, self._history = cloud.copy(), []
+        if self.still_shift > 0 or self.still_angle > 0:
+            radius = float(np.linalg.norm(cloud - cloud.mean(axis=0), axis=1).max())
+            self.still_bound = self.still_shift + 2.0 * np.sin(self.still_angle / 2.0) * radius
+        else:
+            self.still_bound = 0.0
 
     def _fit(self, cloud):
         if np.array_equal(cloud, self.captured):   # a static body: exactly no motion, not a fit's rounding
@@ -221,7 +236,7 @@ class BodyStateEstimator:
     def update(self, cloud, stamp_s):
         cloud = np.asarray(cloud, dtype=np.float64)
         if self.captured is None or len(cloud) != len(self.captured):
-            self.captured, self._history = cloud.copy(), []
+            self._capture(cloud)
         if self._history and stamp_s <= self._history[-1][0]:
             return self.state      # the same or an older cloud again: nothing new
         displacement = self._fit(cloud)
@@ -246,9 +261,10 @@ class BodyStateEstimator:
     def planning_cloud(self, cloud):
         """(cloud to plan around, clearance to add) for the latest ``cloud``. While the body counts as still
         that is the captured cloud, so the tracker's jitter does not change the plan from frame to frame, with
-        the farthest any point of ``cloud`` lies from it: clearance kept from the captured cloud plus that
-        distance is clearance kept from ``cloud``. Otherwise ``cloud`` itself and 0."""
+        ``still_bound`` (or the farthest any point of ``cloud`` lies from the captured one, if a cloud that is
+        not a rigid motion of it lies farther): clearance kept from the captured cloud plus that distance is
+        clearance kept from ``cloud``. Otherwise ``cloud`` itself and 0."""
         cloud = np.asarray(cloud, dtype=np.float64)
         if self.state is None or not self.state.still or self.captured is None or cloud.shape != self.captured.shape:
             return cloud, 0.0
-        return self.captured, float(np.linalg.norm(cloud - self.captured, axis=1).max())
+        return self.captured, max(self.still_bound, float(np.linalg.norm(cloud - self.captured, axis=1).max()))

@@ -7,8 +7,8 @@ Each cycle, from the newest inputs (``PlannerInputs``):
 3. the step gate: wait until the robot executed the last command and came to rest, and an opening observed
    after that came in (``SettledGate`` with a robot that reports it, else ``StepGate``);
 4. the episode's rules (control/episode.py) with the body's state (control/motion.py) estimated from the
-   body clouds (a still body is planned around as its captured cloud, the clearance grown by the tracker's
-   jitter): success or budget ends it, a fast body waits, a withdrawing one gets a back-out move, else
+   body clouds (a still body is planned around as its captured cloud, the clearance grown by the most the
+   tracker's noise floors let a point move): success or budget ends it, a fast body waits, a withdrawing one gets a back-out move, else
    the controller decides (under a lock: a restart resets it only between decisions) and the rules review
    its target through the command guard.
 ``cycle`` returns a ``CycleResult``; a target in it goes out only if the caller calls ``published`` (an
@@ -90,9 +90,12 @@ class PlanningCycle:
         self.gate = StepGate(limits.arrival_tolerance, limits.settle_time_s)
         self.settled_gate = SettledGate() if lock_step else None
         motion = config['motion']
-        self.bodies = BodyStateEstimator(still_shift=float(motion.get('still_shift', 0.0)) * task.scale,
-                                         still_angle_deg=float(motion.get('still_angle_deg', 0.0)),
-                                         speed_floor=float(motion.get('speed_floor', 0.0)) * task.scale)
+        # The noise floors are for perception's registration jitter; the simulator's body clouds have none.
+        floors = {name: float(motion.get(name, 0.0)) if perceived else 0.0
+                  for name in ('still_shift', 'still_angle_deg', 'speed_floor')}
+        self.bodies = BodyStateEstimator(still_shift=floors['still_shift'] * task.scale,
+                                         still_angle_deg=floors['still_angle_deg'],
+                                         speed_floor=floors['speed_floor'] * task.scale)
         self.counts = {'published': 0, 'guard_rejections': 0, 'holds': 0, 'robot_refusals': 0, 'retreats': 0,
                        'motion_waits': 0}
         self.rules = None
@@ -218,10 +221,10 @@ class PlanningCycle:
         shift = float(np.linalg.norm(body.mean(axis=0) - self.bodies.captured.mean(axis=0)))
         status = {'waiting_for': None, 'body_speed': round(state.max_speed(body), 4) if state else 0.0,
                   'body_shift': round(shift, 4)}
-        planned_body, jitter = self.bodies.planning_cloud(body)
-        status['body_jitter'] = round(jitter, 4)
+        planned_body, still_clearance = self.bodies.planning_cloud(body)
+        status['still_body_clearance'] = round(still_clearance, 4)
         obs = Observation(inputs.opening, planned_body, inputs.grippers,
-                          extra_clearance=(inputs.body_margin or 0.0) + jitter)
+                          extra_clearance=(inputs.body_margin or 0.0) + still_clearance)
         step = self.rules.next_step(obs, state, now_s)
         if step.assessment is not None:
             status.update(coverage=round(step.assessment.coverage, 4), depth=round(step.assessment.depth_quantile, 4))
