@@ -120,7 +120,7 @@ def pytest_runtest_makereport(item, call):
 
 @pytest.fixture
 def processes(ros_domain_id, request):
-    """ProcessFactory whose children inherit this test's ROS domain; leftovers are killed. When the test
+    """ProcessFactory whose children inherit this test's ROS domain; leftovers are stopped. When the test
     failed, the children's last output lines go to the test's report ("Captured stdout teardown")."""
     factory = ProcessFactory(env=dict(os.environ, PYTHONUNBUFFERED='1'))
     yield factory

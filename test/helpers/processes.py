@@ -120,8 +120,21 @@ class ProcessFactory:
         self._processes.append(process)
         return process
 
-    def cleanup(self):
-        for process in self._processes:
+    def cleanup(self, grace_s=5.0):
+        """Stop every child still running: Ctrl-C first, so that a node shuts down and Fast DDS removes its
+        shared-memory segment and ports (a killed one leaves them in /dev/shm, and the next participant on its
+        domain opens the same ports: eProsima/Fast-DDS#5053 and #5469 report samples delayed or lost after
+        that), then SIGKILL for any still running after ``grace_s``."""
+        running = [process for process in self._processes if process.popen.poll() is None]
+        for process in running:
+            process.popen.send_signal(signal.SIGINT)
+        deadline = time.monotonic() + grace_s
+        for process in running:
+            try:
+                process.popen.wait(timeout=max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                pass
+        for process in running:
             process.kill()
 
     def report(self, lines=40):
