@@ -122,7 +122,8 @@ def pytest_runtest_makereport(item, call):
 def processes(ros_domain_id, request):
     """ProcessFactory whose children inherit this test's ROS domain; leftovers are stopped. When the test
     failed, the children's last output lines go to the test's report ("Captured stdout teardown")."""
-    factory = ProcessFactory(env=dict(os.environ, PYTHONUNBUFFERED='1'))
+    # PYTHONFAULTHANDLER: a child that dies of a signal (SIGSEGV) prints its Python stack into its output.
+    factory = ProcessFactory(env=dict(os.environ, PYTHONUNBUFFERED='1', PYTHONFAULTHANDLER='1'))
     yield factory
     factory.cleanup()
     if getattr(request.node, 'call_failed', False):

@@ -25,6 +25,16 @@ class WorkerError(RuntimeError):
     """A worker process failed, died or timed out."""
 
 
+def _reply(connection, message):
+    """Send ``message`` to the node; False when the node has gone (it was stopped while this worker loaded or
+    computed: nothing is waiting for the answer, and this worker ends quietly)."""
+    try:
+        connection.send(message)
+    except (BrokenPipeError, ConnectionResetError):
+        return False
+    return True
+
+
 def _serve(connection, checkpoint, native=None):
     """Worker main loop: load, say 'ready', then answer requests until None or the pipe closes."""
     try:  # die with the node that started us, whatever kills it (Linux parent-death signal)
@@ -41,10 +51,11 @@ def _serve(connection, checkpoint, native=None):
     try:
         base = Predictor.from_checkpoint(checkpoint, native=native)
     except Exception as exc:  # reported to the parent, which then runs without this worker
-        connection.send(('error', f'{type(exc).__name__}: {exc}'))
+        _reply(connection, ('error', f'{type(exc).__name__}: {exc}'))
         return
     predictors = {1.0: base}
-    connection.send(('ready', base.model_name))
+    if not _reply(connection, ('ready', base.model_name)):
+        return
     while True:
         try:
             message = connection.recv()
@@ -56,9 +67,11 @@ def _serve(connection, checkpoint, native=None):
         try:
             if scale not in predictors:
                 predictors[scale] = base.with_scale(scale)
-            connection.send(('ok', predictors[scale].predict(opening, body, grippers, targets)))
+            reply = ('ok', predictors[scale].predict(opening, body, grippers, targets))
         except Exception as exc:
-            connection.send(('error', f'{type(exc).__name__}: {exc}'))
+            reply = ('error', f'{type(exc).__name__}: {exc}')
+        if not _reply(connection, reply):
+            return
 
 
 class PredictorProcesses:

@@ -36,6 +36,11 @@ def run_node(node_name, build, args=None, make_executor=SingleThreadedExecutor, 
     except (KeyboardInterrupt, ExternalShutdownException):   # Ctrl-C while it was still setting up
         rclpy.try_shutdown()
         return 0
+    except Exception:
+        if not shutting_down():
+            raise
+        rclpy.try_shutdown()   # Ctrl-C while it was setting up: the context went away under it (RCLError)
+        return 0
     executor = make_executor()
     executor.add_node(node)
     try:
