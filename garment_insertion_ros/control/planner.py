@@ -8,9 +8,9 @@ Each cycle, from the newest inputs (``PlannerInputs``):
    after that came in (``SettledGate`` with a robot that reports it, else ``StepGate``);
 4. the episode's rules (control/episode.py) with the body's state (control/motion.py) estimated from the
    body clouds (a still body is planned around as its captured cloud, the clearance grown by the most the
-   tracker's noise floors let a point move): success or budget ends it, a fast body waits, a withdrawing one gets a back-out move, else
-   the controller decides (under a lock: a restart resets it only between decisions) and the rules review
-   its target through the command guard.
+   tracker's noise floors let a point move): success or budget ends it, a fast body waits, a withdrawing
+   one gets a back-out move, else the controller decides (under a lock: a restart resets it only between
+   decisions) and the rules review its target through the command guard.
 ``cycle`` returns a ``CycleResult``; a target in it goes out only if the caller calls ``published`` (an
 e-stop or restart in between discards it).
 """
