@@ -119,11 +119,14 @@ def test_targets_move_the_robot_through_its_controllers_and_bad_ones_are_refused
     assert node.count_subscribers('/bimanual_target') == 1, 'only the bridge takes targets'
     assert node.count_publishers('/robot/motion_status') == 1, 'only the bridge reports to the planner'
     # The bridge's tool poses are FK of the joints the robot measured: the robot's own poses, stamp for stamp.
-    wait_until(lambda: world.hardware_ee.count() > 20 and world.ee.count() > 20, 20, message='poses')
+    # (both streams are best effort: on a loaded machine some poses of either never arrive here)
+    def common_stamps():
+        return set(time_msg_to_ns(m.header.stamp) for m in world.ee.messages) & \
+            set(time_msg_to_ns(m.header.stamp) for m in world.hardware_ee.messages)
+    wait_until(lambda: len(common_stamps()) >= 5, 20, message='poses of the same joint states from both')
     ours = {time_msg_to_ns(m.header.stamp): pose_array_positions(m) for m in world.ee.messages}
     theirs = {time_msg_to_ns(m.header.stamp): pose_array_positions(m) for m in world.hardware_ee.messages}
     common = sorted(set(ours) & set(theirs))
-    assert len(common) >= 5
     for stamp in common:
         np.testing.assert_allclose(ours[stamp], theirs[stamp], atol=1e-9)
 
