@@ -136,7 +136,7 @@ def test_full_episode_reaches_success(processes, ros_node, scenario, observation
     if observation_source == 'perception':
         # From the camera the outcome varies from run to run (the perceived depth is off by -10..+7 mm and the
         # back of the band is hidden under the skull): in clean-clone runs the gown caught on the head or ended
-        # a few mm short in about 1 run in 4, where 24 of 24 offline trials from this start succeeded. The
+        # a few mm short in 4 of 12 CI runs, where 24 of 24 offline trials from this start succeeded. The
         # rate is the evaluation's (results/perception/README.md); here the episode must end through all four
         # nodes with every target safe, and its outcome is printed for the record.
         _assert_safe(monitor, scenario)
