@@ -138,9 +138,11 @@ def test_full_episode_reaches_success(processes, ros_node, scenario, observation
         # back of the band is hidden under the skull): in clean-clone runs the gown caught on the head or ended
         # a few mm short in 4 of 12 CI runs, where 24 of 24 offline trials from this start succeeded. The
         # rate is the evaluation's (results/perception/README.md); here the episode must end through all four
-        # nodes with every target safe, and its outcome is printed for the record.
+        # nodes with every target safe and the garment never stretched past its limit on the head (a catch is a
+        # harm to the person, not an outcome), and whether it ended at success is printed for the record.
         _assert_safe(monitor, scenario)
         sim, state = monitor.sim(), monitor.state()
+        assert not sim.get('failure'), f"the cloth passed its strain limit ({sim.get('failure')}): {sim}"
         print(f"\n[system, perception] planner {state.get('result')} after {state.get('step')} targets; simulator "
               f"failure {sim.get('failure')}, success {sim.get('success')}, depth quantile "
               f"{sim.get('depth_quantile_m', float('nan')) * 1e3:.1f} mm, coverage {sim.get('coverage')}")
