@@ -37,10 +37,14 @@ def test_the_same_trial_offline_and_through_the_nodes_ends_alike(processes, ros_
     offline, frame = _offline()
     node = ros_node('equivalence_check')
     monitor = EpisodeMonitor(node, body_topic='/sim/body_points', body_latched=False)
-    start_node(processes, 'fake_robot_node', {'scene': SCENARIO, 'seed': SEED})
     start_node(processes, 'mpc_node', {'scenario': SCENARIO, 'controller': 'mpc', 'dynamics': 'in_process',
                                        'observation_source': 'ground_truth', 'n_candidates': CANDIDATES,
                                        'seed': SEED})
+    # The planner cannot move before the robot exists: the monitor hears it first, so that no target is
+    # published before the monitor's subscription is matched (DDS discovery can take seconds here).
+    wait_until(lambda: monitor.state() and node.count_publishers('/bimanual_target') >= 1, 120,
+               message='the planner status and its target publisher at the monitor')
+    start_node(processes, 'fake_robot_node', {'scene': SCENARIO, 'seed': SEED})
     wait_until(lambda: monitor.state().get('state') == 'done', 240, interval_s=0.2,
                message=f'the end of the episode through the nodes (planner {monitor.state()})')
     status = monitor.state()
@@ -53,5 +57,6 @@ def test_the_same_trial_offline_and_through_the_nodes_ends_alike(processes, ros_
           f'{max(gaps) * frame.scale * 1e3:.3f} mm of the offline moves')
     assert status['result'] == ('success' if offline.success else offline.failure), (status, offline.detail)
     assert status['decisions'] == offline.steps and status['step'] == offline.moves, json.dumps(status)
+    assert len(node_targets) == offline.moves, f'the monitor saw {len(node_targets)} of {offline.moves} targets'
     assert max(gaps) < 0.002 / frame.scale, f'targets apart by up to {max(gaps) * frame.scale * 1e3:.2f} mm: {gaps}'
 

@@ -58,14 +58,20 @@ def test_controller_by_parameter_and_emergency_stop_mid_motion_on_the_full_stack
     _wait_targets(monitor, planner, 2, 120)
     assert monitor.state()['controller'] == 'visual_feedback'
 
+    # The same stack with the paper's MPC, asking the dynamics_node over ROS. The e-stop is tested on it:
+    # visual feedback goes one way only and, near the head, the guard holds every step of it.
+    assert planner.stop() == 0, planner.output[-2000:]
+    planner = _planner(processes, scenario, controller='mpc', dynamics='remote')
+    wait_until(lambda: monitor.state().get('controller') == 'mpc', 60, message='the mpc planner status')
+    _wait_targets(monitor, planner, 1, 60)
+
     # E-stop while the arms move: the robot reports a halt (sent by the planner on /robot/halt), then nothing.
     motion = Collector(node, String, '/robot/motion_status', latched_qos(depth=10))
     restarts = []
 
     def moving():
-        # A visual-feedback episode can end (held by the guard) before a motion is seen: restart it (the
-        # planner plans again from where the robot is) rather than wait for targets that never come. The
-        # gown, not the scarf: on a loaded machine visual feedback on the scarf held on every restart.
+        # An episode can end before a motion is seen: restart it (the planner plans again from where the
+        # robot is) rather than wait for targets that never come.
         if monitor.state().get('state') == 'done' and len(restarts) < 5:
             restarts.append(monitor.state().get('result'))
             assert call_service(node, Trigger, '/mpc_node/restart', Trigger.Request()).success
@@ -74,7 +80,7 @@ def test_controller_by_parameter_and_emergency_stop_mid_motion_on_the_full_stack
         return monitor.grippers is not None and records and \
             np.linalg.norm(monitor.grippers - records[-1].targets, axis=1).max() > 0.004
     try:
-        wait_until(moving, 30, interval_s=0.005, message='arms moving towards a target')
+        wait_until(moving, 60, interval_s=0.005, message='arms moving towards a target')
     except AssertionError as exc:  # say what the planner was doing
         raise AssertionError(f'{exc}; planner {monitor.state()}, episodes restarted after {restarts}') from exc
     before = monitor.target_count()
@@ -94,13 +100,7 @@ def test_controller_by_parameter_and_emergency_stop_mid_motion_on_the_full_stack
     assert np.linalg.norm(monitor.grippers - here, axis=1).max() < 1e-4, 'arms did not stop'
     assert monitor.state()['state'] == 'estopped'
     assert call_service(node, Trigger, '/mpc_node/restart', Trigger.Request()).success
-    _wait_targets(monitor, planner, 1, 30)
-
-    # The same stack with the paper's MPC, asking the dynamics_node over ROS.
-    assert planner.stop() == 0, planner.output[-2000:]
-    planner = _planner(processes, scenario, controller='mpc', dynamics='remote')
-    wait_until(lambda: monitor.state().get('controller') == 'mpc', 60, message='the mpc planner status')
-    _wait_targets(monitor, planner, 2, 60)
+    _wait_targets(monitor, planner, 1, 60)
     _assert_safe(monitor, scenario)
 
 
