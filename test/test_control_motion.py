@@ -208,3 +208,18 @@ def test_registration_jitter_below_the_noise_floor_is_no_motion():
     assert state.moved and state.max_speed(captured) > 0.013
     planned, extra = estimator.planning_cloud(seen)
     assert np.array_equal(planned, seen) and extra == 0.0
+
+
+def test_a_drift_below_the_speed_floor_keeps_its_speed_once_the_body_has_moved():
+    # The floor hides jitter on a still body; a slow drift (0.8 cm/s, under the 1.3 cm/s floor) that has
+    # carried the body past the still shift is motion, and the clearance needs its speed x reaction time.
+    from garment_insertion_ros.control.motion import BodyStateEstimator
+    estimator = BodyStateEstimator(still_shift=0.004, still_angle_deg=1.5, speed_floor=0.013)
+    captured = np.random.default_rng(1).normal(scale=0.05, size=(200, 3))
+    speeds = []
+    for k in range(12):
+        state = estimator.update(captured + [0.008 * 0.1 * k, 0.0, 0.0], 0.1 * k)
+        speeds.append((state.moved, state.max_speed(captured)))
+    assert all(speed == 0.0 for moved, speed in speeds if not moved)
+    moved_speeds = [speed for moved, speed in speeds if moved]
+    assert moved_speeds and np.allclose(moved_speeds, 0.008, rtol=0.05), speeds

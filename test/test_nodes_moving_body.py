@@ -2,6 +2,8 @@
 head, perception tracks it, the planner plans against the moved body. Every published target is re-checked
 against the simulator's ground-truth body where it was when the target arrived (not against the cloud the
 planner used): none may break a guard rule."""
+import numpy as np
+
 from garment_insertion_ros.nodes.dynamics_node import SHIPPED_CHECKPOINT
 from garment_insertion_ros.nodes.episode_monitor import EpisodeMonitor, unsafe_targets
 from garment_insertion_ros.control.task_parameters import scenario_task
@@ -9,6 +11,13 @@ from helpers.polling import wait_until
 from node_fixtures import guard_limits_for, start_node
 
 ARRIVAL = 0.005
+
+
+def _closest_on_paths(grippers, targets, body):
+    """The closest any point of the straight paths from ``grippers`` to ``targets`` comes to ``body``."""
+    along = np.linspace(0.0, 1.0, 21)[:, None, None]
+    paths = (grippers[None] + along * (targets - grippers)[None]).reshape(-1, 3)
+    return float(np.linalg.norm(body[None] - paths[:, None], axis=-1).min())
 
 
 def test_a_swaying_head_through_all_four_nodes_gets_no_unsafe_target_against_the_ground_truth(processes, ros_node):
@@ -43,6 +52,8 @@ def test_a_swaying_head_through_all_four_nodes_gets_no_unsafe_target_against_the
     # The outcome itself (success, or the cloth caught while the head sways) is the evaluation's business
     # (evaluate-control --motion slow); here it is printed for the record.
     sim = monitor.sim()
+    closest = min(_closest_on_paths(r.grippers, r.targets, r.body) for r in records)
     print(f"\n[moving body] planner {monitor.state().get('result')}, simulator failure {sim.get('failure')}, "
           f'success {sim.get("success")}, {len(records)} targets, body shift seen up to {max(shifts) * 1e3:.1f} mm, '
-          '0 unsafe against the ground truth')
+          f'0 unsafe against the ground truth, the paths to them at least {closest * 1e3:.1f} mm from it (clearance '
+          f'{limits(records[-1].body).clearance * 1e3:.1f} mm)')

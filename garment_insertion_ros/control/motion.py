@@ -195,8 +195,8 @@ class BodyStateEstimator:
     new capture and starts again (velocity zero until a second cloud arrives).
 
     Below the tracker's noise the body counts as not moved: a displacement that shifts the captured cloud's
-    centroid less than ``still_shift`` and turns it less than ``still_angle_deg`` is none, and a speed under
-    ``speed_floor`` (cloud units/s; the fastest point) is zero, so a person sitting still is planned around as
+    centroid less than ``still_shift`` and turns it less than ``still_angle_deg`` is none, and on a body not
+    displaced a speed under ``speed_floor`` (cloud units/s; the fastest point) is zero, so a person sitting still is planned around as
     still instead of being held off by the registration's jitter. Such a body is planned around as the captured
     cloud, with the clearance grown by the farthest a point can move under those two thresholds
     (``still_bound``): a bound, not the jitter seen in the latest cloud, so the plan does not change with the
@@ -250,7 +250,9 @@ class BodyStateEstimator:
             linear = (centre - first_centre) / dt
             angular = _rotation_vector(displacement[:3, :3] @ first[:3, :3].T) / dt
         moving = BodyState(displacement, linear, angular, centre)
-        if moving.max_speed(cloud) < self.speed_floor:
+        # The floor hides the tracker's jitter on a body still where it was captured. A body displaced from
+        # there has moved: its speed, however slow, is what the clearance's reaction margin is made of.
+        if not moving.moved and moving.max_speed(cloud) < self.speed_floor:
             linear, angular = np.zeros(3), np.zeros(3)
         if np.array_equal(displacement, np.eye(4)) and not linear.any() and not angular.any():
             self.state = BodyState(centre=centre)
