@@ -47,3 +47,18 @@ def test_refused_frames_while_waiting_for_an_opening_end_the_episode_as_percepti
     lost = planner.cycle(inputs, now_s=0.5)
     assert lost.state == 'done' and planner.result == 'perception_lost'
     assert 'too_few_points' in lost.status['end_reason'] and f'{max_lost + 1} frames' in lost.status['end_reason']
+
+
+def test_perception_status_counts_refused_frames_until_one_is_taken_and_keeps_a_sane_margin():
+    inputs = PlannerInputs()
+    inputs.note_perception_status({'body_clearance_margin_m': 0.006})
+    assert inputs.body_margin == 0.006 and inputs.refused_stamps_ns == ()   # no frame stamp: no frame news
+    for stamp in (1, 2, 3):
+        inputs.note_perception_status({'stamp_ns': stamp, 'reason': 'too_few_points', 'last_error': '10 points'},
+                                      kept=2)
+    assert inputs.refused_stamps_ns == (2, 3) and inputs.last_refusal == 'too_few_points: 10 points'
+    for margin in (float('nan'), -0.01, 'wide', None):
+        inputs.note_perception_status({'body_clearance_margin_m': margin})
+    assert inputs.body_margin == 0.006
+    inputs.note_perception_status({'stamp_ns': 4, 'reason': ''})
+    assert inputs.refused_stamps_ns == () and inputs.last_refusal == ''

@@ -227,7 +227,9 @@ def _assert_still(world, seconds=0.6):
 @pytest.mark.parametrize('stop_message', ['hold_point', 'empty'])
 def test_estop_halt_and_dead_man_through_the_bridge_stop_the_robot_mid_motion(processes, world, capsys,
                                                                                stop_message):
-    hardware, bridge = _hardware(processes), _bridge(processes, stop_message=stop_message, deadman_timeout_s=1.0)
+    # The e-stop and the halt with the 10 s dead-man (a heartbeat delivered late must not halt the arm
+    # first), the dead-man with 1 s on a bridge of its own.
+    hardware, bridge = _hardware(processes), _bridge(processes, stop_message=stop_message)
     world.wait_up([hardware, bridge])
     figures = []
 
@@ -236,7 +238,7 @@ def test_estop_halt_and_dead_man_through_the_bridge_stop_the_robot_mid_motion(pr
     asked = time.time_ns()
     world.estop.publish(Bool(data=True))
     latencies, halted = _stop_latencies(world, asked, velocity)
-    assert halted['estop'] and 'emergency_stop' in halted['halt_reason']
+    assert halted['estop'] and 'emergency_stop' in halted['halt_reason'], halted
     figures.append(('emergency_stop', latencies))
     _assert_still(world)
     assert np.abs(world.grippers() - target).max() > 0.02, 'stopped short of the target'
@@ -251,16 +253,21 @@ def test_estop_halt_and_dead_man_through_the_bridge_stop_the_robot_mid_motion(pr
     asked = time.time_ns()
     world.halt.publish(String(data='test'))
     latencies, halted = _stop_latencies(world, asked, velocity)
-    assert halted['halt_reason'] == 'halt requested on /robot/halt: test' and not halted['estop']
+    assert halted['halt_reason'] == 'halt requested on /robot/halt: test' and not halted['estop'], halted
     figures.append(('robot/halt', latencies))
     _assert_still(world)
 
     # 3. dead-man: the heartbeat stops mid-motion.
+    assert bridge.stop() == 0, bridge.output[-2000:]
+    restarted = time.time_ns()
+    bridge = _bridge(processes, stop_message=stop_message, deadman_timeout_s=1.0)
+    wait_until(lambda: world.statuses()[-1]['stamp_ns'] > restarted and world.targets.get_subscription_count(),
+               60, message='the bridge with a 1 s dead-man up')
     target, velocity = _move_up(world, 0.1)
     world.beating = False
     silent = time.time_ns()
     latencies, halted = _stop_latencies(world, silent, velocity)
-    assert 'dead-man' in halted['halt_reason']
+    assert 'dead-man' in halted['halt_reason'], halted
     assert 0.8 < latencies[0] < 2.0, latencies   # deadman_timeout_s 1.0 after the last heartbeat
     figures.append(('dead-man', latencies))
     _assert_still(world)

@@ -9,7 +9,7 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Float32, String
 
-from garment_insertion_ros.nodes.perception_node import pose_to_matrix
+from garment_insertion_ros.ros.poses import pose_to_matrix
 from garment_insertion_ros.perception.geometry import transform_points
 from garment_insertion_ros.ros.pointcloud import pointcloud2_to_xyz
 from garment_insertion_ros.ros.qos import latched_qos, sensor_data_qos

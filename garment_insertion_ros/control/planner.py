@@ -26,6 +26,9 @@ from garment_insertion_ros.control.watchdog import (WAITING_FOR_OPENING, Settled
                                                     tracking_reason)
 
 
+MAX_REFUSALS_KEPT = 100   # perception's refused frames remembered (far more than evaluation.max_lost_frames)
+
+
 @dataclass
 class PlannerInputs:
     """The newest of every input; ``*_received_s`` on the planner's clock, ``*_stamp_ns`` the messages'."""
@@ -43,6 +46,21 @@ class PlannerInputs:
     body_margin: float = 0.0       # how far the body cloud may be off (perception's body_clearance_margin_m)
     refused_stamps_ns: tuple = ()  # stamps of the camera frames perception refused since the last one it took
     last_refusal: str = ''         # perception's reason for the last refused frame
+
+    def note_perception_status(self, status, kept=MAX_REFUSALS_KEPT):
+        """perception_node's status (a JSON object) into the inputs: its body margin, and whether the camera
+        frame it is about (``stamp_ns``) was refused (``reason``) or taken; the last ``kept`` refusals are kept."""
+        margin = status.get('body_clearance_margin_m')
+        if isinstance(margin, (int, float)) and np.isfinite(margin) and margin >= 0:
+            self.body_margin = float(margin)
+        stamp_ns = status.get('stamp_ns')
+        if not isinstance(stamp_ns, int):   # not a status about one camera frame
+            return
+        if status.get('reason'):
+            self.refused_stamps_ns = (self.refused_stamps_ns + (stamp_ns,))[-kept:]
+            self.last_refusal = f"{status['reason']}: {status.get('last_error') or ''}"
+        else:
+            self.refused_stamps_ns, self.last_refusal = (), ''
 
 
 @dataclass

@@ -37,10 +37,9 @@ import threading
 
 import numpy as np
 import rclpy
-from geometry_msgs.msg import Pose, PoseArray
+from geometry_msgs.msg import PoseArray
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
-from rclpy.time import Time
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Bool, Header, String
 from std_srvs.srv import Trigger
@@ -48,83 +47,22 @@ from visualization_msgs.msg import MarkerArray
 
 from garment_insertion_ros.control.config import load_control_config
 from garment_insertion_ros.control.factory import make_controller
-from garment_insertion_ros.control.interface import CONTROLLER_NAMES
-from garment_insertion_ros.control.planner import PlannerInputs, PlannerLimits, PlanningCycle, latency_stages
+from garment_insertion_ros.control.planner import PlannerInputs, PlanningCycle, latency_stages
 from garment_insertion_ros.control.stop_state import PlannerStops
 from garment_insertion_ros.control.watchdog import RateLimitedLogger, finite_reason
 from garment_insertion_ros.dynamics.checkpoint import CheckpointError
 from garment_insertion_ros.nodes import mpc_markers
+from garment_insertion_ros.nodes.mpc_parameters import LIVE_PARAMETERS, PARAMETERS, planner_limits
 from garment_insertion_ros.nodes.remote_predictor import DynamicsUnavailable, RecordingPredictor, RemotePredictor
-from garment_insertion_ros.control.task_parameters import TASK_PARAMETER_DOCS, task_from_parameters
+from garment_insertion_ros.control.task_parameters import task_from_parameters
 from garment_insertion_ros.ros.header import time_msg_to_ns
-from garment_insertion_ros.sim.garments import GARMENT_KINDS
 from garment_insertion_ros.nodes.node_main import run_node
-from garment_insertion_ros.ros.params import ParamSpec, declare_parameters
+from garment_insertion_ros.ros.params import declare_parameters
 from garment_insertion_ros.ros.pointcloud import pointcloud2_to_xyz
 from garment_insertion_ros.ros.qos import command_qos, latched_qos, sensor_data_qos
-from garment_insertion_ros.ros.poses import pose_array_positions
+from garment_insertion_ros.ros.poses import pose_array_positions, target_pose_array
 
 NODE_NAME = 'mpc_node'
-MAX_REFUSALS_KEPT = 100   # perception's refused frames remembered (far more than evaluation.max_lost_frames)
-PARAMETERS = (
-    ParamSpec('scenario', 'scarf_head', 'scene whose task (body axis, target depth, scale, step budget) is '
-              'planned for; config/scenes/<name>.yaml'),
-    ParamSpec('scene_origin_in_base', [], 'where the scenario sits in the base frame: the same value as the '
-              "fake_robot_node's parameter; empty = its default placement", list_type='double'),
-    ParamSpec('axis_origin', [], TASK_PARAMETER_DOCS['axis_origin'], list_type='double'),
-    ParamSpec('axis_direction', [0.0, 0.0, -1.0], TASK_PARAMETER_DOCS['axis_direction'], list_type='double'),
-    ParamSpec('target_depth', 0.1, TASK_PARAMETER_DOCS['target_depth'], min=0.0, max=5.0),
-    ParamSpec('scale', 0.1, TASK_PARAMETER_DOCS['scale'], min=0.001, max=5.0),
-    ParamSpec('step_budget', 0, TASK_PARAMETER_DOCS['step_budget'], min=0, max=100000),
-    ParamSpec('garment_kind', '', TASK_PARAMETER_DOCS['garment_kind'] + ' (with an explicit axis_origin; a '
-              "scenario's garment comes from its scene)", choices=('',) + tuple(GARMENT_KINDS)),
-    ParamSpec('garment_permitted_strain', 0.0, TASK_PARAMETER_DOCS['garment_permitted_strain'], min=0.0, max=4.0),
-    ParamSpec('controller', 'mpc', 'mpc (the paper), mpc_centroid or visual_feedback (Sec. VII-B baselines)',
-              choices=CONTROLLER_NAMES),
-    ParamSpec('dynamics', 'remote', 'remote: ask the dynamics_node; in_process: load the model here',
-              choices=('remote', 'in_process')),
-    ParamSpec('checkpoint', '', 'checkpoint for dynamics=in_process; empty = the shipped one'),
-    ParamSpec('control_config', '', 'controller, guard and success YAML (n_candidates, delta, cost weights, '
-              'clearance, workspace, ...; lengths in opening radii); empty = the shipped config/control.yaml',
-              read_only=True),
-    ParamSpec('n_candidates', 0, 'candidate actions per MPC decision, for mpc and mpc_centroid; 0 = the '
-              "control config's (512: what the closed-loop tables are measured with); fewer cut the "
-              'frame-to-target latency at a cost in insertions', min=0, max=4096, read_only=True),
-    ParamSpec('observation_source', 'perception', 'perception (/perception/*) or ground_truth (/sim/*)',
-              choices=('perception', 'ground_truth')),
-    ParamSpec('base_frame', 'base', 'frame of the clouds, poses and published targets'),
-    ParamSpec('control_rate_hz', 10.0, 'watchdog and planning cycle rate', min=0.5, max=100.0),
-    ParamSpec('perception_max_age_s', 1.0, 'hold when the newest opening or gripper pose is older than this',
-              min=0.05, max=60.0),
-    ParamSpec('dynamics_timeout_s', 1.0, 'hold when the dynamics_node has not replied within this',
-              min=0.05, max=60.0),
-    ParamSpec('motion_timeout_s', 5.0, 'time the robot gets to reach a command before tracking counts',
-              min=0.1, max=120.0),
-    ParamSpec('tracking_tolerance', 0.02, 'hold when a gripper is further than this (m) from the last command '
-              'after motion_timeout_s', min=0.001, max=0.5),
-    ParamSpec('wait_for_robot_settled', True, 'lock-step with the robot: plan only from an opening and gripper '
-              'poses stamped after /robot/motion_status (fake_robot_node) reports the robot settled after the '
-              'last command; false (a robot without that topic): the arrival_tolerance and settle_time_s rule',
-              read_only=True),
-    ParamSpec('arrival_tolerance', 0.005, 'grippers within this (m) of the command have arrived; without '
-              'wait_for_robot_settled the next step is planned from the first frame after that', min=1e-4, max=0.1),
-    ParamSpec('settle_time_s', 0.2, 'without wait_for_robot_settled: after the grippers arrive, plan from a '
-              'frame at least this much later (the cloth settles; the dynamics model predicts the settled state)',
-              min=0.0, max=10.0),
-    ParamSpec('body_max_age_s', 1.0, 'hold when the newest body cloud arrived longer ago than this (s): with '
-              "perception's body tracking (or the simulator's clouds) a fresh cloud comes every frame; 0: any "
-              'age (a body captured once and assumed static)', min=0.0, max=3600.0),
-    ParamSpec('body_max_offset', 0.15, 'hold when the body cloud centroid is further than this (m) from the '
-              "task's body axis (a body far from the expected place)", min=0.0, max=10.0),
-    ParamSpec('seed', 0, 'seed of the controller sampling', min=0, max=2 ** 31 - 1),
-    ParamSpec('error_log_period_s', 2.0, 'the same kind of error is logged at most once per this period',
-              min=0.1, max=600.0),
-)
-# Parameters that the running planner picks up when set; the others shape the planner at start-up.
-LIVE_PARAMETERS = ('control_rate_hz', 'perception_max_age_s', 'body_max_age_s', 'dynamics_timeout_s', 'motion_timeout_s',
-                   'tracking_tolerance', 'arrival_tolerance', 'settle_time_s', 'body_max_offset', 'error_log_period_s')
-
-
 class MpcNode(Node):
     def __init__(self):
         super().__init__(NODE_NAME)
@@ -144,7 +82,7 @@ class MpcNode(Node):
             predictor = self._in_process_predictor()
         self.predictor = RecordingPredictor(predictor)
         controller = make_controller(self.params['controller'], self.task, self.config, self.predictor)
-        self.planner = PlanningCycle(self.task, self.config, controller, self._limits(),
+        self.planner = PlanningCycle(self.task, self.config, controller, planner_limits(self.params),
                                      lock_step=self.params['wait_for_robot_settled'], seed=self.params['seed'],
                                      retry_errors=(DynamicsUnavailable,),
                                      perceived=self.params['observation_source'] == 'perception')
@@ -183,13 +121,6 @@ class MpcNode(Node):
         self._planner = threading.Thread(target=self._planner_loop, name='mpc-planner', daemon=True)
         self._planner.start()
 
-    def _limits(self):
-        p = self.params
-        return PlannerLimits(perception_max_age_s=p['perception_max_age_s'], body_max_age_s=p['body_max_age_s'],
-                             body_max_offset=p['body_max_offset'], tracking_tolerance=p['tracking_tolerance'],
-                             motion_timeout_s=p['motion_timeout_s'], arrival_tolerance=p['arrival_tolerance'],
-                             settle_time_s=p['settle_time_s'])
-
     def _in_process_predictor(self):
         import torch
 
@@ -204,7 +135,7 @@ class MpcNode(Node):
             if parameter.name not in LIVE_PARAMETERS:
                 self.get_logger().warning(f"'{parameter.name}' takes effect after a node restart")
         self.report_error.period_s = self.report_hold.period_s = self.params['error_log_period_s']
-        limits = self._limits()
+        limits = planner_limits(self.params)
         self.planner.limits = limits
         self.planner.gate.arrival_tolerance_m = limits.arrival_tolerance
         self.planner.gate.settle_time_s = limits.settle_time_s
@@ -263,19 +194,11 @@ class MpcNode(Node):
     def _on_perception_status(self, msg):
         try:
             status = json.loads(msg.data)
-            margin = status.get('body_clearance_margin_m')
-        except (ValueError, AttributeError):
+        except ValueError:
             return
-        if isinstance(margin, (int, float)) and np.isfinite(margin) and margin >= 0:
-            self._store(body_margin=float(margin))
-        stamp_ns = status.get('stamp_ns')
-        if isinstance(stamp_ns, int):                 # a status about one camera frame: taken or refused
-            if status.get('reason'):
-                with self._inputs_lock:
-                    self.inputs.refused_stamps_ns = (self.inputs.refused_stamps_ns + (stamp_ns,))[-MAX_REFUSALS_KEPT:]
-                    self.inputs.last_refusal = f"{status['reason']}: {status.get('last_error') or ''}"
-            else:
-                self._store(refused_stamps_ns=(), last_refusal='')
+        if isinstance(status, dict):
+            with self._inputs_lock:
+                self.inputs.note_perception_status(status)
 
     def _on_robot_motion(self, msg):
         self._store_robot_json(msg, 'robot/motion_status', 'robot_motion')
@@ -391,7 +314,9 @@ class MpcNode(Node):
         with self.stops.publishing(episode_id) as allowed:
             if not allowed:
                 return False
-            self.target_pub.publish(self._pose_array(result.targets, orientations, result.stamp_ns))
+            # stamped with the camera frame it was planned from: the robot refuses a target too old by it
+            self.target_pub.publish(target_pose_array(self.params['base_frame'], result.stamp_ns, result.targets,
+                                                      orientations))
             self.planner.published(result, now)
         return True
 
@@ -413,20 +338,6 @@ class MpcNode(Node):
             self.params['base_frame'], self.get_clock().now().to_msg(), self.task,
             candidates=self.predictor.last_targets, chosen_target=result.targets,
             chosen_prediction=decision.info.get('predicted_opening')))
-
-    def _pose_array(self, positions, orientations, source_stamp_ns):
-        """PoseArray [left, right], stamped with the camera frame it was planned from (the robot refuses
-        a target that is too old by this stamp; anyone can measure frame-to-command latency with it)."""
-        msg = PoseArray()
-        msg.header.frame_id = self.params['base_frame']
-        msg.header.stamp = Time(nanoseconds=int(source_stamp_ns)).to_msg()
-        for position, orientation in zip(positions, orientations or [None, None]):
-            pose = Pose()
-            pose.position.x, pose.position.y, pose.position.z = (float(v) for v in position)
-            if orientation is not None:
-                pose.orientation = orientation  # keep the gripper's orientation: the task is positional
-            msg.poses.append(pose)
-        return msg
 
     def _publish_status(self, state, reason):
         planner = self.planner

@@ -53,75 +53,21 @@ from garment_insertion_ros.nodes.body_tracking_publisher import BODY_TRACKING_PA
 from garment_insertion_ros.control.watchdog import RateLimitedLogger
 from garment_insertion_ros.perception.body import clearance_margin
 from garment_insertion_ros.perception.calibration import CalibrationError
-from garment_insertion_ros.perception.config import GarmentConfig, PerceptionConfig, hsv_range_problem
+from garment_insertion_ros.perception.config import PerceptionConfig
 from garment_insertion_ros.perception.errors import OpeningNotFound, PerceptionError
 from garment_insertion_ros.perception.geometry import Intrinsics, transform_points
 from garment_insertion_ros.perception.ordering import nearest_indices
 from garment_insertion_ros.perception.pipeline import PerceptionPipeline
 from garment_insertion_ros.ros.camera_info import camera_info_to_intrinsics
 from garment_insertion_ros.ros.header import time_msg_to_ns
-from garment_insertion_ros.ros.image import depth_to_metres, image_to_numpy
+from garment_insertion_ros.ros.colour_parameters import (COLOUR_PARAMETER_NAMES, COLOUR_PARAMETERS, colour_overrides,
+                                                         colour_parameter_values)
+from garment_insertion_ros.ros.image import colour_to_rgb, depth_to_metres
 from garment_insertion_ros.nodes.node_main import run_node
 from garment_insertion_ros.ros.params import ParamSpec, declare_parameters
 from garment_insertion_ros.ros.pointcloud import xyz_to_pointcloud2
-from garment_insertion_ros.ros.poses import pose_array_positions
+from garment_insertion_ros.ros.poses import pose_array_positions, pose_to_matrix
 from garment_insertion_ros.ros.qos import latched_qos, sensor_data_qos
-from garment_insertion_ros.sim.geometry import quat_to_matrix
-
-
-def _colour_parameters():
-    garment, defaults = GarmentConfig(), []
-    for bound, values in (('min', garment.hsv_lower), ('max', garment.hsv_upper)):
-        for channel, top, value in zip(('hue', 'saturation', 'value'), (179, 255, 255), values):
-            defaults.append(ParamSpec(
-                f'garment_{channel}_{bound}', int(value), f'garment colour range: {bound}imum OpenCV {channel} '
-                f'(0..{top})' + ('; hue_min > hue_max wraps around 0 (reds)' if channel == 'hue' else ''),
-                min=0, max=top))
-    return tuple(defaults) + (
-        ParamSpec('garment_extra_hsv_ranges', [], 'more garment colours (a striped or two-tone garment): 6 integers '
-                  'per range, h_min s_min v_min h_max s_max v_max', list_type='integer'),
-        ParamSpec('occluder_hsv_ranges', [int(v) for lower, upper in garment.occluder_hsv_ranges for v in (*lower, *upper)],
-                  "colours of what holds the garment (the grippers): 6 integers per range as above; their pixels "
-                  "bridge the garment's outline but give no depth"),
-    )
-
-
-COLOUR_PARAMETERS = _colour_parameters()
-_RANGE_LISTS = ('garment_extra_hsv_ranges', 'occluder_hsv_ranges')
-_COLOUR_NAMES = {spec.name for spec in COLOUR_PARAMETERS}
-
-
-def colour_overrides(params):
-    """The garment section overrides (PerceptionConfig) for the node's colour parameters; ValueError naming
-    the parameter for a bad range list."""
-    lower = [int(params[f'garment_{channel}_min']) for channel in ('hue', 'saturation', 'value')]
-    upper = [int(params[f'garment_{channel}_max']) for channel in ('hue', 'saturation', 'value')]
-    lists = {}
-    for name in _RANGE_LISTS:
-        values = [int(v) for v in params[name]]
-        if len(values) % 6:
-            raise ValueError(f"'{name}' needs 6 integers per range (h s v min, h s v max), got {len(values)} values")
-        lists[name] = [[values[i:i + 3], values[i + 3:i + 6]] for i in range(0, len(values), 6)]
-        for pair in lists[name]:
-            problem = hsv_range_problem(pair)
-            if problem:
-                raise ValueError(f"'{name}': {problem}")
-    problem = hsv_range_problem((lower, upper))
-    if problem:
-        raise ValueError(f'garment colour range: {problem}')
-    return {'hsv_lower': lower, 'hsv_upper': upper, 'extra_hsv_ranges': lists['garment_extra_hsv_ranges'],
-            'occluder_hsv_ranges': lists['occluder_hsv_ranges']}
-
-
-def colour_parameter_values(garment):
-    """The node's colour parameter values of a GarmentConfig (e.g. learned by calibration)."""
-    values = {}
-    for bound, hsv in (('min', garment.hsv_lower), ('max', garment.hsv_upper)):
-        for channel, value in zip(('hue', 'saturation', 'value'), hsv):
-            values[f'garment_{channel}_{bound}'] = int(value)
-    values['garment_extra_hsv_ranges'] = [int(v) for lower, upper in garment.extra_hsv_ranges
-                                          for v in (*lower, *upper)]
-    return values
 
 
 NODE_NAME = 'perception_node'
@@ -142,28 +88,6 @@ PARAMETERS = (
               '(s) and processed when one comes (a driver or bag may start the images first); 0: dropped',
               min=0.0, max=10.0),
 ) + COLOUR_PARAMETERS + BODY_TRACKING_PARAMETERS
-
-
-def pose_to_matrix(pose):
-    """4x4 transform of a geometry_msgs/Pose; ValueError for NaN/inf or a zero quaternion."""
-    q = np.array([pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w])
-    t = np.array([pose.position.x, pose.position.y, pose.position.z])
-    norm = np.linalg.norm(q)
-    if not (np.isfinite(q).all() and np.isfinite(t).all()) or norm < 1e-9:
-        raise ValueError(f'pose must be finite with a non-zero quaternion, got position {t.tolist()} '
-                         f'orientation {q.tolist()}')
-    matrix = np.eye(4)
-    matrix[:3, :3] = quat_to_matrix(q / norm)
-    matrix[:3, 3] = t
-    return matrix
-
-
-def colour_to_rgb(msg):
-    """uint8 (H, W, 3) RGB from an rgb8 or bgr8 Image; ValueError naming the encoding otherwise."""
-    if msg.encoding not in ('rgb8', 'bgr8'):
-        raise ValueError(f"colour image encoding '{msg.encoding}' is not supported, expected rgb8 or bgr8")
-    pixels = image_to_numpy(msg)
-    return np.ascontiguousarray(pixels[..., ::-1] if msg.encoding == 'bgr8' else pixels)
 
 
 class PerceptionNode(Node):
@@ -208,7 +132,7 @@ class PerceptionNode(Node):
 
     def _check_colours(self, parameters):
         """Refuse colour parameters that do not make an HSV range (the ranges are checked together)."""
-        if not {parameter.name for parameter in parameters} & _COLOUR_NAMES:
+        if not {parameter.name for parameter in parameters} & COLOUR_PARAMETER_NAMES:
             return SetParametersResult(successful=True)
         try:
             colour_overrides(dict(self.params, **{p.name: p.value for p in parameters}))
@@ -220,7 +144,7 @@ class PerceptionNode(Node):
         for parameter in parameters:
             self.params[parameter.name] = parameter.value
         self.report_error.period_s = self.params['error_log_period_s']
-        if {parameter.name for parameter in parameters} & _COLOUR_NAMES:
+        if {parameter.name for parameter in parameters} & COLOUR_PARAMETER_NAMES:
             config = self.pipeline.config.with_garment(**colour_overrides(self.params))
             if config.garment != self.pipeline.config.garment:
                 self.pipeline.config = config

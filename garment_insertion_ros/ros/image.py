@@ -117,3 +117,11 @@ def metres_to_depth_image(depth, encoding='32FC1', frame_id='', stamp=None):
         millimetres[millimetres > np.iinfo(np.uint16).max] = 0
         return numpy_to_image(millimetres.astype(np.uint16), '16UC1', frame_id, stamp)
     raise ValueError(f"depth encoding must be one of {', '.join(DEPTH_ENCODINGS)}, got '{encoding}'")
+
+
+def colour_to_rgb(msg):
+    """uint8 (H, W, 3) RGB from an rgb8 or bgr8 Image; ValueError naming the encoding otherwise."""
+    if msg.encoding not in ('rgb8', 'bgr8'):
+        raise ValueError(f"colour image encoding '{msg.encoding}' is not supported, expected rgb8 or bgr8")
+    pixels = image_to_numpy(msg)
+    return np.ascontiguousarray(pixels[..., ::-1] if msg.encoding == 'bgr8' else pixels)

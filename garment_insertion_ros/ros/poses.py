@@ -1,6 +1,10 @@
-"""geometry_msgs/PoseArray <-> (N, 3) gripper positions (the bimanual target and the end-effector poses)."""
+"""geometry_msgs/PoseArray <-> (N, 3) gripper positions (the bimanual target and the end-effector poses), and
+a Pose as a 4x4 transform (the camera's pose)."""
 import numpy as np
 from geometry_msgs.msg import Pose, PoseArray
+
+from garment_insertion_ros.ros.header import to_time_msg
+from garment_insertion_ros.sim.geometry import quat_to_matrix
 
 
 def pose_array_positions(msg, count=2):
@@ -27,6 +31,17 @@ def positions_to_pose_array(positions, frame_id='base', stamp=None):
     return msg
 
 
+def target_pose_array(frame_id, stamp_ns, positions, orientations=None):
+    """A PoseArray at ``positions`` (N, 3) stamped ``stamp_ns``, each pose keeping the matching
+    geometry_msgs/Quaternion of ``orientations`` (the grippers' own: the task is positional; default
+    identity)."""
+    msg = positions_to_pose_array(positions, frame_id, to_time_msg(int(stamp_ns)))
+    for pose, orientation in zip(msg.poses, orientations or ()):
+        if orientation is not None:
+            pose.orientation = orientation
+    return msg
+
+
 def pose_msg(position, quaternion=(0.0, 0.0, 0.0, 1.0)):
     """A geometry_msgs/Pose at ``position`` (3,) with orientation ``quaternion`` (x, y, z, w)."""
     pose = Pose()
@@ -41,3 +56,17 @@ def pose_position(pose):
 
 def pose_orientation(pose):
     return np.array([pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w], float)
+
+
+def pose_to_matrix(pose):
+    """4x4 transform of a geometry_msgs/Pose; ValueError for NaN/inf or a zero quaternion."""
+    q = np.array([pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w])
+    t = np.array([pose.position.x, pose.position.y, pose.position.z])
+    norm = np.linalg.norm(q)
+    if not (np.isfinite(q).all() and np.isfinite(t).all()) or norm < 1e-9:
+        raise ValueError(f'pose must be finite with a non-zero quaternion, got position {t.tolist()} '
+                         f'orientation {q.tolist()}')
+    matrix = np.eye(4)
+    matrix[:3, :3] = quat_to_matrix(q / norm)
+    matrix[:3, 3] = t
+    return matrix
