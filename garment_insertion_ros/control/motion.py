@@ -196,11 +196,11 @@ class BodyStateEstimator:
 
     Below the tracker's noise the body counts as not moved: a displacement that shifts the captured cloud's
     centroid less than ``still_shift`` and turns it less than ``still_angle_deg`` is none, and on a body not
-    displaced a speed under ``speed_floor`` (cloud units/s; the fastest point) is zero, so a person sitting still is planned around as
-    still instead of being held off by the registration's jitter. Such a body is planned around as the captured
-    cloud, with the clearance grown by the farthest a point can move under those two thresholds
-    (``still_bound``): a bound, not the jitter seen in the latest cloud, so the plan does not change with the
-    frames the tracker happened to see."""
+    displaced a speed under ``speed_floor`` (cloud units/s; the fastest point) is zero, so a person sitting
+    still is planned around as still instead of being held off by the registration's jitter. Such a body is
+    planned around as the captured cloud, with the clearance grown by the farthest a point can move under those
+    two thresholds (``still_bound``): a bound, not the jitter seen in the latest cloud, so the plan does not
+    change with the frames the tracker happened to see."""
 
     def __init__(self, window_s=0.3, still_shift=0.0, still_angle_deg=0.0, speed_floor=0.0):
         self.window_s = float(window_s)
