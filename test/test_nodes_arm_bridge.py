@@ -47,10 +47,11 @@ def _bridge(processes, **parameters):
     # A target age limit and a dead-man well above DDS's delivery delays on a loaded machine (a reliable sample
     # repaired after a loss has come 1-3 s late), so that a target is refused for its own reason and a motion
     # is halted only when a test stops the heartbeat; the age refusal is tested with a target older than that,
-    # the dead-man with a shorter timeout.
+    # the dead-man with a shorter timeout. Joint states, too, have come 0.54-0.85 s apart in clean-clone runs:
+    # stale ones are tested by killing the robot.
     return start_node(processes, 'arm_bridge_node', dict(
         {'max_travel': MAX_TRAVEL_M, 'max_tool_speed': TOOL_SPEED, 'log_period_s': 0.5, 'max_target_age_s': 10.0,
-         'deadman_timeout_s': 10.0}, **parameters))
+         'deadman_timeout_s': 10.0, 'joint_state_timeout_s': 2.0}, **parameters))
 
 
 class World:
@@ -174,7 +175,7 @@ def test_targets_move_the_robot_through_its_controllers_and_bad_ones_are_refused
     # --- joint states gone (the robot died): targets refused, the arms no longer count as at rest --------------
     hardware.popen.send_signal(signal.SIGKILL)
     hardware.wait(10)
-    wait_until(lambda: world.statuses()[-1]['joint_states'] != 'ok', 5, message='stale joint states reported')
+    wait_until(lambda: world.statuses()[-1]['joint_states'] != 'ok', 10, message='stale joint states reported')
     assert world.statuses()[-1]['phase'] == 'moving' and not world.statuses()[-1]['settled']
     verdict, _ = world.send(here + [0.0, 0.0, -0.01])
     assert not verdict['accepted'] and 'robot not ready: joint_states are' in verdict['reason'], verdict
