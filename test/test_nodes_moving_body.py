@@ -2,8 +2,7 @@
 head, perception tracks it, the planner plans against the moved body. Every published target is re-checked
 against the simulator's ground-truth body where it was when the target arrived (not against the cloud the
 planner used): none may break a guard rule."""
-import numpy as np
-
+from garment_insertion_ros.control.guard import segment_distances
 from garment_insertion_ros.nodes.dynamics_node import SHIPPED_CHECKPOINT
 from garment_insertion_ros.nodes.episode_monitor import EpisodeMonitor, unsafe_targets
 from garment_insertion_ros.control.task_parameters import scenario_task
@@ -14,10 +13,8 @@ ARRIVAL = 0.005
 
 
 def _closest_on_paths(grippers, targets, body):
-    """The closest any point of the straight paths from ``grippers`` to ``targets`` comes to ``body``."""
-    along = np.linspace(0.0, 1.0, 21)[:, None, None]
-    paths = (grippers[None] + along * (targets - grippers)[None]).reshape(-1, 3)
-    return float(np.linalg.norm(body[None] - paths[:, None], axis=-1).min())
+    """The closest the straight paths from ``grippers`` to ``targets`` come to ``body``."""
+    return min(float(segment_distances(start, end[None], body)[0]) for start, end in zip(grippers, targets))
 
 
 def test_a_swaying_head_through_all_four_nodes_gets_no_unsafe_target_against_the_ground_truth(processes, ros_node):

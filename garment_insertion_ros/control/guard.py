@@ -67,7 +67,7 @@ def finite_body(body_points):
     return body[np.all(np.isfinite(body), axis=1)]
 
 
-def _segment_distances(start, ends, points):
+def segment_distances(start, ends, points):
     """Min distance from points (K, 3) to segments start -> ends[b], for ends (B, 3): returns (B,)."""
     direction = ends - start                                          # (B, 3)
     length2 = np.maximum((direction ** 2).sum(-1), 1e-300)            # (B,)
@@ -91,7 +91,7 @@ def _clearance_violations(current, targets, body, clearance):
         if len(near) == 0:
             continue
         target_distance = np.sqrt(((ends[:, None, :] - near[None]) ** 2).sum(-1)).min(axis=-1)
-        path_distance = _segment_distances(start, ends, near)
+        path_distance = segment_distances(start, ends, near)
         allowed_path = min(clearance, float(current_distance.min()))
         violated |= (target_distance < clearance) | (path_distance < allowed_path)
     return violated
