@@ -202,6 +202,15 @@ def _stop_latencies(world, asked_ns, moving_velocity):
             (time_msg_to_ns(rest.header.stamp) - asked_ns) * 1e-9), halted
 
 
+def _robot_at_rest_since(world, asked_ns):
+    """The first joint state of the robot at rest stamped after ``asked_ns`` (needs no bridge running)."""
+    def rest():
+        states = [m for m in list(world.joints.messages) if time_msg_to_ns(m.header.stamp) >= asked_ns]
+        return _first(states, lambda m: not any(m.velocity))
+    wait_until(rest, 5, interval_s=0.01, message='the robot at rest')
+    return rest()
+
+
 def _move_up(world, metres=0.12):
     """A long motion (3 s at 4 cm/s) up, away from the body; returns (target, the joint velocity mid-way)."""
     target = world.at_rest() + [0.0, 0.0, metres]
@@ -228,8 +237,8 @@ def _assert_still(world, seconds=0.6):
 @pytest.mark.parametrize('stop_message', ['hold_point', 'empty'])
 def test_estop_halt_and_dead_man_through_the_bridge_stop_the_robot_mid_motion(processes, world, capsys,
                                                                                stop_message):
-    # The e-stop and the halt with the 10 s dead-man (a heartbeat delivered late must not halt the arm
-    # first), the dead-man with 1 s on a bridge of its own.
+    # The e-stop, the halt and the bridge's own Ctrl-C with the 10 s dead-man (a heartbeat delivered late must
+    # not halt the arm first), the dead-man with 1 s on a bridge of its own.
     hardware, bridge = _hardware(processes), _bridge(processes, stop_message=stop_message)
     world.wait_up([hardware, bridge])
     figures = []
@@ -258,8 +267,19 @@ def test_estop_halt_and_dead_man_through_the_bridge_stop_the_robot_mid_motion(pr
     figures.append(('robot/halt', latencies))
     _assert_still(world)
 
-    # 3. dead-man: the heartbeat stops mid-motion.
+    # 3. Ctrl-C of the bridge mid-motion: it stops the arms before it exits, nothing runs on unsupervised.
+    target, velocity = _move_up(world, 0.1)
+    asked = time.time_ns()
     assert bridge.stop() == 0, bridge.output[-2000:]
+    assert 'arm bridge shutting down: both arms stopped' in bridge.output
+    rest = _robot_at_rest_since(world, asked)
+    figures.append(('Ctrl-C of the bridge', (None, None, (time_msg_to_ns(rest.header.stamp) - asked) * 1e-9)))
+    held = np.array(world.joints.last().position)
+    time.sleep(0.6)
+    np.testing.assert_array_equal(world.joints.last().position, held)
+    assert np.abs(pose_array_positions(world.hardware_ee.last()) - target).max() > 0.02, 'went on to the target'
+
+    # 4. dead-man: the heartbeat stops mid-motion.
     restarted = time.time_ns()
     bridge = _bridge(processes, stop_message=stop_message, deadman_timeout_s=1.0)
     wait_until(lambda: world.statuses()[-1]['stamp_ns'] > restarted and world.targets.get_subscription_count(),
@@ -277,8 +297,9 @@ def test_estop_halt_and_dead_man_through_the_bridge_stop_the_robot_mid_motion(pr
     assert hardware_sources == {'left_arm_controller/joint_trajectory', 'right_arm_controller/joint_trajectory'}
     with capsys.disabled():
         for name, (halted_s, stopped_s, rest_s) in figures:
-            print(f'\n[arm bridge, stop_message {stop_message}] {name} -> bridge halted {halted_s * 1e3:.1f} ms, '
-                  f'robot off its trajectory {stopped_s * 1e3:.1f} ms, at rest {rest_s * 1e3:.1f} ms')
+            steps = '' if halted_s is None else (f'bridge halted {halted_s * 1e3:.1f} ms, robot off its trajectory '
+                                                 f'{stopped_s * 1e3:.1f} ms, ')
+            print(f'\n[arm bridge, stop_message {stop_message}] {name} -> {steps}at rest {rest_s * 1e3:.1f} ms')
 
 
 def test_a_planner_episode_in_lock_step_through_the_bridge(processes, world, capsys):

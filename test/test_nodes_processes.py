@@ -55,7 +55,7 @@ def test_log_tails_show_why_a_node_exited(tmp_path, ros_domain_id):
 
 def test_ctrl_c_while_a_node_is_still_setting_up_exits_0_without_a_traceback(processes):
     """The dynamics_node logs its loaded checkpoint before it has made its publishers and worker processes:
-    Ctrl-C then shuts the context down under the set-up, which is a normal stop, not a failure."""
+    Ctrl-C then lets the set-up finish and stops the node, a normal stop, not a failure."""
     node = processes.script('dynamics_node')
     node.wait_for_line('loaded .*argcn', 120)
     time.sleep(0.3)

@@ -16,7 +16,8 @@ Subscribes (reliable):
   robot/halt              std_msgs/String (the reason): stop the current motion where the arms are now
   robot/heartbeat         std_msgs/Header from the commander: with the targets, it feeds the dead-man
   A stop (e-stop, halt, dead-man) is never checked: each controller gets a stop (stop_message) at once,
-  repeated every stop_time_s until the measured joints are at rest.
+  repeated every stop_time_s until the measured joints are at rest. Ctrl-C (SIGINT) or SIGTERM of the bridge
+  stops the arms it has driven the same way before it exits.
 Publishes:
   <left_arm_controller>/joint_trajectory, <right_arm_controller>/joint_trajectory
                           trajectory_msgs/JointTrajectory: that arm's 7 joints, points with positions,
@@ -37,6 +38,7 @@ import threading
 
 from geometry_msgs.msg import PoseArray, PoseStamped
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.duration import Duration
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -56,6 +58,8 @@ from garment_insertion_ros.ros.poses import pose_msg, pose_orientation, pose_pos
 from garment_insertion_ros.ros.qos import command_qos, latched_qos
 
 NODE_NAME = 'arm_bridge_node'
+SHUTDOWN_REASON = 'arm bridge shutting down'
+STOP_DELIVERY_TIMEOUT_S = 1.0   # how long the stop on shutdown waits for the controllers to acknowledge it
 ARMS = ('left', 'right')
 PARAMETERS = (
     ParamSpec('base_frame', 'base', 'frame_id of the robot base (targets and tool poses)', read_only=True),
@@ -211,6 +215,16 @@ class ArmBridgeNode(Node):
         positions, orientations = [None, None], [None, None]
         positions[index], orientations[index] = pose_position(msg.pose), pose_orientation(msg.pose)
         self._report(self.bridge.command(positions, orientations, stamp_ns), f'{arm}_arm/target_pose', stamp_ns)
+
+    def stop(self):
+        """Ctrl-C: arms this bridge has driven stop where they are, so that no motion runs on unsupervised, and
+        the stop has reached the controllers' subscribers before the node goes."""
+        if not self.bridge.commands_accepted:
+            return
+        self.bridge.halt(SHUTDOWN_REASON)
+        self.get_logger().info(f'{SHUTDOWN_REASON}: both arms stopped')
+        for publisher in self.trajectory_pubs.values():
+            publisher.wait_for_all_acked(Duration(seconds=STOP_DELIVERY_TIMEOUT_S))
 
     def destroy_node(self):
         self.bridge.close()

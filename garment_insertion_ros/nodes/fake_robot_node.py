@@ -73,10 +73,9 @@ import sys
 import threading
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import PoseArray, PoseStamped
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image, JointState, PointCloud2
 from std_msgs.msg import Bool, Header, String
@@ -85,7 +84,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from garment_insertion_ros.control.watchdog import RateLimitedLogger
 from garment_insertion_ros.nodes.fake_robot_parameters import PARAMETERS, build_robot
-from garment_insertion_ros.nodes.node_main import shutting_down
+from garment_insertion_ros.nodes.node_main import run_node
 from garment_insertion_ros.robot.command_planning import command_report, message_refusal
 from garment_insertion_ros.sim.geometry import matrix_to_quat
 from garment_insertion_ros.robot.runner import RobotRunner
@@ -94,7 +93,7 @@ from garment_insertion_ros.ros.camera_info import Intrinsics, intrinsics_to_came
 from garment_insertion_ros.ros.header import make_header, time_msg_to_ns
 from garment_insertion_ros.ros.image import metres_to_depth_image, numpy_to_image
 from garment_insertion_ros.ros.joint_trajectory import msg_to_arm_command
-from garment_insertion_ros.ros.params import ParameterError, declare_parameters, with_default_params
+from garment_insertion_ros.ros.params import declare_parameters
 from garment_insertion_ros.ros.pointcloud import xyz_to_pointcloud2
 from garment_insertion_ros.ros.poses import pose_msg, pose_orientation, pose_position
 from garment_insertion_ros.ros.qos import command_qos, latched_qos, sensor_data_qos
@@ -311,27 +310,9 @@ def _json_default(value):
 
 
 def main(args=None):
-    rclpy.init(args=with_default_params(args, NODE_NAME))
-    try:
-        node = FakeRobotNode()
-    except (ParameterError, FileNotFoundError, ValueError) as exc:
-        print(f'{NODE_NAME}: {exc}', file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    executor = MultiThreadedExecutor(num_threads=3)  # one thread stays free for the stop inputs during a reset
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:
-        if not shutting_down():
-            raise  # a real failure while running
-    finally:
-        executor.shutdown(timeout_sec=1.0)
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    # One thread stays free for the stop inputs during a reset.
+    return run_node(NODE_NAME, FakeRobotNode, args, make_executor=lambda: MultiThreadedExecutor(num_threads=3),
+                    expected_errors=(FileNotFoundError, ValueError))
 
 
 if __name__ == '__main__':

@@ -1,59 +1,60 @@
-"""The ``main()`` of the package's planner-side nodes: init with config/<node>.yaml, build, spin, shut down.
+"""The ``main()`` of the package's nodes: init with config/<node>.yaml, build, spin, shut down.
 
-A bad parameter value ends the process with exit code 2 and the reason on stderr. Ctrl-C (SIGINT) and
-SIGTERM shut rclpy down; a callback still running at that moment may fail to publish on the dead
-context, which is part of a normal shutdown, not an error.
+A bad parameter value ends the process with exit code 2 and the reason on stderr. SIGINT (Ctrl-C) and
+SIGTERM only ask the node to stop: the main thread then stops spinning, lets the node send its last
+messages (``node.stop()``: the arm bridge's hold), waits for the callbacks still running, destroys the node
+and shuts rclpy down, in that order and in this one thread. rclpy's own signal handlers are off because they
+shut the context down from a thread of their own while this one is still tearing the node down (a node died
+of a segmentation fault on Ctrl-C that way) and before a last message could go out. A second signal while
+stopping interrupts the stop (KeyboardInterrupt).
 """
 import sys
-import time
+import threading
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
 
 from garment_insertion_ros.ros.params import ParameterError, with_default_params
+from garment_insertion_ros.ros.runtime import stop_on_signals
+
+SPIN_PERIOD_S = 0.1        # how soon a stop asked by a signal is seen while no callback is due
+CALLBACK_GRACE_S = 5.0     # how long the stop waits for callbacks still running (an IK, a planning step)
 
 
-def shutting_down(wait_s=1.0):
-    """True when rclpy is shutting down: a callback that fails while the signal handler tears the context
-    down (in its own thread) is part of a normal shutdown, so wait a moment for the shutdown to show."""
-    deadline = time.monotonic() + wait_s
-    while rclpy.ok():
-        if time.monotonic() > deadline:
-            return False
-        time.sleep(0.02)
-    return True
+def wait_for_callbacks(executor, timeout_s):
+    """Wait until no callback of ``executor`` runs. ``Executor.shutdown(timeout_sec)`` says it does this, but
+    rclpy 7 (Jazzy) returns at once (it tests the shutdown flag it has just set), so wait on its work
+    tracker; True when none runs any more."""
+    tracker = getattr(executor, '_work_tracker', None)
+    return True if tracker is None else tracker.wait(timeout_s)
 
 
 def run_node(node_name, build, args=None, make_executor=SingleThreadedExecutor, expected_errors=()):
-    """Run the node ``build()`` returns until shutdown; returns the process exit code."""
-    rclpy.init(args=with_default_params(args, node_name))
+    """Run the node ``build()`` returns until a signal asks it to stop; returns the process exit code."""
+    stop = threading.Event()
+    stop_on_signals(stop)
+    rclpy.init(args=with_default_params(args, node_name), signal_handler_options=SignalHandlerOptions.NO)
     try:
         node = build()
     except (ParameterError, *expected_errors) as exc:
         print(f'{node_name}: {exc}', file=sys.stderr)
         rclpy.try_shutdown()
         return 2
-    except (KeyboardInterrupt, ExternalShutdownException):   # Ctrl-C while it was still setting up
+    except BaseException:
         rclpy.try_shutdown()
-        return 0
-    except Exception:
-        if not shutting_down():
-            raise
-        rclpy.try_shutdown()   # Ctrl-C while it was setting up: the context went away under it (RCLError)
-        return 0
+        raise
     executor = make_executor()
     executor.add_node(node)
     try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:
-        if not shutting_down():
-            raise  # a real failure while running
+        while not stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=SPIN_PERIOD_S)
     finally:
-        stop = getattr(node, 'stop', None)
-        if stop is not None:
-            stop()
+        stop_node = getattr(node, 'stop', None)
+        if stop_node is not None:
+            stop_node()
+        if not wait_for_callbacks(executor, CALLBACK_GRACE_S):
+            print(f'{node_name}: callbacks still running {CALLBACK_GRACE_S:.0f} s after the stop', file=sys.stderr)
         executor.shutdown(timeout_sec=1.0)
         node.destroy_node()
         rclpy.try_shutdown()

@@ -14,12 +14,18 @@ from rclpy.signals import SignalHandlerOptions
 
 
 def stop_on_signals(stop):
-    """SIGINT and SIGTERM set ``stop`` instead of killing the process, so bags get closed properly.
-    Only possible from the main thread (Python's rule); elsewhere this does nothing."""
+    """SIGINT and SIGTERM set ``stop`` instead of killing the process, so that it can close what it has open
+    (a bag, the arms' hold); a second one while stopping interrupts that (KeyboardInterrupt). Only possible
+    from the main thread (Python's rule); elsewhere this does nothing."""
     if threading.current_thread() is not threading.main_thread():
         return
+
+    def ask_to_stop(*_):
+        if stop.is_set():
+            raise KeyboardInterrupt
+        stop.set()
     for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop.set())
+        signal.signal(signum, ask_to_stop)
 
 
 class SpinningNode:
