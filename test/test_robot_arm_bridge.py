@@ -373,8 +373,45 @@ def test_the_empty_stop_message_and_a_stop_without_fresh_joints():
     try:
         made.bridge.halt('no joint states yet')   # nothing measured to hold: the empty stop is all there is
         assert all(c.is_stop for c in made.sent[-1].values())
+        made.bridge.joint_state(made.bridge.joint_names, np.full(14, 0.2), np.zeros(14), made.clock.now)
+        made.bridge.tick()   # measured at rest: that stop is over
+        assert not made.bridge.stopping
+        made.clock.advance(made.bridge.config.joint_state_timeout_s + 0.5)
+        made.bridge.set_estop(True, 'e-stop with the joint states gone stale')
+        for command in made.sent[-1].values():   # idle: held where the arms were last measured
+            assert not command.is_stop and command.positions == ((0.2,) * 7,)
     finally:
         made.bridge.close()
+
+
+def test_a_stop_with_stale_joint_states_holds_where_the_trajectory_has_the_arms_not_by_an_empty_message(robot):
+    """joint_trajectory_controller refuses a trajectory without points (ros2_controllers since Humble): a stop
+    that fell back to one while the joint states were late would never stop the arm."""
+    rig = Rig(ArmBridgeConfig(motion=MotionConfig(max_travel_m=MAX_TRAVEL_M, max_tool_speed_mps=0.04)))
+    try:
+        _stop_with_stale_joint_states(robot, rig)
+    finally:
+        rig.bridge.close()
+
+
+def _stop_with_stale_joint_states(robot, rig):
+    target = _start_moving(robot, rig, ticks=3)   # a 1.5 s move
+    trajectory, started_ns = rig.bridge.trajectory, rig.bridge.trajectory_start_ns
+    for _ in range(int(rig.bridge.config.joint_state_timeout_s / 0.02) + 3):   # the arm moves on, unmeasured
+        robot.tick()
+        rig.clock.advance(0.02)
+    assert robot.moving
+    rig.bridge.halt('halt requested on /robot/halt: test')
+    expected = trajectory.position((rig.clock.now - started_ns) * 1e-9)
+    for arm, command in rig.sent[-1].items():
+        assert not command.is_stop and command.velocities == ((0.0,) * 7,)
+        np.testing.assert_allclose(command.positions[0], expected[robot.kinematics.arm_slice(arm)], atol=1e-12)
+    rig.run_on(robot)
+    for _ in range(20):
+        robot.tick()
+    assert not robot.moving
+    np.testing.assert_allclose(robot.joints, expected, atol=1e-6)
+    assert np.abs(robot.tool_positions() - target).max() > 0.01, 'stopped short of the target'
 
 
 def test_the_dead_man_halts_a_motion_without_targets_or_heartbeats(robot):

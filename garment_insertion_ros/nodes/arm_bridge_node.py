@@ -81,8 +81,9 @@ PARAMETERS = (
     ParamSpec('goal_time_s', 1.0, '... for at most this long (s) after its end (then settled, goal_reached '
               'false)', min=0.0, max=60.0, read_only=True),
     ParamSpec('stop_message', 'hold_point', 'how a controller is stopped: hold_point (one point at the joints '
-              'measured when the stop came, reached in stop_time_s, zero velocity; ros2_controllers refuse an '
-              'empty trajectory since Humble) or empty (no points: ROS 1 and industrial drivers)',
+              'measured when the stop came, or with joint_states late where the running trajectory has them, '
+              'reached in stop_time_s, zero velocity; ros2_controllers refuse an empty trajectory since Humble) '
+              'or empty (no points: ROS 1 and industrial drivers)',
               choices=STOP_MESSAGES, read_only=True),
     ParamSpec('stop_time_s', 0.1, 'time_from_start of the hold point (s); the stop is sent again this often '
               'until the measured joints are at rest', min=0.005, max=2.0, read_only=True),

@@ -228,8 +228,7 @@ class ArmBridge:
         was_moving = self._update_phase(now_ns) == 'moving'
         new_stop = not self.stopping   # a stop repeated by the planner changes neither the point nor the schedule
         if new_stop:
-            fresh = self.measured.problem(now_ns, self.config.joint_state_timeout_s) is None
-            self._hold = self.measured.positions.copy() if fresh else None
+            self._hold = self._hold_joints(now_ns)
         self.trajectory, self.trajectory_start_ns = None, None
         self.stopping = True
         self._stop_epoch += 1
@@ -239,6 +238,19 @@ class ArmBridge:
         self.halted = True
         if new_stop:
             self._send_stop(now_ns)
+
+    def _hold_joints(self, now_ns):
+        """Where a stop holds the arms: the joints measured now. Without a fresh measurement, where the
+        bridge's running trajectory has the controllers now (their setpoint: no jump), else the joints last
+        measured. None when nothing was ever measured (then no trajectory of ours can be running): only the
+        empty stop is left, which ros2_controllers' joint_trajectory_controller refuses since Humble."""
+        if self.measured.problem(now_ns, self.config.joint_state_timeout_s) is None:
+            return self.measured.positions.copy()
+        if self.trajectory is not None:
+            return self.trajectory.position((now_ns - self.trajectory_start_ns) * 1e-9)
+        if np.all(np.isfinite(self.measured.positions)):
+            return self.measured.positions.copy()
+        return None
 
     def _send_stop(self, now_ns):
         self._send(self._stop_commands())
