@@ -62,3 +62,14 @@ def test_perception_status_counts_refused_frames_until_one_is_taken_and_keeps_a_
     assert inputs.body_margin == 0.006
     inputs.note_perception_status({'stamp_ns': 4, 'reason': ''})
     assert inputs.refused_stamps_ns == () and inputs.last_refusal == ''
+
+
+def test_an_opening_stamped_on_another_clock_holds_with_the_reason():
+    """A bag replayed without publish_clock and use_sim_time: frames keep their recorded stamps, days behind
+    the planner's clock, and every target planned from them would be refused by the robot as too old."""
+    planner, inputs, _ = _cycle_and_inputs()
+    inputs.opening_received_s = inputs.body_received_s = inputs.grippers_received_s = 522_044.0
+    result = planner.cycle(inputs, now_s=522_044.1)
+    assert result.state == 'holding' and result.targets is None, result
+    assert "s behind this node's clock" in result.reason and 'use_sim_time' in result.reason
+

@@ -11,6 +11,16 @@ def test_staleness_reports_never_received_and_too_old_with_the_limit():
     assert '1.00 s old' in reason and 'max_age 0.50 s' in reason
 
 
+def test_a_stamp_from_another_clock_is_told_apart_from_latency():
+    now_s = 1_797_594_626.0
+    assert watchdog.clock_mismatch_reason('opening', int((now_s - 0.8) * 1e9), now_s) is None   # latency
+    assert watchdog.clock_mismatch_reason('opening', None, now_s) is None
+    replayed = watchdog.clock_mismatch_reason('opening', int((now_s - 522_044.8) * 1e9), now_s)
+    assert '522045 s behind' in replayed and 'use_sim_time' in replayed and 'refuse' in replayed
+    assert 'ahead of' in watchdog.clock_mismatch_reason('opening', int((now_s + 30.0) * 1e9), now_s)
+    assert 'behind' in watchdog.clock_mismatch_reason('opening', 0, now_s)   # unstamped
+
+
 def test_tracking_error_is_the_worse_gripper():
     commanded = np.zeros((2, 3))
     measured = np.array([[0.0, 0.0, 0.01], [0.03, 0.04, 0.0]])

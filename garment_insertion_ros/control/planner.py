@@ -22,8 +22,8 @@ import numpy as np
 from garment_insertion_ros.control.episode import EpisodeRules, Step
 from garment_insertion_ros.control.interface import Observation
 from garment_insertion_ros.control.motion import BodyStateEstimator
-from garment_insertion_ros.control.watchdog import (WAITING_FOR_OPENING, SettledGate, StepGate, staleness_reason,
-                                                    tracking_reason)
+from garment_insertion_ros.control.watchdog import (WAITING_FOR_OPENING, SettledGate, StepGate,
+                                                    clock_mismatch_reason, staleness_reason, tracking_reason)
 
 
 MAX_REFUSALS_KEPT = 100   # perception's refused frames remembered (far more than evaluation.max_lost_frames)
@@ -143,6 +143,7 @@ class PlanningCycle:
     def hold_reasons(self, inputs, now_s):
         limits, reasons = self.limits, []
         reasons.append(staleness_reason('opening', inputs.opening_received_s, now_s, limits.perception_max_age_s))
+        reasons.append(clock_mismatch_reason('opening', inputs.opening_stamp_ns, inputs.opening_received_s))
         reasons.append(staleness_reason('gripper pose', inputs.grippers_received_s, now_s,
                                         limits.perception_max_age_s))
         if inputs.body is None:

@@ -21,6 +21,24 @@ def staleness_reason(what, last_stamp_s, now_s, max_age_s):
     return None
 
 
+# A stamp this far from the clock of the node receiving it is not latency but another clock.
+CLOCK_MISMATCH_S = 10.0
+
+
+def clock_mismatch_reason(what, stamp_ns, received_s, limit_s=CLOCK_MISMATCH_S):
+    """Why ``what``'s stamp cannot stand for the moment it was received (``received_s``, on this node's
+    clock), or None: a target stamped with it would be refused by the robot as too old or from the future."""
+    if stamp_ns is None or received_s is None:
+        return None
+    lag_s = received_s - stamp_ns * 1e-9
+    if abs(lag_s) <= limit_s:
+        return None
+    side = 'behind' if lag_s > 0 else 'ahead of'
+    return (f"{what} is stamped {abs(lag_s):.0f} s {side} this node's clock (a bag played without "
+            f'publish_clock and use_sim_time, or clocks not synchronised): the robot would refuse targets '
+            f'stamped with it')
+
+
 def gripper_tracking_error(measured, commanded):
     """Largest distance (metres) between a measured and a commanded gripper position, (2, 3) each."""
     measured = np.asarray(measured, dtype=float).reshape(-1, 3)
