@@ -3,10 +3,10 @@
 A bad parameter value ends the process with exit code 2 and the reason on stderr. SIGINT (Ctrl-C) and
 SIGTERM only ask the node to stop: the main thread then stops spinning, lets the node send its last
 messages (``node.stop()``: the arm bridge's hold), waits for the callbacks still running, destroys the node
-and shuts rclpy down, in that order and in this one thread. rclpy's own signal handlers are off because they
-shut the context down from a thread of their own while this one is still tearing the node down (a node died
-of a segmentation fault on Ctrl-C that way) and before a last message could go out. A second signal while
-stopping interrupts the stop (KeyboardInterrupt).
+and shuts rclpy down, in that order and in this one thread. rclpy's own signal handlers are off: they shut
+the context down from a thread of their own, before a last message can go out and while this thread may
+still be tearing the node down (the likely cause of the segmentation faults seen on Ctrl-C). A second signal
+while stopping interrupts the stop (KeyboardInterrupt).
 """
 import sys
 import threading
