@@ -19,7 +19,7 @@ from std_srvs.srv import Trigger
 
 from garment_insertion_ros.ros.pointcloud import pointcloud2_to_xyz
 from garment_insertion_ros.ros.poses import pose_array_positions, positions_to_pose_array
-from garment_insertion_ros.ros.qos import command_qos, latched_qos, sensor_data_qos
+from garment_insertion_ros.ros.qos import best_effort_command_qos, command_qos, latched_qos, sensor_data_qos
 from helpers.polling import wait_until
 from node_fixtures import Collector, call_service, start_node
 
@@ -46,6 +46,8 @@ def stack(processes, ros_node):
     world.commands = Collector(node, String, '/robot/command_status', 10)
     world.targets = node.create_publisher(PoseArray, '/bimanual_target', command_qos())
     world.estop = node.create_publisher(Bool, '/emergency_stop', command_qos())
+    # an e-stop driver that publishes like a sensor: a reliable-only subscription would never match it
+    world.estop_best_effort = node.create_publisher(Bool, '/emergency_stop', best_effort_command_qos())
     try:
         wait_until(lambda: world.ee.count() and world.body.count() and world.motion.count(), 90,
                    message='the robot up')
@@ -116,9 +118,14 @@ def test_estop_with_a_gripper_inside_the_clearance_zone_halts_the_robot(stack, c
                              f'{_grippers(world)} {target} {_distance_to_body(_grippers(world)[0], body)}')
     assert np.linalg.norm(_grippers(world)[0] - target[0]) > 0.003, 'still moving when the stop comes'
 
-    # 1. The robot's own /emergency_stop subscription: no planner in the loop.
+    # 1. The robot's own /emergency_stop subscription: no planner in the loop. Asserted by a best-effort
+    # publisher (repeating it, as such a driver does), released by a reliable one.
+    wait_until(lambda: world.estop_best_effort.get_subscription_count() >= 2, 10,
+               message='the robot and the planner subscribed to a best-effort /emergency_stop')
     asked = time.time_ns()
-    world.estop.publish(Bool(data=True))
+    for _ in range(3):
+        world.estop_best_effort.publish(Bool(data=True))
+        time.sleep(0.02)
     status, latency = _halted_after(world, asked)
     assert status['estop'] and 'emergency_stop' in status['halt_reason']
     assert latency < STOP_BOUND_S

@@ -10,6 +10,7 @@ from garment_insertion_ros.robot.fake_robot import FakeRobot
 from garment_insertion_ros.robot.frames import scene_frame_for
 from garment_insertion_ros.robot.runner import RobotRunner
 from garment_insertion_ros.robot.sim_adapter import open_scene
+from garment_insertion_ros.robot.stop import FirstCopies
 from helpers.polling import wait_until
 
 
@@ -238,3 +239,14 @@ def test_stale_unstamped_or_future_targets_are_refused(stamp, reason):
     finally:
         runner.stop()
         robot.close()
+
+
+def test_a_stop_sample_heard_on_both_subscriptions_is_passed_once():
+    copies = FirstCopies(remembered=4)
+    assert copies.first(1_000, 1) and not copies.first(1_000, 1)     # the same sample, the other subscription
+    assert copies.first(2_000, 2) and copies.first(1_500, 1)          # a later one; another publisher's
+    assert copies.first(0, None) and copies.first(None, None)         # no source time: always passed
+    for k in range(4):
+        copies.first(10_000 + k, k)
+    assert copies.first(1_000, 1)                                     # remembered only the last few
+

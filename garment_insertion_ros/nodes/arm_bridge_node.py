@@ -15,6 +15,7 @@ Subscribes (reliable):
   emergency_stop          std_msgs/Bool: True stops the arms and refuses every target while True
   robot/halt              std_msgs/String (the reason): stop the current motion where the arms are now
   robot/heartbeat         std_msgs/Header from the commander: with the targets, it feeds the dead-man
+  emergency_stop and robot/halt hear best-effort publishers too (nodes/stop_inputs.py).
   A stop (e-stop, halt, dead-man) is never checked: each controller gets a stop (stop_message) at once,
   repeated every stop_time_s until the measured joints are at rest. Ctrl-C (SIGINT) or SIGTERM of the bridge
   stops the arms it has driven the same way before it exits.
@@ -47,6 +48,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from garment_insertion_ros.control.watchdog import RateLimitedLogger
 from garment_insertion_ros.nodes.node_main import run_node
+from garment_insertion_ros.nodes.stop_inputs import subscribe_stop_input
 from garment_insertion_ros.robot.arm_bridge import STOP_MESSAGES, ArmBridge, ArmBridgeConfig
 from garment_insertion_ros.robot.command_planning import command_report, message_refusal
 from garment_insertion_ros.ros.header import make_header, time_msg_to_ns
@@ -122,8 +124,8 @@ class ArmBridgeNode(Node):
 
         # Stops and the tick share a group of their own: neither IK planning nor joint states delay them.
         stops = MutuallyExclusiveCallbackGroup()
-        estop = self.create_subscription(Bool, 'emergency_stop', self._on_estop, command_qos(), callback_group=stops)
-        halt = self.create_subscription(String, 'robot/halt', self._on_halt, command_qos(), callback_group=stops)
+        estop = subscribe_stop_input(self, Bool, 'emergency_stop', self._on_estop, callback_group=stops)
+        halt = subscribe_stop_input(self, String, 'robot/halt', self._on_halt, callback_group=stops)
         self._estop_topic, self._halt_topic = estop.topic_name, halt.topic_name
         self.create_subscription(Header, 'robot/heartbeat', lambda _: self.bridge.heartbeat(), command_qos(),
                                  callback_group=stops)

@@ -18,6 +18,7 @@ Subscribes (reliable):
                             stays True; False accepts new targets again (nothing resumes by itself)
   /robot/halt               std_msgs/String (the reason): stop the current motion where the arms are now;
                             never checked, repeated by the planner until /robot/motion_status says halted
+  Both stop inputs hear reliable and best-effort publishers alike (nodes/stop_inputs.py).
   /robot/heartbeat          std_msgs/Header from the commander (mpc_node): with the targets, it feeds the
                             dead-man, which halts a motion after ``deadman_timeout_s`` without either
   These rules live in robot/stop.py and robot/runner.py, and hold with no planner running.
@@ -85,6 +86,7 @@ from trajectory_msgs.msg import JointTrajectory
 from garment_insertion_ros.control.watchdog import RateLimitedLogger
 from garment_insertion_ros.nodes.fake_robot_parameters import PARAMETERS, build_robot
 from garment_insertion_ros.nodes.node_main import run_node
+from garment_insertion_ros.nodes.stop_inputs import subscribe_stop_input
 from garment_insertion_ros.robot.command_planning import command_report, message_refusal
 from garment_insertion_ros.sim.geometry import matrix_to_quat
 from garment_insertion_ros.robot.runner import RobotRunner
@@ -139,8 +141,8 @@ class FakeRobotNode(Node):
         # The stop inputs have a group of their own and only set flags for the simulation thread, so neither a
         # reset (which waits for that thread) nor a burst of targets can delay them.
         stops_group = MutuallyExclusiveCallbackGroup()
-        self.create_subscription(Bool, 'emergency_stop', self._on_estop, command_qos(), callback_group=stops_group)
-        self.create_subscription(String, 'robot/halt', self._on_halt, command_qos(), callback_group=stops_group)
+        subscribe_stop_input(self, Bool, 'emergency_stop', self._on_estop, callback_group=stops_group)
+        subscribe_stop_input(self, String, 'robot/halt', self._on_halt, callback_group=stops_group)
         self.create_subscription(Header, 'robot/heartbeat', self._on_heartbeat, command_qos(),
                                  callback_group=stops_group)
         group = ReentrantCallbackGroup()  # a reset waits for the simulation thread; targets keep flowing

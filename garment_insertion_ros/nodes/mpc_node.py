@@ -22,7 +22,7 @@ refused in a row can end the episode as perception_lost) (or
 /robot/motion_status (std_msgs/String JSON, latched: the lock-step and the halt's confirmation), /robot/command_status
 (std_msgs/String JSON; with wait_for_robot_settled: a refusal of the target the planner waits on makes it
 hold and plan again from the unchanged state, and evaluation.max_consecutive_holds refusals in a row end the
-episode as 'robot_refused'), /emergency_stop (std_msgs/Bool, True stops), /dynamics/reply.
+episode as 'robot_refused'), /emergency_stop (std_msgs/Bool, True stops; reliable or best-effort publishers), /dynamics/reply.
 Publishes: /bimanual_target (geometry_msgs/PoseArray [left, right], frame base, stamped with the camera
 frame the target was planned from), /robot/halt (std_msgs/String, the reason), /robot/heartbeat
 (std_msgs/Header), /dynamics/request,
@@ -57,6 +57,7 @@ from garment_insertion_ros.nodes.remote_predictor import DynamicsUnavailable, Re
 from garment_insertion_ros.control.task_parameters import task_from_parameters
 from garment_insertion_ros.ros.header import time_msg_to_ns
 from garment_insertion_ros.nodes.node_main import run_node
+from garment_insertion_ros.nodes.stop_inputs import subscribe_stop_input
 from garment_insertion_ros.ros.params import declare_parameters
 from garment_insertion_ros.ros.pointcloud import pointcloud2_to_xyz
 from garment_insertion_ros.ros.qos import command_qos, latched_qos, sensor_data_qos
@@ -107,7 +108,7 @@ class MpcNode(Node):
         self.create_subscription(String, 'robot/motion_status', self._on_robot_motion, latched_qos(depth=10))
         if self.params['wait_for_robot_settled']:
             self.create_subscription(String, 'robot/command_status', self._on_robot_command, 10)
-        self.create_subscription(Bool, 'emergency_stop', self._on_estop_topic, command_qos())
+        subscribe_stop_input(self, Bool, 'emergency_stop', self._on_estop_topic)
         self.create_service(Trigger, '~/emergency_stop', self._on_estop_service)
         self.create_service(Trigger, '~/restart', self._on_restart)
         self.target_pub = self.create_publisher(PoseArray, 'bimanual_target', command_qos())

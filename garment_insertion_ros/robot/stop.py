@@ -10,6 +10,8 @@
   it is refused (it was planned from a world that has moved on since); so is one stamped that far in the
   future (the clocks disagree) or not stamped at all.
 """
+import collections
+import threading
 from dataclasses import dataclass
 
 ESTOP_REFUSAL = 'e-stop asserted: every target is refused until it is released'
@@ -47,3 +49,25 @@ def deadman_reason(moving, last_alive_s, now_s, timeout_s):
     if silent_s > timeout_s:
         return f'dead-man: no target or heartbeat for {silent_s:.2f} s (deadman_timeout_s {timeout_s:g} s)'
     return None
+
+
+class FirstCopies:
+    """Passes each sample of a stop input once. A stop input is subscribed twice, reliable and best effort, so
+    that a publisher of either kind is heard (a reliable subscription never matches a best-effort publisher);
+    a reliable publisher's samples then come on both. A sample is known by its publisher's source timestamp and
+    publication sequence number; one without them is always passed (a stop repeated does no harm)."""
+
+    def __init__(self, remembered=64):
+        self._seen = collections.deque(maxlen=remembered)
+        self._lock = threading.Lock()
+
+    def first(self, source_timestamp_ns, sequence_number):
+        if not source_timestamp_ns:
+            return True
+        key = (int(source_timestamp_ns), sequence_number)
+        with self._lock:
+            if key in self._seen:
+                return False
+            self._seen.append(key)
+            return True
+

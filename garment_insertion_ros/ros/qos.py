@@ -1,10 +1,12 @@
-"""The three QoS profiles the package's topics use, as fresh (mutable) rclpy profiles.
+"""The QoS profiles the package's topics use, as fresh (mutable) rclpy profiles.
 
 - sensor data (images, clouds): best effort, keep last few. A stale frame is worthless, a retransmit
   only adds latency; best-effort subscribers also match reliable publishers (e.g. a bag player).
 - latched (body cloud, published once before the task): reliable + transient local, so a node that
   starts later still receives the last message.
 - commands (gripper targets, requests): reliable, so no target is silently lost.
+- best-effort commands: the second subscription of a stop input (nodes/stop_inputs.py), which a best-effort
+  publisher matches too.
 """
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -22,3 +24,9 @@ def latched_qos(depth=1):
 def command_qos(depth=10):
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                       reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+
+
+def best_effort_command_qos(depth=10):
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
+
