@@ -35,7 +35,6 @@ captured, whether or not the opening is found in that frame.
 Bad input (wrong encodings, sizes, a missing CameraInfo or camera pose, an opening that cannot be found)
 publishes nothing for that frame and logs one clear error per kind per ``error_log_period_s``.
 """
-import collections
 import json
 import sys
 import time
@@ -51,12 +50,12 @@ from std_srvs.srv import Trigger
 
 from garment_insertion_ros.nodes.body_tracking_publisher import BODY_TRACKING_PARAMETERS, BodyTrackingPublisher
 from garment_insertion_ros.control.watchdog import RateLimitedLogger
+from garment_insertion_ros.perception.anchors import GripperAnchors
 from garment_insertion_ros.perception.body import clearance_margin
 from garment_insertion_ros.perception.calibration import CalibrationError
 from garment_insertion_ros.perception.config import PerceptionConfig
 from garment_insertion_ros.perception.errors import OpeningNotFound, PerceptionError
 from garment_insertion_ros.perception.geometry import Intrinsics, transform_points
-from garment_insertion_ros.perception.ordering import nearest_indices
 from garment_insertion_ros.perception.pipeline import PerceptionPipeline
 from garment_insertion_ros.ros.camera_info import camera_info_to_intrinsics
 from garment_insertion_ros.ros.header import time_msg_to_ns
@@ -108,8 +107,7 @@ class PerceptionNode(Node):
         self._waiting_since = None    # monotonic s when the first frame without CameraInfo came
         self._last_frame = None       # (rgb, depth, stamp ns) of the last frame processed, for calibration
         self.counts = {'frames': 0, 'published': 0, 'errors': 0}
-        self.grippers = collections.deque(maxlen=100)  # (stamp ns, (2, 3) base) of the latest /ee_poses
-        self.anchor_indices = None                     # opening indices of the grasped points
+        self.anchors = GripperAnchors(self.params['anchor_grippers'])   # the latest /ee_poses, the grasped indices
         self.last_error = None
         self.body_margin_m = None     # perception/body.py clearance_margin of the captured cloud (status)
 
@@ -177,39 +175,7 @@ class PerceptionNode(Node):
             positions = pose_array_positions(msg)
         except ValueError as exc:
             return self._error('ee_poses', f'/ee_poses rejected: {exc}')
-        self.grippers.append((time_msg_to_ns(msg.header.stamp), positions))
-
-    def _anchors(self, stamp_ns):
-        """(indices, positions in the camera frame) of the grasped points for a frame stamped
-        ``stamp_ns``, or None (no indices yet, no gripper pose or no camera pose)."""
-        if self.anchor_indices is None or not self.params['anchor_grippers']:
-            return None
-        grippers = self._grippers_in_camera(stamp_ns)
-        return None if grippers is None else (self.anchor_indices, grippers)
-
-    def _grippers_in_camera(self, stamp_ns):
-        """The gripper positions (camera frame) for a frame stamped ``stamp_ns``, or None (no gripper pose
-        or no camera pose yet)."""
-        if not self.grippers or self.base_T_camera is None:
-            return None
-        return transform_points(self._grippers_at(stamp_ns), np.linalg.inv(self.base_T_camera))
-
-    def _grippers_at(self, stamp_ns):
-        """The gripper positions (base) stamped last at or before ``stamp_ns`` (else the oldest known):
-        the robot publishes its poses before the camera frame of the same state."""
-        chosen = self.grippers[0][1]
-        for stamp, positions in self.grippers:
-            if stamp > stamp_ns:
-                break
-            chosen = positions
-        return chosen
-
-    def _choose_anchor_indices(self, opening_camera, stamp_ns):
-        """On the first frame after a body capture: the indices of the points nearest the grippers."""
-        if not self.params['anchor_grippers'] or self.anchor_indices is not None or not self.grippers \
-                or self.base_T_camera is None:
-            return
-        self.anchor_indices = nearest_indices(opening_camera, self._grippers_in_camera(stamp_ns))
+        self.anchors.add(time_msg_to_ns(msg.header.stamp), positions)
 
     def _on_colour(self, msg):
         self._colour = msg
@@ -231,7 +197,7 @@ class PerceptionNode(Node):
             response.message = 'no camera frame processed yet: nothing to learn the garment colour from'
             return response
         rgb, depth, stamp_ns = self._last_frame
-        grippers = self._grippers_in_camera(stamp_ns)
+        grippers = self.anchors.in_camera(stamp_ns, self.base_T_camera)
         if grippers is None:
             response.message = 'the grippers are not known yet (need /ee_poses in the base frame and /camera/pose)'
             return response
@@ -260,7 +226,7 @@ class PerceptionNode(Node):
         """Capture the body again from the next good frame and start the ordering afresh."""
         self.pipeline.body = None
         self.pipeline.reset()
-        self.anchor_indices = None
+        self.anchors.forget_indices()
         self.body_published = False
         self.get_logger().info(f'{why}: the body is captured again from the next good frame')
 
@@ -326,9 +292,10 @@ class PerceptionNode(Node):
             self.body_pub.publish(xyz_to_pointcloud2(self._in_output_frame(self.pipeline.body, base_T_camera),
                                                      frame_id, stamp))
             self.body_published = True
-        result = self.pipeline.process(rgb, depth, self.intrinsics, anchors=self._anchors(stamp_ns),
-                                       grippers=self._grippers_in_camera(stamp_ns))
-        self._choose_anchor_indices(result.opening, stamp_ns)
+        result = self.pipeline.process(rgb, depth, self.intrinsics,
+                                       anchors=self.anchors.anchors(stamp_ns, self.base_T_camera),
+                                       grippers=self.anchors.in_camera(stamp_ns, self.base_T_camera))
+        self.anchors.choose_indices(result.opening, stamp_ns, self.base_T_camera)
         self.opening_pub.publish(xyz_to_pointcloud2(self._in_output_frame(result.opening, base_T_camera),
                                                     frame_id, stamp))
         return result.timings_ms, result.source
