@@ -16,7 +16,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Header, String
 from trajectory_msgs.msg import JointTrajectory
 
-from garment_insertion_ros.nodes.dynamics_node import SHIPPED_CHECKPOINT
+from garment_insertion_ros.nodes.dynamics_parameters import SHIPPED_CHECKPOINT
 from garment_insertion_ros.nodes.episode_monitor import EpisodeMonitor, unsafe_targets
 from garment_insertion_ros.control.task_parameters import scenario_task
 from garment_insertion_ros.ros.header import time_msg_to_ns

@@ -3,7 +3,7 @@ head, perception tracks it, the planner plans against the moved body. Every publ
 against the simulator's ground-truth body where it was when the target arrived (not against the cloud the
 planner used): none may break a guard rule."""
 from garment_insertion_ros.control.guard import segment_distances
-from garment_insertion_ros.nodes.dynamics_node import SHIPPED_CHECKPOINT
+from garment_insertion_ros.nodes.dynamics_parameters import SHIPPED_CHECKPOINT
 from garment_insertion_ros.nodes.episode_monitor import EpisodeMonitor, unsafe_targets
 from garment_insertion_ros.control.task_parameters import scenario_task
 from helpers.polling import wait_until

@@ -8,7 +8,7 @@ import numpy as np
 from geometry_msgs.msg import PoseArray
 from std_msgs.msg import String
 
-from garment_insertion_ros.nodes.dynamics_node import SHIPPED_CHECKPOINT
+from garment_insertion_ros.nodes.dynamics_parameters import SHIPPED_CHECKPOINT
 from garment_insertion_ros.ros.qos import command_qos
 from helpers.polling import wait_until
 from node_fixtures import Collector, start_node

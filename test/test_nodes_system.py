@@ -8,7 +8,7 @@ import pytest
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
-from garment_insertion_ros.nodes.dynamics_node import SHIPPED_CHECKPOINT
+from garment_insertion_ros.nodes.dynamics_parameters import SHIPPED_CHECKPOINT
 from garment_insertion_ros.nodes.episode_monitor import EpisodeMonitor, unsafe_targets
 from garment_insertion_ros.control.task_parameters import scenario_task
 from garment_insertion_ros.ros.qos import latched_qos

@@ -68,7 +68,7 @@ def percentile(values, q):
 
 
 def run(args):
-    from garment_insertion_ros.nodes.dynamics_node import checkpoint_path
+    from garment_insertion_ros.nodes.dynamics_parameters import checkpoint_path
     checkpoint = checkpoint_path(args.checkpoint)
     model = 'trained'
     if args.untrained_model:

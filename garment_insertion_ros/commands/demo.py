@@ -32,7 +32,7 @@ def add_arguments(parser):
 
 
 def run(args):
-    from garment_insertion_ros.nodes.dynamics_node import checkpoint_path
+    from garment_insertion_ros.nodes.dynamics_parameters import checkpoint_path
 
     checkpoint = checkpoint_path(args.checkpoint)
     if args.controller != 'visual_feedback' and not checkpoint.is_file():

@@ -21,7 +21,6 @@ import json
 import os
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import torch
@@ -31,52 +30,20 @@ from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Float32, Float32MultiArray, String
 
-import garment_insertion_ros
 from garment_insertion_ros.dynamics.checkpoint import CheckpointError
 from garment_insertion_ros.dynamics.process_pool import PredictorProcesses, WorkerError
 from garment_insertion_ros.dynamics.predictor import Predictor
 from garment_insertion_ros.control.watchdog import RateLimitedLogger, StepGate
 from garment_insertion_ros.ros import prediction_msgs
 from garment_insertion_ros.ros.header import time_msg_to_ns
+from garment_insertion_ros.nodes.dynamics_parameters import PARAMETERS, checkpoint_path
 from garment_insertion_ros.nodes.node_main import run_node
-from garment_insertion_ros.ros.params import ParamSpec, declare_parameters
+from garment_insertion_ros.ros.params import declare_parameters
 from garment_insertion_ros.ros.pointcloud import pointcloud2_to_xyz, xyz_to_pointcloud2
 from garment_insertion_ros.ros.qos import command_qos, latched_qos, sensor_data_qos
 from garment_insertion_ros.ros.poses import pose_array_positions
 
 NODE_NAME = 'dynamics_node'
-SHIPPED_CHECKPOINT = Path(garment_insertion_ros.__file__).parent / 'data' / 'checkpoints' / 'argcn.pt'
-PARAMETERS = (
-    ParamSpec('checkpoint', '', f'dynamics checkpoint (.pt); empty = the shipped {SHIPPED_CHECKPOINT.name}'),
-    ParamSpec('torch_threads', 1, 'torch intra-op threads per process; keep 1 and use predict_workers (2 threads '
-              'in the pipeline: median 36 ms but p95 719 ms, the waiting threads spin against the other nodes)',
-              min=1, max=256),
-    ParamSpec('predict_workers', 2, 'a request\'s candidates are split over this node and predict_workers - 1 '
-              'worker processes, one torch thread and one predictor each (processes: a preempted thread '
-              'holding the GIL stalled the other threads); 1: all in the executor thread', min=1, max=64,
-              read_only=True),
-    ParamSpec('min_candidates_per_worker', 32, 'a request is split only into parts of at least this many '
-              'candidates (small batches are not worth the hand-over)', min=1, max=65536),
-    ParamSpec('split_max_load', 0.0, 'split a request only while the 1-minute load average is below this '
-              '(0: always split)', min=0.0, max=1024.0),
-    ParamSpec('worker_timeout_s', 10.0, 'a worker process that has not answered its part after this long is '
-              'given up: its part is computed here and the node goes on without workers', min=0.1, max=600.0),
-    ParamSpec('native_attention', True, 'use the compiled attention kernel when it is built (false: the '
-              'torch-only attention, e.g. to compare them)', read_only=True),
-    ParamSpec('max_batch', 4096, 'largest number of candidates served in one request', min=1, max=65536),
-    ParamSpec('opening_topic', 'perception/opening_points', 'observed opening, for the prediction error'),
-    ParamSpec('body_topic', 'perception/body_points', 'body cloud (latched), for the executed prediction'),
-    ParamSpec('arrival_tolerance', 0.005, 'grippers within this (m) of the target count as arrived',
-              min=1e-4, max=0.1),
-    ParamSpec('error_log_period_s', 2.0, 'the same kind of error is logged at most once per this period',
-              min=0.1, max=600.0),
-)
-
-
-def checkpoint_path(value):
-    return Path(value) if value else SHIPPED_CHECKPOINT
-
-
 class DynamicsNode(Node):
     def __init__(self):
         super().__init__(NODE_NAME)

@@ -126,7 +126,7 @@ class MpcNode(Node):
         import torch
 
         from garment_insertion_ros.dynamics.predictor import Predictor
-        from garment_insertion_ros.nodes.dynamics_node import checkpoint_path
+        from garment_insertion_ros.nodes.dynamics_parameters import checkpoint_path
         torch.set_num_threads(1)  # see dynamics_node's torch_threads: more threads are slower here
         return Predictor.from_checkpoint(str(checkpoint_path(self.params['checkpoint'])), scale=self.task.scale)
 
