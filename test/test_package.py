@@ -49,6 +49,17 @@ def test_cli_offers_record_and_play():
     assert (args.out, args.topics, args.storage, args.duration) == ('b', ['/a', '/b'], 'sqlite3', None)
 
 
+
+def test_evaluate_control_does_not_write_over_the_shipped_tables_by_default(tmp_path, monkeypatch):
+    """Run from the source tree without --out, an evaluation goes to ./evaluation, never to results/control
+    (the README's Table I)."""
+    from garment_insertion_ros.cli import build_parser
+    monkeypatch.chdir(ROOT)
+    args = build_parser().parse_args(['evaluate-control', '--scenarios', 'gown_head', '--json', str(tmp_path / 'r.json')])
+    shipped = (ROOT / 'results' / 'control').resolve()
+    out = Path(args.out).resolve()
+    assert out != shipped and shipped not in out.parents
+
 def test_package_xml_is_format_3_with_the_runtime_depends():
     root = ElementTree.parse(ROOT / 'package.xml').getroot()
     assert root.tag == 'package' and root.get('format') == '3'

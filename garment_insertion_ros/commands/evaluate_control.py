@@ -37,7 +37,9 @@ def add_arguments(parser):
                         help='ARGCN checkpoint (default: the shipped one); "zero" = zero-displacement ablation. '
                              'Several: the MPCs run once per checkpoint on the same trials, rows named by file')
     parser.add_argument('--config', default=None, help='control config YAML (default: config/control.yaml)')
-    parser.add_argument('--out', default='results/control', help='output folder (table, trials, figures)')
+    # Not results/control: a run from the source tree would write over the shipped Table I.
+    parser.add_argument('--out', default='evaluation', help='output folder (table, trials, figures); the '
+                        'README\'s tables were written with --out results/control')
     parser.add_argument('--json', default=None, metavar='PATH', help='summary rows JSON (default: OUT/results.json)')
 
 
