@@ -17,7 +17,8 @@ NODES = ('fake_robot_node', 'perception_node', 'dynamics_node', 'mpc_node')
 
 
 def add_arguments(parser):
-    parser.add_argument('--scenario', default='scarf_head', help='scene name in config/scenes/')
+    # gown_head as `make demo`: with perception in the loop the scarf is not inserted (README, Limitations)
+    parser.add_argument('--scenario', default='gown_head', help='scene name in config/scenes/')
     parser.add_argument('--controller', default='mpc', choices=('mpc', 'mpc_centroid', 'visual_feedback'))
     parser.add_argument('--checkpoint', default='', help='dynamics checkpoint; empty = the shipped one')
     parser.add_argument('--observation', default='perception', choices=('perception', 'ground_truth'),
