@@ -72,4 +72,3 @@ def test_an_opening_stamped_on_another_clock_holds_with_the_reason():
     result = planner.cycle(inputs, now_s=522_044.1)
     assert result.state == 'holding' and result.targets is None, result
     assert "s behind this node's clock" in result.reason and 'use_sim_time' in result.reason
-

@@ -249,4 +249,3 @@ def test_a_stop_sample_heard_on_both_subscriptions_is_passed_once():
     for k in range(4):
         copies.first(10_000 + k, k)
     assert copies.first(1_000, 1)                                     # remembered only the last few
-

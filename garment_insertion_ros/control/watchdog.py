@@ -232,4 +232,3 @@ class RateLimitedLogger:
 
     def suppressed(self, key):
         return self._suppressed.get(key, 0)
-

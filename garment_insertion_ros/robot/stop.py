@@ -70,4 +70,3 @@ class FirstCopies:
                 return False
             self._seen.append(key)
             return True
-

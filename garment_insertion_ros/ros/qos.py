@@ -29,4 +29,3 @@ def command_qos(depth=10):
 def best_effort_command_qos(depth=10):
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                       reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
-

@@ -12,7 +12,7 @@ true ring at the same index replaced by it); visible_fraction_F (opening.min_vis
 pin_K (the grasped points put at the grippers, the correction spread over K neighbours); perceived_log,
 index_log (the perceived opening's errors, printed).
 """
-import json, sys
+import sys
 from garment_insertion_ros.control import evaluate
 from garment_insertion_ros.control.interface import Observation
 from garment_insertion_ros.perception.sim_observer import SimObserver
