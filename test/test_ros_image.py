@@ -126,6 +126,15 @@ def test_camera_info_round_trip():
     np.testing.assert_array_equal(intrinsics.matrix(), np.reshape(msg.k, (3, 3)))
 
 
+
+def test_camera_info_of_a_lens_perception_cannot_follow_is_rejected_with_the_reason():
+    msg = intrinsics_to_camera_info(Intrinsics(fx=615.2, fy=614.9, cx=321.5, cy=238.25, width=640, height=480))
+    msg.distortion_model, msg.d = 'inverse_brown_conrady', [0.1, -0.2, 0.0, 0.0, 0.05]
+    with pytest.raises(ValueError, match='not supported.*rectify'):
+        camera_info_to_intrinsics(msg)
+    msg.distortion_model = 'plumb_bob'      # the model perception follows: kept for back-projection
+    assert camera_info_to_intrinsics(msg).distorted
+
 def test_intrinsics_from_sim_like_objects():
     fields = dict(fx=100.0, fy=101.0, cx=80.0, cy=60.0, width=160, height=120)
     assert Intrinsics.from_any(fields) == Intrinsics(**fields)

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import PerceptionError
-from .geometry import back_project
+from .geometry import back_project, project
 from .inputs import valid_depth_mask, validate_frame
 from .segmentation import colour_mask, to_hsv
 
@@ -87,9 +87,9 @@ def learn_garment_colours(rgb, depth, intrinsics, grippers, occluders=(), radius
 def _near(depth, usable, intrinsics, point, radius_m):
     """Pixels whose back-projected point lies within ``radius_m`` of ``point``."""
     height, width = depth.shape
-    u = point[0] * intrinsics.fx / point[2] + intrinsics.cx
-    v = point[1] * intrinsics.fy / point[2] + intrinsics.cy
-    reach = int(np.ceil(radius_m * intrinsics.fx / max(point[2] - radius_m, 1e-3))) + 1
+    u, v = project(np.asarray(point, np.float64)[None], intrinsics)[0]
+    # pinhole reach, doubled for a distorted image (a lens stretches the image of the sphere unevenly)
+    reach = int(np.ceil(radius_m * intrinsics.fx / max(point[2] - radius_m, 1e-3) * (2 if intrinsics.distorted else 1))) + 1
     left, right = max(int(u) - reach, 0), min(int(u) + reach + 1, width)
     top, bottom = max(int(v) - reach, 0), min(int(v) + reach + 1, height)
     near = np.zeros(depth.shape, bool)

@@ -2,16 +2,22 @@
 z forward, metres; depth images hold the z coordinate, not the ray length)."""
 from dataclasses import dataclass, replace
 
+import cv2
 import numpy as np
 
 from .errors import InputError
+
+# CameraInfo distortion models (sensor_msgs/distortion_models.h) that back_project and project follow.
+DISTORTION_MODELS = ('plumb_bob', 'rational_polynomial', 'equidistant')
 
 
 @dataclass(frozen=True)
 class Intrinsics:
     """Pinhole intrinsics in pixels, the one type for the perception core and the ROS conversions
-    (``ros/camera_info.py``); ``distortion`` is the D vector of ``distortion_model`` (the pipeline expects
-    rectified images and carries it only so a CameraInfo round trip keeps it)."""
+    (``ros/camera_info.py``); ``distortion`` is the D vector of ``distortion_model`` as in a CameraInfo:
+    ``plumb_bob`` / ``rational_polynomial`` (OpenCV's radial-tangential model) or ``equidistant``
+    (fisheye). A camera driver's unrectified colour image, with the depth registered to it, carries its D:
+    ``back_project`` and ``project`` then undo and apply the distortion (all zeros: a rectified image)."""
     fx: float
     fy: float
     cx: float
@@ -20,6 +26,21 @@ class Intrinsics:
     height: int
     distortion: tuple = ()
     distortion_model: str = 'plumb_bob'
+
+    def __post_init__(self):
+        if self.distorted and self.distortion_model not in DISTORTION_MODELS:
+            raise InputError(f'distortion model {self.distortion_model!r} with D = {list(self.distortion)} is '
+                             f'not supported (one of {", ".join(DISTORTION_MODELS)}); rectify the images first '
+                             f'(image_proc) and give the rectified CameraInfo')
+        counts = (4,) if self.distortion_model == 'equidistant' else (4, 5, 8, 12, 14)   # OpenCV's
+        if self.distorted and len(self.distortion) not in counts:
+            raise InputError(f'{self.distortion_model} distortion takes {" or ".join(map(str, counts))} '
+                             f'coefficients, got D = {list(self.distortion)}')
+
+    @property
+    def distorted(self):
+        """True when D has a non-zero coefficient (the image is not rectified)."""
+        return any(float(d) != 0.0 for d in self.distortion)
 
     def matrix(self):
         """The 3x3 camera matrix K."""
@@ -61,21 +82,54 @@ def cropped(intrinsics, left, top, width, height):
 
 
 def back_project(u, v, z, intrinsics):
-    """Pixels (column u, row v, OpenCV convention: integer index = pixel centre) at depth z -> (N,3)."""
+    """Pixels (column u, row v, OpenCV convention: integer index = pixel centre) at depth z -> (N,3); the
+    pixels of a distorted image are undistorted first (the depth is z along the undistorted ray)."""
     u = np.asarray(u, dtype=np.float64)
     v = np.asarray(v, dtype=np.float64)
     z = np.asarray(z, dtype=np.float64)
+    if intrinsics.distorted and u.size:
+        x, y = _undistorted_normalised(u, v, intrinsics)
+        return np.stack([x * z, y * z, z], axis=-1)
     x = (u - intrinsics.cx) * z / intrinsics.fx
     y = (v - intrinsics.cy) * z / intrinsics.fy
     return np.stack([x, y, z], axis=-1)
 
 
 def project(points, intrinsics):
-    """(N,3) camera-frame points -> (N,2) pixel coordinates (u, v)."""
+    """(N,3) camera-frame points -> (N,2) pixel coordinates (u, v), distorted as the camera's image is."""
     points = np.asarray(points, dtype=np.float64)
+    if intrinsics.distorted and len(points):
+        return _distorted_pixels(points, intrinsics)
     u = points[:, 0] * intrinsics.fx / points[:, 2] + intrinsics.cx
     v = points[:, 1] * intrinsics.fy / points[:, 2] + intrinsics.cy
     return np.stack([u, v], axis=-1)
+
+
+def _undistorted_normalised(u, v, intrinsics):
+    """Distorted pixels -> undistorted normalised image coordinates (x, y) = (X/Z, Y/Z), by OpenCV's
+    iterative inversion (more iterations than its default 5, which leaves pixels off at a wide lens' edge)."""
+    shape = u.shape
+    pixels = np.stack([u.ravel(), v.ravel()], axis=-1).reshape(-1, 1, 2)
+    matrix, coefficients = intrinsics.matrix(), np.asarray(intrinsics.distortion, np.float64)
+    if intrinsics.distortion_model == 'equidistant':
+        normalised = cv2.fisheye.undistortPoints(pixels, matrix, coefficients,
+                                                 criteria=(cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-10))
+    else:
+        normalised = cv2.undistortPointsIter(pixels, matrix, coefficients, None, None,
+                                             (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-10))
+    normalised = normalised.reshape(-1, 2)
+    return normalised[:, 0].reshape(shape), normalised[:, 1].reshape(shape)
+
+
+def _distorted_pixels(points, intrinsics):
+    objects = points.reshape(-1, 1, 3)
+    zero = np.zeros(3)
+    matrix, coefficients = intrinsics.matrix(), np.asarray(intrinsics.distortion, np.float64)
+    if intrinsics.distortion_model == 'equidistant':
+        pixels, _ = cv2.fisheye.projectPoints(objects, zero, zero, matrix, coefficients)
+    else:
+        pixels, _ = cv2.projectPoints(objects, zero, zero, matrix, coefficients)
+    return pixels.reshape(-1, 2)
 
 
 def transform_points(points, target_T_source):

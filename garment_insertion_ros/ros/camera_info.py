@@ -9,7 +9,7 @@ __all__ = ['Intrinsics', 'camera_info_to_intrinsics', 'intrinsics_to_camera_info
 
 
 def intrinsics_to_camera_info(intrinsics, frame_id='', stamp=None):
-    """A CameraInfo for an undistorted-rectified pinhole camera (R = I, P = [K | 0])."""
+    """A CameraInfo for a single pinhole camera (R = I, P = [K | 0]), with the intrinsics' distortion as D."""
     fx, fy, cx, cy = (float(v) for v in (intrinsics.fx, intrinsics.fy, intrinsics.cx, intrinsics.cy))
     return CameraInfo(
         header=make_header(frame_id, stamp), width=int(intrinsics.width), height=int(intrinsics.height),
