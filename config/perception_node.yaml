@@ -10,6 +10,8 @@
     anchor_grippers: true             # pin the grasped points of the ordering to /ee_poses (frame-history independent)
     sync_tolerance_s: 0.02            # the simulated camera stamps colour and depth identically
     error_log_period_s: 2.0
+    colour_transport: raw             # compressed: image_raw/compressed (a bag recorded compressed)
+    depth_transport: raw              # compressedDepth: image_raw/compressedDepth
     camera_info_wait_s: 1.0           # a frame before the first CameraInfo is held this long, not dropped
     # Garment colour, OpenCV HSV (H 0..179, S and V 0..255); hue_min > hue_max wraps around 0: the sim's red.
     garment_hue_min: 172

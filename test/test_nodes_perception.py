@@ -156,3 +156,47 @@ def test_a_blue_garment_is_learned_by_the_calibrate_service_and_the_body_comes_f
     assert published and published[-1]['stamp_ns'] == opening.last().header.stamp.sec * 10 ** 9 + \
         opening.last().header.stamp.nanosec
     assert 0.005 < published[-1]['body_clearance_margin_m'] < 0.03     # half the point spacing + 5 mm
+
+
+def test_compressed_camera_topics_as_a_robots_bag_holds_them(processes, ros_node):
+    """image_transport's compressed colour (jpeg) and compressedDepth (png) on .../compressed and
+    .../compressedDepth, as many recorded bags hold the camera, give the opening as raw images do."""
+    from sensor_msgs.msg import CompressedImage
+    from garment_insertion_ros.perception.appearance import SKIN_TONES
+    from garment_insertion_ros.perception.synthetic import GRIPPER_RGB, Band, Sphere, render
+    from garment_insertion_ros.ros.camera_info import Intrinsics as RosIntrinsics, intrinsics_to_camera_info
+    from garment_insertion_ros.ros.compressed_image import metres_to_compressed_depth, rgb_to_compressed
+    from garment_insertion_ros.ros.poses import positions_to_pose_array
+
+    band = Band(centre=(0.0, 0.0, 0.55), semi_axes=(0.13, 0.13), height=0.03, look='red')
+    grippers = band.curve(2)
+    frame = render([band, Sphere((0.0, 0.0, 0.75), 0.09, SKIN_TONES[2], skin=True)]
+                   + [Sphere(tuple(p), 0.0075, GRIPPER_RGB) for p in grippers], level='realistic', seed=5)
+    perception = start_node(processes, 'perception_node', {'colour_transport': 'compressed',
+                                                           'depth_transport': 'compressedDepth'})
+    node = ros_node('compressed_camera')
+    publishers = _camera_rig(node)
+    publishers['colour'] = node.create_publisher(CompressedImage, '/camera/color/image_raw/compressed',
+                                                 sensor_data_qos())
+    publishers['depth'] = node.create_publisher(CompressedImage,
+                                                '/camera/aligned_depth_to_color/image_raw/compressedDepth',
+                                                sensor_data_qos())
+    opening = Collector(node, PointCloud2, '/perception/opening_points', sensor_data_qos())
+    wait_until(lambda: publishers['colour'].get_subscription_count() and publishers['depth'].get_subscription_count(),
+               60, message='perception_node subscribed to the compressed topics')
+    colour = rgb_to_compressed(frame.rgb, 'jpeg', 'camera_color_optical_frame')
+    depth = metres_to_compressed_depth(frame.depth, '16UC1', 'camera_color_optical_frame')
+
+    def found():
+        stamp = node.get_clock().now().to_msg()
+        publishers['grippers'].publish(positions_to_pose_array(grippers, 'base', stamp))
+        publishers['info'].publish(intrinsics_to_camera_info(RosIntrinsics.from_any(frame.intrinsics),
+                                                             'camera_color_optical_frame', stamp))
+        colour.header.stamp = depth.header.stamp = stamp
+        publishers['colour'].publish(colour)
+        publishers['depth'].publish(depth)
+        return opening.count()
+    wait_until(found, 30, interval_s=0.2, message=f'an opening from compressed images; log:\n{perception.output[-2000:]}')
+    points = pointcloud2_to_xyz(opening.last())
+    to_curve = np.linalg.norm(points[:, None] - band.curve(2000)[None], axis=2).min(axis=1)
+    assert to_curve.mean() < 0.008

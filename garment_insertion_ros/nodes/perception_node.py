@@ -3,7 +3,9 @@
 Subscribes (sensor-data QoS unless said):
   /camera/color/image_raw                 sensor_msgs/Image rgb8 (bgr8 accepted)
   /camera/aligned_depth_to_color/image_raw sensor_msgs/Image 16UC1 mm or 32FC1 m (REP 118), aligned to colour
-  /camera/color/camera_info               sensor_msgs/CameraInfo
+  (with colour_transport / depth_transport: image_transport's CompressedImages on .../image_raw/compressed
+  (jpeg, png) and .../image_raw/compressedDepth (png), as bags recorded on a robot often hold them)
+  /camera/color/camera_info               sensor_msgs/CameraInfo (its D is followed: perception/geometry.py)
   /camera/pose                            geometry_msgs/PoseStamped base_T_camera (latched), for output_frame=base
   /ee_poses                               geometry_msgs/PoseArray [left, right] in base, with anchor_grippers:
                                           the grasped points of the ordering are pinned to the grippers (the
@@ -44,7 +46,7 @@ from geometry_msgs.msg import PoseArray, PoseStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from sensor_msgs.msg import CameraInfo, Image, PointCloud2
+from sensor_msgs.msg import CameraInfo, CompressedImage, Image, PointCloud2
 from std_msgs.msg import Float32, String
 from std_srvs.srv import Trigger
 
@@ -58,10 +60,10 @@ from garment_insertion_ros.perception.errors import OpeningNotFound, PerceptionE
 from garment_insertion_ros.perception.geometry import Intrinsics, transform_points
 from garment_insertion_ros.perception.pipeline import PerceptionPipeline
 from garment_insertion_ros.ros.camera_info import camera_info_to_intrinsics
+from garment_insertion_ros.ros.compressed_image import colour_message_to_rgb, depth_message_to_metres
 from garment_insertion_ros.ros.header import time_msg_to_ns
 from garment_insertion_ros.ros.colour_parameters import (COLOUR_PARAMETER_NAMES, COLOUR_PARAMETERS, colour_overrides,
                                                          colour_parameter_values)
-from garment_insertion_ros.ros.image import colour_to_rgb, depth_to_metres
 from garment_insertion_ros.nodes.node_main import run_node
 from garment_insertion_ros.ros.params import ParamSpec, declare_parameters
 from garment_insertion_ros.ros.pointcloud import xyz_to_pointcloud2
@@ -83,6 +85,12 @@ PARAMETERS = (
               'one frame', min=0.0, max=1.0),
     ParamSpec('error_log_period_s', 2.0, 'the same kind of error is logged at most once per this period',
               min=0.1, max=600.0),
+    ParamSpec('colour_transport', 'raw', 'raw: sensor_msgs/Image on camera/color/image_raw; compressed: '
+              'image_transport\'s CompressedImage (jpeg, png) on camera/color/image_raw/compressed',
+              choices=('raw', 'compressed'), read_only=True),
+    ParamSpec('depth_transport', 'raw', 'raw: sensor_msgs/Image on camera/aligned_depth_to_color/image_raw; '
+              'compressedDepth: image_transport\'s CompressedImage (png) on .../image_raw/compressedDepth',
+              choices=('raw', 'compressedDepth'), read_only=True),
     ParamSpec('camera_info_wait_s', 1.0, 'a frame that arrives before the first CameraInfo is held this long '
               '(s) and processed when one comes (a driver or bag may start the images first); 0: dropped',
               min=0.0, max=10.0),
@@ -112,8 +120,10 @@ class PerceptionNode(Node):
         self.body_margin_m = None     # perception/body.py clearance_margin of the captured cloud (status)
 
         sensor = sensor_data_qos(depth=1)  # only the newest frame matters; older ones would add latency
-        self.create_subscription(Image, 'camera/color/image_raw', self._on_colour, sensor)
-        self.create_subscription(Image, 'camera/aligned_depth_to_color/image_raw', self._on_depth, sensor)
+        colour, depth = self.params['colour_transport'], self.params['depth_transport']
+        self.create_subscription(*_image_topic('camera/color/image_raw', colour), self._on_colour, sensor)
+        self.create_subscription(*_image_topic('camera/aligned_depth_to_color/image_raw', depth), self._on_depth,
+                                 sensor)
         self.create_subscription(CameraInfo, 'camera/color/camera_info', self._on_camera_info, sensor_data_qos())
         self.create_subscription(PoseStamped, 'camera/pose', self._on_camera_pose, latched_qos())
         # The grippers gate the garment's depth and anchor the ordering (anchor_grippers).
@@ -278,8 +288,8 @@ class PerceptionNode(Node):
             if self.base_T_camera is None:
                 raise ValueError('output_frame is base but no /camera/pose received yet')
             base_T_camera = self.base_T_camera
-        rgb = colour_to_rgb(colour_msg)
-        depth = depth_to_metres(depth_msg)
+        rgb = colour_message_to_rgb(colour_msg)
+        depth = depth_message_to_metres(depth_msg)
         stamp_ns = time_msg_to_ns(colour_msg.header.stamp)
         self._last_frame = (rgb, depth, stamp_ns)
         frame_id = self.params['base_frame'] if base_T_camera is not None else colour_msg.header.frame_id
@@ -319,6 +329,12 @@ class PerceptionNode(Node):
                       body_clearance_margin_m=self.body_margin_m,
                       timings_ms={k: round(v, 2) for k, v in (timings or {}).items()})
         self.status_pub.publish(String(data=json.dumps(status)))
+
+
+def _image_topic(base_topic, transport):
+    """(message type, topic) of an image_transport transport: raw Images on the base topic, the others'
+    CompressedImages on base_topic/<transport>."""
+    return (Image, base_topic) if transport == 'raw' else (CompressedImage, f'{base_topic}/{transport}')
 
 
 def main(args=None):
