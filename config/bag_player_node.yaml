@@ -9,3 +9,4 @@
     publish_clock: false
     wait_for_subscribers_s: 0.0
     qos_profile_overrides_path: ''   # QoS per topic (ros2 bag play's override YAML); empty: recorded / defaults
+    camera_pose_from_tf: []          # [BASE, CAMERA]: /camera/pose from the bag's /tf_static; empty: off

@@ -43,8 +43,10 @@ def test_cli_offers_record_and_play():
     from garment_insertion_ros.cli import build_parser
     help_text = build_parser().format_help()
     assert 'record' in help_text and 'play' in help_text
-    args = build_parser().parse_args(['play', 'some_bag', '--rate', '2', '--loop', '--topics', '/a'])
+    args = build_parser().parse_args(['play', 'some_bag', '--rate', '2', '--loop', '--topics', '/a',
+                                      '--camera-pose-from-tf', 'base', 'camera_color_optical_frame'])
     assert (args.bag, args.rate, args.loop, args.topics) == ('some_bag', 2.0, True, ['/a'])
+    assert args.camera_pose_from_tf == ['base', 'camera_color_optical_frame']
     args = build_parser().parse_args(['record', '--out', 'b', '--topics', '/a', '/b', '--storage', 'sqlite3'])
     assert (args.out, args.topics, args.storage, args.duration) == ('b', ['/a', '/b'], 'sqlite3', None)
 

@@ -341,14 +341,33 @@ def test_payload_that_does_not_deserialize(tmp_path, ros_node):
 
 
 def test_unknown_message_type(tmp_path, ros_node):
+    """A topic of a type this Python cannot import is left out with a warning (a robot's bag holds /tf, whose
+    tf2_msgs is not on PyPI, and every such bag used to be refused); asked for by name, it is an error."""
     typestore = get_typestore(Stores.ROS2_JAZZY)
     from rosbags.typesys import get_types_from_msg
     typestore.register(get_types_from_msg('int32 value', 'no_such_pkg/msg/Thing'))
     with Writer(tmp_path / 'bag', version=9, storage_plugin=StoragePlugin.MCAP) as writer:
         connection = writer.add_connection('/thing', 'no_such_pkg/msg/Thing', typestore=typestore)
         writer.write(connection, 1, b'\x00\x01\x00\x00\x05\x00\x00\x00')
+        chatter = writer.add_connection('/chatter', 'std_msgs/msg/String', typestore=typestore)
+        writer.write(chatter, 2, serialize_message(String(data='hi')))
+    node = ros_node('unknown_type_player')
     with pytest.raises(BagError, match="unknown message types .*/thing: message type 'no_such_pkg/msg/Thing'"):
-        BagPlayer(ros_node('unknown_type_player'), tmp_path / 'bag')
+        BagPlayer(node, tmp_path / 'bag', topics=['/thing', '/chatter'])
+    events = []
+    player = BagPlayer(node, tmp_path / 'bag', rate=100.0, on_event=events.append)
+    assert player.topics == ['/chatter'] and player.play() == 1
+    player.close()
+    assert any("leaving /thing out: message type 'no_such_pkg/msg/Thing'" in e for e in events)
+    with pytest.raises(BagError, match='no topic of a known message type is left to play'):
+        BagPlayer(node, _only_unknown_bag(tmp_path / 'only', typestore))
+
+
+def _only_unknown_bag(path, typestore):
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        connection = writer.add_connection('/thing', 'no_such_pkg/msg/Thing', typestore=typestore)
+        writer.write(connection, 1, b'\x00\x01\x00\x00\x05\x00\x00\x00')
+    return path
 
 
 def test_play_command_reports_a_corrupt_bag_without_a_traceback(tmp_path, processes):
@@ -409,3 +428,62 @@ def test_a_qos_override_file_sets_a_topics_profile(tmp_path, ros_node):
         overrides.write_text(text)
         with pytest.raises(BagError, match=match):
             load_qos_overrides(overrides)
+
+
+# --- a bag recorded on a robot: /tf_static instead of /camera/pose ---------------------------------------
+
+def _tf_static_bag(path, links, extra=()):
+    """A bag as a robot records it: /tf_static (tf2_msgs/TFMessage, unknown to this Python) and a chatter."""
+    types = TYPESTORE.types
+    Time, Header = types['builtin_interfaces/msg/Time'], types['std_msgs/msg/Header']
+    Vector3, Quaternion = types['geometry_msgs/msg/Vector3'], types['geometry_msgs/msg/Quaternion']
+    Transform, Stamped = types['geometry_msgs/msg/Transform'], types['geometry_msgs/msg/TransformStamped']
+    stamped = [Stamped(header=Header(stamp=Time(sec=100, nanosec=0), frame_id=parent), child_frame_id=child,
+                       transform=Transform(translation=Vector3(x=t[0], y=t[1], z=t[2]),
+                                           rotation=Quaternion(x=q[0], y=q[1], z=q[2], w=q[3])))
+               for parent, child, t, q in links]
+    raw = TYPESTORE.serialize_cdr(types['tf2_msgs/msg/TFMessage'](transforms=stamped), 'tf2_msgs/msg/TFMessage')
+    return write_bag(path, 'mcap', [('/tf_static', 'tf2_msgs/msg/TFMessage', int(100e9), bytes(raw)),
+                                    ('/chatter', 'std_msgs/msg/String', int(100.1e9), serialize_message(String(data='hi'))),
+                                    *extra])
+
+
+ROBOT_CAMERA = [('base', 'head', (0.1, 0.0, 0.8), (0.0, 0.3826834, 0.0, 0.9238795)),
+                ('head', 'camera_color_optical_frame', (0.05, 0.0, 0.02), (-0.5, 0.5, -0.5, 0.5))]
+
+
+def test_a_robots_bag_plays_with_the_camera_pose_from_its_tf_static(tmp_path, ros_node):
+    from geometry_msgs.msg import PoseStamped
+    from garment_insertion_ros.ros.poses import pose_to_matrix
+    from garment_insertion_ros.ros.static_transforms import StaticTransforms
+    recorded_pose = PoseStamped()
+    recorded_pose.header.frame_id = 'base'
+    recorded_pose.pose.orientation.w = 1.0     # a stale pose in the bag: the /tf_static one replaces it
+    bag = _tf_static_bag(tmp_path / 'bag', ROBOT_CAMERA,
+                         [('/camera/pose', 'geometry_msgs/msg/PoseStamped', int(100.2e9), serialize_message(recorded_pose))])
+    node = ros_node('tf_static_player')
+    events = []
+    player = BagPlayer(node, bag, rate=100.0, on_event=events.append)     # as before: no pose from /tf_static
+    assert player.topics == ['/camera/pose', '/chatter']
+    player.close()
+    assert any('leaving /tf_static out' in e and '--camera-pose-from-tf' in e for e in events)
+
+    player = BagPlayer(node, bag, rate=100.0, on_event=events.append,
+                       camera_pose_from_tf=('base', 'camera_color_optical_frame'))
+    assert player.topics == ['/chatter'] and player.play() == 1
+    poses = []
+    node.create_subscription(PoseStamped, '/camera/pose', poses.append, latched_qos())   # a late subscriber
+    wait_until(lambda: poses, 20, message='the camera pose from /tf_static, latched')
+    player.close()
+    expected = StaticTransforms()
+    for parent, child, translation, rotation in ROBOT_CAMERA:
+        expected.add(parent, child, translation, rotation)
+    assert poses[-1].header.frame_id == 'base' and len(poses) == 1
+    np.testing.assert_allclose(pose_to_matrix(poses[-1].pose), expected.lookup('base', 'camera_color_optical_frame'),
+                               atol=1e-6)
+    assert any("leaving the bag's /camera/pose out" in e for e in events)
+    with pytest.raises(BagError, match="no static transforms connect 'map' and 'camera_color_optical_frame'|"
+                                       "frame 'map' is not in /tf_static"):
+        BagPlayer(node, bag, camera_pose_from_tf=('map', 'camera_color_optical_frame'))
+    with pytest.raises(BagError, match='has no /tf_static'):
+        BagPlayer(node, string_bag(tmp_path / 'plain'), camera_pose_from_tf=('base', 'camera'))

@@ -18,6 +18,10 @@ def add_arguments(parser):
                         help="QoS per topic, as for ros2 bag play (a mapping of topic names to history, depth, "
                              "reliability, durability, ...); without one and without QoS in the bag, the camera "
                              "pose, CameraInfo and status topics play latched, the others reliable")
+    parser.add_argument('--camera-pose-from-tf', nargs=2, metavar=('BASE', 'CAMERA'), default=None,
+                        help="publish /camera/pose (latched) as the transform from frame CAMERA to frame BASE "
+                             "composed from the bag's /tf_static, e.g. base camera_color_optical_frame, for a bag "
+                             "recorded on a robot (tf2 is not on PyPI; perception_node takes the pose)")
 
 
 def _say(text):
@@ -34,7 +38,8 @@ def run(args):
         try:
             published = play_bag(spinning.node, args.bag, rate=args.rate, loop=args.loop, topics=args.topics,
                                  clock=args.clock, wait_for_subscribers_s=args.wait_for_subscribers,
-                                 stop=stop, say=_say, qos_overrides_path=args.qos_profile_overrides_path)
+                                 stop=stop, say=_say, qos_overrides_path=args.qos_profile_overrides_path,
+                                 camera_pose_from_tf=args.camera_pose_from_tf)
         except BagError as exc:
             print(f'error: {exc}', file=sys.stderr)
             return 2

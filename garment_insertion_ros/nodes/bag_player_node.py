@@ -26,6 +26,9 @@ PARAMETERS = (
     ParamSpec('qos_profile_overrides_path', '', 'QoS override file (YAML, as for ros2 bag play '
               '--qos-profile-overrides-path); empty: the recorded QoS, or latched camera pose / CameraInfo and '
               'reliable others for a bag without QoS metadata'),
+    ParamSpec('camera_pose_from_tf', [], 'two frames [BASE, CAMERA]: publish /camera/pose (latched) as '
+              "CAMERA's pose in BASE composed from the bag's /tf_static (a bag recorded on a robot); empty: off",
+              list_type='string'),
 )
 
 
@@ -48,11 +51,16 @@ def main(args=None):
         if not params['bag']:
             node.get_logger().error('parameter bag is empty: give it with --ros-args -p bag:=PATH')
             return 2
+        if params['camera_pose_from_tf'] and len(params['camera_pose_from_tf']) != 2:
+            node.get_logger().error(f"camera_pose_from_tf takes two frames [BASE, CAMERA], got "
+                                    f"{params['camera_pose_from_tf']}")
+            return 2
         try:
             published = play_bag(node, params['bag'], rate=params['rate'], loop=params['loop'],
                                  topics=params['topics'] or None, clock=params['publish_clock'],
                                  wait_for_subscribers_s=params['wait_for_subscribers_s'], stop=stop,
-                                 qos_overrides_path=params['qos_profile_overrides_path'] or None)
+                                 qos_overrides_path=params['qos_profile_overrides_path'] or None,
+                                 camera_pose_from_tf=params['camera_pose_from_tf'] or None)
         except BagError as exc:
             node.get_logger().error(str(exc))
             return 2

@@ -7,14 +7,18 @@ publishers' (recorded) QoS the way ``ros2 bag`` does, so a latched topic replays
 metadata (written by another tool) plays latched what a camera driver and this package latch (the camera
 pose and CameraInfo, the body cloud, status topics; ``LATCHED_TOPICS``) and every other topic reliable and
 volatile, which every subscriber matches; a QoS override file (``load_qos_overrides``, the format of ``ros2
-bag play --qos-profile-overrides-path``) sets any topic's profile.
+bag play --qos-profile-overrides-path``) sets any topic's profile. A bag recorded on a robot plays too: topics
+of types not installed here (tf2_msgs' /tf) are left out with a warning, and the camera's pose can be composed
+from its /tf_static (``BagPlayer``'s ``camera_pose_from_tf``).
 """
 import queue
 import threading
 import time
 from pathlib import Path
 
+import numpy as np
 import yaml
+from geometry_msgs.msg import PoseStamped
 
 from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
@@ -24,8 +28,11 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, Reader, StoragePlugin, Writer, WriterError
 from rosbags.typesys import Stores, get_typestore
 
-from garment_insertion_ros.ros.header import to_time_msg
+from garment_insertion_ros.ros.header import make_header, to_time_msg
 from garment_insertion_ros.ros.message_types import UnknownMessageType, message_class
+from garment_insertion_ros.ros.poses import pose_msg
+from garment_insertion_ros.ros.static_transforms import STATIC_TOPIC, StaticTransforms, TransformError
+from garment_insertion_ros.sim.geometry import matrix_to_quat
 
 STORAGE_PLUGINS = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 # zstd compression where each storage does it natively: mcap compresses its chunks (any mcap tool reads
@@ -33,6 +40,8 @@ STORAGE_PLUGINS = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 COMPRESSION_MODES = {'mcap': CompressionMode.STORAGE, 'sqlite3': CompressionMode.MESSAGE}
 RECORD_QUEUE_DEPTH = 100  # generous: a burst of frames must not be dropped while the disk catches up
 CLOCK_QOS = QoSProfile(depth=10)  # reliable + volatile, like ros2 bag play --clock
+LATCHED_QOS = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)   # the camera pose from /tf_static
+CAMERA_POSE_TOPIC = '/camera/pose'
 _ZERO_TIME = QosTime(sec=0, nsec=0)  # "system default" (infinite) deadline / lifespan / lease
 
 
@@ -322,11 +331,16 @@ class BagPlayer:
     recorded time is also published on /clock before each message, for nodes with use_sim_time.
     ``qos_overrides`` ({topic: QoSProfile}, e.g. from ``load_qos_overrides``) replaces those topics' QoS;
     the others play with their recorded QoS, or ``default_playback_qos`` when the bag has none.
-    A type that cannot be imported raises BagError before anything is published; so does a message that
-    does not deserialize as its recorded type, or storage that turns out to be corrupt while reading.
+    A topic whose type cannot be imported (a robot's bag holds /tf in tf2_msgs, which is not on PyPI) is left
+    out with a warning, unless ``topics`` asks for it: then BagError, before anything is published; so does a
+    bag with nothing left to play, a message that does not deserialize as its recorded type, or storage that
+    turns out to be corrupt while reading. ``camera_pose_from_tf`` = (base frame, camera frame): the camera's
+    pose composed from the bag's /tf_static (``static_transforms.py``) is published latched on camera/pose
+    before the first message, in place of any camera/pose the bag holds.
     """
 
-    def __init__(self, node, path, rate=1.0, loop=False, topics=None, clock=False, on_event=None, qos_overrides=None):
+    def __init__(self, node, path, rate=1.0, loop=False, topics=None, clock=False, on_event=None, qos_overrides=None,
+                 camera_pose_from_tf=None):
         if not rate > 0:
             raise BagError(f'rate must be > 0, got {rate}')
         self.node = node
@@ -338,9 +352,12 @@ class BagPlayer:
         self._on_event = on_event or (lambda text: node.get_logger().info(text))
         self._clock_publisher = node.create_publisher(Clock, '/clock', CLOCK_QOS) if clock else None
         self._reader = _open_reader(self.path)
+        self._camera_pose = self._camera_pose_publisher = None
         try:
             self._connections = self._select(topics)
-            self._classes = self._resolve_types()
+            if camera_pose_from_tf:
+                self._camera_pose = self._camera_pose_from_tf(*camera_pose_from_tf)
+            self._classes = self._resolve_types(requested=bool(topics))
             self._publishers = self._create_publishers()
         except BaseException:
             self._reader.close()
@@ -356,17 +373,55 @@ class BagPlayer:
                            f'(the bag has {", ".join(sorted(in_bag)) or "no topics"})')
         return [c for c in self._reader.connections if c.topic in wanted]
 
-    def _resolve_types(self):
-        classes, unknown = {}, []
+    def _resolve_types(self, requested):
+        """Message classes of the connections' types; the connections of unknown types are left out with a
+        warning, or (``requested``: the topics were asked for by name) refused."""
+        classes, unknown = {}, {}
         for connection in self._connections:
             try:
                 classes[connection.msgtype] = message_class(connection.msgtype)
             except UnknownMessageType as exc:
-                unknown.append(f'{connection.topic}: {exc}')
-        if unknown:
-            raise BagError(f'cannot play {self.path}: unknown message types ({"; ".join(unknown)}); '
-                           f'leave those topics out with --topics')
+                unknown[connection.topic] = str(exc)
+        if unknown and requested:
+            raise BagError(f'cannot play {self.path}: unknown message types '
+                           f'({"; ".join(f"{topic}: {why}" for topic, why in unknown.items())}); '
+                           f'leave those topics out of --topics')
+        for topic, why in sorted(unknown.items()):
+            hint = (' (give --camera-pose-from-tf BASE CAMERA to play the camera\'s mounting as /camera/pose)'
+                    if topic == STATIC_TOPIC and self._camera_pose is None else '')
+            self._on_event(f'warning: leaving {topic} out: {why}{hint}')
+        self._connections = [c for c in self._connections if c.topic not in unknown]
+        if not self._connections and self._camera_pose is None:
+            raise BagError(f'cannot play {self.path}: no topic of a known message type is left to play')
         return classes
+
+    def _camera_pose_from_tf(self, base_frame, camera_frame):
+        """PoseStamped base_T_camera from the bag's /tf_static; the bag's own camera/pose is left out."""
+        statics = [c for c in self._reader.connections if c.topic == STATIC_TOPIC]
+        if not statics:
+            raise BagError(f'--camera-pose-from-tf: {self.path} has no {STATIC_TOPIC}')
+        transforms, first_ns = StaticTransforms(), None
+        typestore = get_typestore(Stores.ROS2_JAZZY)
+        try:
+            for connection, stamp, raw in self._reader.messages(connections=statics):
+                first_ns = stamp if first_ns is None else first_ns
+                transforms.add_message(typestore.deserialize_cdr(bytes(raw), connection.msgtype))
+            base_T_camera = transforms.lookup(base_frame, camera_frame)
+        except TransformError as exc:
+            raise BagError(f'--camera-pose-from-tf {base_frame} {camera_frame}: {exc}') from None
+        except Exception as exc:    # rosbags: a payload that is not a TFMessage
+            raise BagError(f'{STATIC_TOPIC} in {self.path} does not read as tf2_msgs/msg/TFMessage '
+                           f'({type(exc).__name__}: {exc})') from None
+        self._connections = [c for c in self._connections if c.topic != CAMERA_POSE_TOPIC]
+        if any(c.topic == CAMERA_POSE_TOPIC for c in self._reader.connections):
+            self._on_event(f'warning: leaving the bag\'s {CAMERA_POSE_TOPIC} out: the pose from {STATIC_TOPIC} '
+                           f'plays instead')
+        pose = PoseStamped()
+        pose.header = make_header(base_frame, first_ns)
+        pose.pose = pose_msg(base_T_camera[:3, 3], matrix_to_quat(base_T_camera[:3, :3]))
+        self._on_event(f'{CAMERA_POSE_TOPIC} from {STATIC_TOPIC}: {camera_frame} at '
+                       f'{np.round(base_T_camera[:3, 3], 4).tolist()} m in {base_frame}')
+        return pose
 
     def _create_publishers(self):
         publishers = {}
@@ -406,6 +461,10 @@ class BagPlayer:
         """Publish the bag (repeatedly with ``loop``) until done or ``stop`` (threading.Event) is set.
         Returns the number of messages published."""
         stop = stop or threading.Event()
+        if self._camera_pose is not None and self._camera_pose_publisher is None:
+            self._camera_pose_publisher = self.node.create_publisher(PoseStamped, CAMERA_POSE_TOPIC.lstrip('/'),
+                                                                     LATCHED_QOS)
+            self._camera_pose_publisher.publish(self._camera_pose)
         while not stop.is_set():
             self._play_once(stop)
             if not self.loop or self.message_count() == 0:
@@ -457,28 +516,30 @@ class BagPlayer:
             stop.wait(min(remaining, 0.05))
 
     def close(self):
-        for publisher in [*self._publishers.values(), self._clock_publisher]:
+        for publisher in [*self._publishers.values(), self._clock_publisher, self._camera_pose_publisher]:
             if publisher is not None:
                 self.node.destroy_publisher(publisher)
         self._publishers.clear()
-        self._clock_publisher = None
+        self._clock_publisher = self._camera_pose_publisher = None
         if self._reader.is_open:
             self._reader.close()
 
     def wait_for_delivery(self, timeout_s=2.0):
         """Let reliable subscribers acknowledge the last messages before the publishers go away."""
-        for publisher in self._publishers.values():
-            publisher.wait_for_all_acked(Duration(seconds=timeout_s))
+        for publisher in [*self._publishers.values(), self._camera_pose_publisher]:
+            if publisher is not None:
+                publisher.wait_for_all_acked(Duration(seconds=timeout_s))
 
 
 def play_bag(node, path, rate=1.0, loop=False, topics=None, clock=False, wait_for_subscribers_s=0.0, stop=None,
-             say=None, qos_overrides_path=None):
+             say=None, qos_overrides_path=None, camera_pose_from_tf=None):
     """Play a bag once (or until ``stop`` with ``loop``) on ``node``; returns messages published.
-    ``qos_overrides_path``: a QoS override file (``load_qos_overrides``)."""
+    ``qos_overrides_path``: a QoS override file (``load_qos_overrides``); ``camera_pose_from_tf``: see
+    ``BagPlayer``."""
     say = say or (lambda text: node.get_logger().info(text))
     overrides = load_qos_overrides(qos_overrides_path) if qos_overrides_path else None
     player = BagPlayer(node, path, rate=rate, loop=loop, topics=topics, clock=clock, on_event=say,
-                       qos_overrides=overrides)
+                       qos_overrides=overrides, camera_pose_from_tf=camera_pose_from_tf)
     try:
         say(f'playing {path}: {player.message_count()} messages on {", ".join(player.topics) or "no topics"} '
             f'at rate {rate}{" in a loop" if loop else ""}')
