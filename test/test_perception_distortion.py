@@ -9,8 +9,8 @@ import pytest
 
 from garment_insertion_ros.perception import InputError, PerceptionConfig, PerceptionPipeline, transform_points
 from garment_insertion_ros.perception.geometry import Intrinsics, back_project, project
+from helpers.lens import WIDE_LENS, through_lens
 
-WIDE_LENS = (-0.28, 0.08, 0.0005, -0.0004, 0.0)   # k1 k2 p1 p2 k3 of a wide-angle colour camera
 CAMERA = dict(fx=300.0, fy=300.0, cx=161.3, cy=118.7, width=320, height=240)
 
 
@@ -75,17 +75,6 @@ env_module = pytest.importorskip('garment_insertion_ros.sim.env')
 from garment_insertion_ros.perception.appearance import SKIN_TONES  # noqa: E402
 from garment_insertion_ros.perception.sim_frames import compose, fine_render  # noqa: E402
 from garment_insertion_ros.sim.scene import load_scene  # noqa: E402
-
-
-def through_lens(image, pinhole, distortion, interpolation):
-    """The image a camera with this lens would give of the scene in the pinhole ``image``."""
-    height, width = image.shape[:2]
-    u, v = np.meshgrid(np.arange(width, dtype=np.float64), np.arange(height, dtype=np.float64))
-    source = cv2.undistortPointsIter(np.stack([u.ravel(), v.ravel()], -1).reshape(-1, 1, 2), pinhole.matrix(),
-                                     np.asarray(distortion), None, pinhole.matrix(),
-                                     (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-10))
-    source = source.reshape(height, width, 2).astype(np.float32)
-    return cv2.remap(image, source[..., 0], source[..., 1], interpolation, borderMode=cv2.BORDER_CONSTANT)
 
 
 def opening_error_mm(scene_name, camera_shift):

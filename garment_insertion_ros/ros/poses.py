@@ -3,7 +3,7 @@ a Pose as a 4x4 transform (the camera's pose)."""
 import numpy as np
 from geometry_msgs.msg import Pose, PoseArray
 
-from garment_insertion_ros.ros.header import to_time_msg
+from garment_insertion_ros.ros.header import make_header, to_time_msg
 from garment_insertion_ros.sim.geometry import quat_to_matrix
 
 
@@ -18,11 +18,9 @@ def pose_array_positions(msg, count=2):
 
 
 def positions_to_pose_array(positions, frame_id='base', stamp=None):
-    """A PoseArray with identity orientations at ``positions`` (N, 3)."""
+    """A PoseArray with identity orientations at ``positions`` (N, 3); ``stamp`` as ``header.to_time_msg`` takes it."""
     msg = PoseArray()
-    msg.header.frame_id = frame_id
-    if stamp is not None:
-        msg.header.stamp = stamp
+    msg.header = make_header(frame_id, stamp)
     for x, y, z in np.asarray(positions, float).reshape(-1, 3):
         pose = Pose()
         pose.position.x, pose.position.y, pose.position.z = float(x), float(y), float(z)
