@@ -9,6 +9,8 @@ from .errors import InputError
 
 # CameraInfo distortion models (sensor_msgs/distortion_models.h) that back_project and project follow.
 DISTORTION_MODELS = ('plumb_bob', 'rational_polynomial', 'equidistant')
+# OpenCV's default of 5 iterations leaves pixels at a wide lens' edge off; 50 converge to 1e-10.
+UNDISTORT_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-10)
 
 
 @dataclass(frozen=True)
@@ -107,21 +109,20 @@ def project(points, intrinsics):
 
 def _undistorted_normalised(u, v, intrinsics):
     """Distorted pixels -> undistorted normalised image coordinates (x, y) = (X/Z, Y/Z), by OpenCV's
-    iterative inversion (more iterations than its default 5, which leaves pixels off at a wide lens' edge)."""
+    iterative inversion."""
     shape = u.shape
     pixels = np.stack([u.ravel(), v.ravel()], axis=-1).reshape(-1, 1, 2)
     matrix, coefficients = intrinsics.matrix(), np.asarray(intrinsics.distortion, np.float64)
     if intrinsics.distortion_model == 'equidistant':
-        normalised = cv2.fisheye.undistortPoints(pixels, matrix, coefficients,
-                                                 criteria=(cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-10))
+        normalised = cv2.fisheye.undistortPoints(pixels, matrix, coefficients, criteria=UNDISTORT_CRITERIA)
     else:
-        normalised = cv2.undistortPointsIter(pixels, matrix, coefficients, None, None,
-                                             (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-10))
+        normalised = cv2.undistortPointsIter(pixels, matrix, coefficients, None, None, UNDISTORT_CRITERIA)
     normalised = normalised.reshape(-1, 2)
     return normalised[:, 0].reshape(shape), normalised[:, 1].reshape(shape)
 
 
 def _distorted_pixels(points, intrinsics):
+    """Camera-frame points -> pixels of the distorted image."""
     objects = points.reshape(-1, 1, 3)
     zero = np.zeros(3)
     matrix, coefficients = intrinsics.matrix(), np.asarray(intrinsics.distortion, np.float64)
