@@ -52,7 +52,7 @@ def tf_static_cdr():
     return bytes(TYPESTORE.serialize_cdr(types['tf2_msgs/msg/TFMessage'](transforms=stamped), 'tf2_msgs/msg/TFMessage'))
 
 
-def write_robot_bag(path, frames=8):
+def write_robot_bag(path, frames=20):
     """The bag, and the band's true centre line in the base frame."""
     band = Band(centre=(0.04, 0.02, 0.55), semi_axes=(0.13, 0.12), height=0.03, look='red')
     grippers_camera = band.curve(2)

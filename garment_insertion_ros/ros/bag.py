@@ -335,8 +335,8 @@ class BagPlayer:
     out with a warning, unless ``topics`` asks for it: then BagError, before anything is published; so does a
     bag with nothing left to play, a message that does not deserialize as its recorded type, or storage that
     turns out to be corrupt while reading. ``camera_pose_from_tf`` = (base frame, camera frame): the camera's
-    pose composed from the bag's /tf_static (``static_transforms.py``) is published latched on camera/pose
-    before the first message, in place of any camera/pose the bag holds.
+    pose composed from the bag's /tf_static (``static_transforms.py``) is published latched on camera/pose when
+    the player is made, in place of any camera/pose the bag holds.
     """
 
     def __init__(self, node, path, rate=1.0, loop=False, topics=None, clock=False, on_event=None, qos_overrides=None,
@@ -359,6 +359,10 @@ class BagPlayer:
                 self._camera_pose = self._camera_pose_from_tf(*camera_pose_from_tf)
             self._classes = self._resolve_types(requested=bool(topics))
             self._publishers = self._create_publishers()
+            if self._camera_pose is not None:   # now, so that waiting for subscribers covers it too
+                self._camera_pose_publisher = node.create_publisher(PoseStamped, CAMERA_POSE_TOPIC.lstrip('/'),
+                                                                    LATCHED_QOS)
+                self._camera_pose_publisher.publish(self._camera_pose)
         except BaseException:
             self._reader.close()
             raise
@@ -449,10 +453,12 @@ class BagPlayer:
         return sum(c.msgcount for c in self._connections)
 
     def wait_for_subscribers(self, timeout_s, stop=None):
-        """Wait until every played topic has a subscriber; False on timeout."""
+        """Wait until every played topic (and the camera pose from /tf_static) has a subscriber; False on
+        timeout."""
+        publishers = [p for p in (*self._publishers.values(), self._camera_pose_publisher) if p is not None]
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline and not (stop and stop.is_set()):
-            if all(p.get_subscription_count() > 0 for p in self._publishers.values()):
+            if all(p.get_subscription_count() > 0 for p in publishers):
                 return True
             time.sleep(0.05)
         return False
@@ -461,10 +467,6 @@ class BagPlayer:
         """Publish the bag (repeatedly with ``loop``) until done or ``stop`` (threading.Event) is set.
         Returns the number of messages published."""
         stop = stop or threading.Event()
-        if self._camera_pose is not None and self._camera_pose_publisher is None:
-            self._camera_pose_publisher = self.node.create_publisher(PoseStamped, CAMERA_POSE_TOPIC.lstrip('/'),
-                                                                     LATCHED_QOS)
-            self._camera_pose_publisher.publish(self._camera_pose)
         while not stop.is_set():
             self._play_once(stop)
             if not self.loop or self.message_count() == 0:
