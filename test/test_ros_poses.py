@@ -4,7 +4,8 @@ import pytest
 from geometry_msgs.msg import Pose, Quaternion
 
 from garment_insertion_ros.ros.header import time_msg_to_ns
-from garment_insertion_ros.ros.poses import pose_array_positions, pose_to_matrix, target_pose_array
+from garment_insertion_ros.ros.poses import (matrix_to_pose_stamped, pose_array_positions, pose_to_matrix,
+                                             target_pose_array)
 
 
 def test_a_target_pose_array_keeps_the_stamp_and_the_grippers_orientations():
@@ -23,3 +24,13 @@ def test_a_pose_as_a_transform_and_a_bad_pose_refused():
     pose.orientation.z = 0.0
     with pytest.raises(ValueError, match='non-zero quaternion'):
         pose_to_matrix(pose)
+
+
+def test_a_transform_becomes_a_stamped_pose_and_back():
+    from garment_insertion_ros.sim.geometry import quat_from_axis_angle, quat_to_matrix
+    matrix = np.eye(4)
+    matrix[:3, :3] = quat_to_matrix(quat_from_axis_angle((1.0, -2.0, 0.5), 2.7))
+    matrix[:3, 3] = (0.3, -1.2, 0.8)
+    msg = matrix_to_pose_stamped(matrix, 'base', 7 * 10 ** 9 + 5)
+    assert msg.header.frame_id == 'base' and (msg.header.stamp.sec, msg.header.stamp.nanosec) == (7, 5)
+    np.testing.assert_allclose(pose_to_matrix(msg.pose), matrix, atol=1e-12)

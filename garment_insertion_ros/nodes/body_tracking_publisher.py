@@ -30,7 +30,7 @@ from garment_insertion_ros.ros.header import time_msg_to_ns
 from garment_insertion_ros.ros.params import ParamSpec
 from garment_insertion_ros.ros.pointcloud import xyz_to_pointcloud2
 from garment_insertion_ros.ros.qos import sensor_data_qos
-from garment_insertion_ros.sim.geometry import matrix_to_quat
+from garment_insertion_ros.ros.poses import matrix_to_pose_stamped
 
 BODY_TRACKING_PARAMETERS = (
     ParamSpec('body_tracking', True, 'track the body on every frame after its capture and publish the moved cloud, '
@@ -57,15 +57,6 @@ def tracking_config(params):
                               max_rmse_m=float(params['body_tracking_max_rmse']),
                               max_speed_mps=float(params['body_tracking_max_speed']),
                               max_angular_speed=float(params['body_tracking_max_angular_speed']))
-
-
-def pose_message(matrix, frame_id, stamp):
-    msg = PoseStamped()
-    msg.header.frame_id, msg.header.stamp = frame_id, stamp
-    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in matrix[:3, 3])
-    q = matrix_to_quat(matrix[:3, :3])
-    msg.pose.orientation.x, msg.pose.orientation.y, msg.pose.orientation.z, msg.pose.orientation.w = (float(v) for v in q)
-    return msg
 
 
 def twist_message(linear, angular, frame_id, stamp):
@@ -132,7 +123,7 @@ class BodyTrackingPublisher:
             pose = base_T_camera @ pose @ np.linalg.inv(base_T_camera)
             linear, angular = base_T_camera[:3, :3] @ linear, base_T_camera[:3, :3] @ angular
         self.body_pub.publish(xyz_to_pointcloud2(np.asarray(body, np.float32), frame_id, header.stamp))
-        self.pose_pub.publish(pose_message(pose, frame_id, header.stamp))
+        self.pose_pub.publish(matrix_to_pose_stamped(pose, frame_id, header.stamp))
         self.velocity_pub.publish(twist_message(linear, angular, frame_id, header.stamp))
 
     def _publish_status(self, summary):

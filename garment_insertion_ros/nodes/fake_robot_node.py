@@ -88,7 +88,6 @@ from garment_insertion_ros.nodes.fake_robot_parameters import PARAMETERS, build_
 from garment_insertion_ros.nodes.node_main import run_node
 from garment_insertion_ros.nodes.stop_inputs import subscribe_stop_input
 from garment_insertion_ros.robot.command_planning import command_report, message_refusal
-from garment_insertion_ros.sim.geometry import matrix_to_quat
 from garment_insertion_ros.robot.runner import RobotRunner
 from garment_insertion_ros.robot.stop import StopConfig
 from garment_insertion_ros.ros.camera_info import Intrinsics, intrinsics_to_camera_info
@@ -97,7 +96,7 @@ from garment_insertion_ros.ros.image import metres_to_depth_image, numpy_to_imag
 from garment_insertion_ros.ros.joint_trajectory import msg_to_arm_command
 from garment_insertion_ros.ros.params import declare_parameters
 from garment_insertion_ros.ros.pointcloud import xyz_to_pointcloud2
-from garment_insertion_ros.ros.poses import pose_msg, pose_orientation, pose_position
+from garment_insertion_ros.ros.poses import matrix_to_pose_stamped, pose_msg, pose_orientation, pose_position
 from garment_insertion_ros.ros.qos import command_qos, latched_qos, sensor_data_qos
 
 NODE_NAME = 'fake_robot_node'
@@ -272,8 +271,7 @@ class FakeRobotNode(Node):
         key = np.round(base_T_camera, 9).tobytes()
         if key == self._camera_pose_sent:
             return
-        pose = pose_msg(base_T_camera[:3, 3], matrix_to_quat(base_T_camera[:3, :3]))
-        self.camera_pose_pub.publish(PoseStamped(header=make_header(self._base, stamp), pose=pose))
+        self.camera_pose_pub.publish(matrix_to_pose_stamped(base_T_camera, self._base, stamp))
         self._camera_pose_sent = key
 
     def on_status(self, status):

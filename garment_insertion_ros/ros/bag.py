@@ -28,11 +28,10 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, Reader, StoragePlugin, Writer, WriterError
 from rosbags.typesys import Stores, get_typestore
 
-from garment_insertion_ros.ros.header import make_header, to_time_msg
+from garment_insertion_ros.ros.header import to_time_msg
 from garment_insertion_ros.ros.message_types import UnknownMessageType, message_class
-from garment_insertion_ros.ros.poses import pose_msg
+from garment_insertion_ros.ros.poses import matrix_to_pose_stamped
 from garment_insertion_ros.ros.static_transforms import STATIC_TOPIC, StaticTransforms, TransformError
-from garment_insertion_ros.sim.geometry import matrix_to_quat
 
 STORAGE_PLUGINS = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 # zstd compression where each storage does it natively: mcap compresses its chunks (any mcap tool reads
@@ -420,9 +419,7 @@ class BagPlayer:
         if any(c.topic == CAMERA_POSE_TOPIC for c in self._reader.connections):
             self._on_event(f'warning: leaving the bag\'s {CAMERA_POSE_TOPIC} out: the pose from {STATIC_TOPIC} '
                            f'plays instead')
-        pose = PoseStamped()
-        pose.header = make_header(base_frame, first_ns)
-        pose.pose = pose_msg(base_T_camera[:3, 3], matrix_to_quat(base_T_camera[:3, :3]))
+        pose = matrix_to_pose_stamped(base_T_camera, base_frame, first_ns)
         self._on_event(f'{CAMERA_POSE_TOPIC} from {STATIC_TOPIC}: {camera_frame} at '
                        f'{np.round(base_T_camera[:3, 3], 4).tolist()} m in {base_frame}')
         return pose

@@ -1,10 +1,10 @@
 """geometry_msgs/PoseArray <-> (N, 3) gripper positions (the bimanual target and the end-effector poses), and
 a Pose as a 4x4 transform (the camera's pose)."""
 import numpy as np
-from geometry_msgs.msg import Pose, PoseArray
+from geometry_msgs.msg import Pose, PoseArray, PoseStamped
 
 from garment_insertion_ros.ros.header import make_header, to_time_msg
-from garment_insertion_ros.sim.geometry import quat_to_matrix
+from garment_insertion_ros.sim.geometry import matrix_to_quat, quat_to_matrix
 
 
 def pose_array_positions(msg, count=2):
@@ -68,3 +68,11 @@ def pose_to_matrix(pose):
     matrix[:3, :3] = quat_to_matrix(q / norm)
     matrix[:3, 3] = t
     return matrix
+
+
+def matrix_to_pose_stamped(matrix, frame_id, stamp=None):
+    """A geometry_msgs/PoseStamped of a 4x4 transform (the inverse of ``pose_to_matrix``); ``stamp`` as
+    ``header.to_time_msg`` takes it."""
+    matrix = np.asarray(matrix, float)
+    return PoseStamped(header=make_header(frame_id, stamp),
+                       pose=pose_msg(matrix[:3, 3], matrix_to_quat(matrix[:3, :3])))
