@@ -72,7 +72,10 @@ motion:                   # a person who moves (control/motion.py); speeds in op
   withdraw_speed: 0.15    # away from the opening along the task axis faster than this: back the opening out
   reaction_time_s: 0.5    # the clearance grows by the body's fastest point speed x this (a planning cycle
                           # plus one command's execution)
-  retreat_step: 0.3       # one back-out move along the axis (<= guard.delta_max)
+  retreat_step: 0.3       # one back-out or follow move goes at most this far (<= guard.delta_max)
+  follow_max: 1.5         # holding for a moving body with the garment on it, the grippers follow the body up to
+                          # this far (20 cm for the gown), so the person does not drag the garment; 0: hold still
+  follow_min_step: 0.03   # a follow move shorter than this is not sent (perception's registration jitter)
   max_hold_s: 20.0        # a body that keeps moving this long ends the episode (body_moving)
   still_shift: 0.03       # a tracked body shifted less than this (4 mm on the gown) ...
   still_angle_deg: 1.5    # ... and turned less than this has not moved: perception's registration jitter

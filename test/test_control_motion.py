@@ -64,6 +64,75 @@ def test_motion_rules_hold_while_fast_resume_after_still_time_and_retreat_on_wit
     assert rules.assess(None, BODY, 0.0).action == 'proceed', 'no body state: the static case'
 
 
+def test_follow_targets_keep_the_grippers_where_they_were_on_the_body_within_bounds():
+    limits = MotionLimits(max_body_speed=0.25, resume_speed=0.1, still_time_s=0.5, withdraw_speed=0.15,
+                          reaction_time_s=0.5, retreat_step=0.3, follow_max=0.5, follow_min_step=0.03)
+    rules = MotionRules(limits, axis_direction=[0, 0, -1])
+    grippers = np.array([[-1.0, 0, -0.5], [1.0, 0, -0.5]])
+
+    def follow(state, at):
+        targets = rules.follow_targets(state, at, BODY)
+        return None if targets is None else targets[0]
+    assert rules.assess(BodyState(linear=[0.4, 0, 0]), BODY, 0.0).action == 'hold'
+    assert follow(BodyState(linear=[0.4, 0, 0]), grippers) is None, 'the hold begins: the anchor'
+    stepped = BodyState(translation([0.1, 0, 0]), linear=[0.4, 0, 0])
+    targets, kept = rules.follow_targets(stepped, grippers, BODY)
+    np.testing.assert_allclose(targets, grippers + [0.1, 0, 0], atol=1e-12)
+    assert kept == pytest.approx(0.5, abs=0.02), 'the grippers\' distance to the body when the hold began'
+    assert follow(BodyState(translation([0.02, 0, 0]), linear=[0.4, 0, 0]), grippers) is None, \
+        'under follow_min_step: no move'
+    # a turn about the body's axis carries the grippers round with it, the grasp's span kept
+    turned = BodyState(rotation_z(0.1), angular=[0, 0, 1.0])
+    targets = follow(turned, grippers)
+    np.testing.assert_allclose(targets, turned.from_body_frame(grippers), atol=1e-12)
+    assert np.linalg.norm(targets[1] - targets[0]) == pytest.approx(2.0)
+    # one move at most retreat_step, and no farther than follow_max from where the hold began
+    far = BodyState(translation([2.0, 0, 0]), linear=[0.4, 0, 0])
+    np.testing.assert_allclose(follow(far, grippers), grippers + [0.3, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(follow(far, grippers + [0.3, 0, 0]), grippers + [0.5, 0, 0], atol=1e-12)
+    assert follow(far, grippers + [0.5, 0, 0]) is None, 'followed as far as follow_max'
+    # planning resumes: the next hold anchors afresh
+    assert rules.assess(BodyState(), BODY, 10.0).action == 'hold'
+    assert rules.assess(BodyState(), BODY, 10.6).action == 'proceed'
+    assert follow(far, grippers) is None
+    off = MotionRules(LIMITS, axis_direction=[0, 0, -1])     # follow_max 0: hold still
+    assert off.follow_targets(BodyState(), grippers, BODY) is None
+    assert off.follow_targets(stepped, grippers, BODY) is None
+
+
+def test_holding_for_a_fast_body_moves_the_grippers_with_it_only_while_the_garment_is_on_it(config):
+    """A person who steps sideways with the opening around them: the robot holds (no new decision) but its
+    grippers go with the body, guard-checked; with the opening still above the body it holds still."""
+    task = head_task()
+    rules = EpisodeRules(task, config, BODY)
+    grippers = _world((0.0, 0.0), height=-task.target_depth / 2)     # the ring halfway down the cylinder
+    opening = ring_through(grippers[None])[0]
+    fast = BodyState(linear=[1.0, 0, 0])
+    assert rules.next_step(Observation(opening, BODY, grippers), fast, 0.0).kind == 'wait', 'the hold begins'
+    moved = BodyState(translation([0.1, 0, 0]), linear=[1.0, 0, 0])
+    step = rules.next_step(Observation(opening + [0.05, 0, 0], moved.from_body_frame(BODY), grippers), moved, 0.1)
+    assert step.kind == 'move' and step.follow and 'following the body' in step.reason
+    np.testing.assert_allclose(step.targets, grippers + [0.1, 0, 0], atol=1e-12)
+    rules.executed(step)
+    assert rules.follows == 1 and rules.moves == 0 and rules.decisions == 0
+    # a body that came within the clearance by itself (a nod towards a gripper) is still followed: the move
+    # keeps that distance, where holding still would let it come nearer; a move nearer than it is refused
+    close = EpisodeRules(task, config, BODY)
+    near = np.array([[-0.6, 0.0, -task.target_depth / 2], [0.6, 0.0, -task.target_depth / 2]])  # 0.1 < 0.15 away
+    ring = ring_through(near[None])[0]
+    assert close.next_step(Observation(ring, BODY, near), fast, 0.0).kind == 'wait'
+    followed = close.next_step(Observation(ring, moved.from_body_frame(BODY), near), moved, 0.1)
+    assert followed.kind == 'move' and followed.follow
+    squeezed_body = moved.from_body_frame(BODY) * [1.1, 1.1, 1.0]       # wider than the rigid follow allows for
+    refused = close.next_step(Observation(ring, squeezed_body, near), moved, 0.2)
+    assert refused.kind == 'wait' and 'following the body breaks a guard rule' in refused.reason
+    above = EpisodeRules(task, config, BODY)
+    high = _world((0.0, 0.0), height=1.5)
+    ring = ring_through(high[None])[0]
+    assert above.next_step(Observation(ring, BODY, high), fast, 0.0).kind == 'wait'
+    assert above.next_step(Observation(ring, moved.from_body_frame(BODY), high), moved, 0.1).kind == 'wait'
+
+
 def _world(offset_xy, height=0.8, theta=0.0):
     centre = np.array([offset_xy[0], offset_xy[1], height])
     direction = np.array([np.cos(theta), np.sin(theta), 0.0])
@@ -223,3 +292,29 @@ def test_a_drift_below_the_speed_floor_keeps_its_speed_once_the_body_has_moved()
     assert all(speed == 0.0 for moved, speed in speeds if not moved)
     moved_speeds = [speed for moved, speed in speeds if moved]
     assert moved_speeds and np.allclose(moved_speeds, 0.008, rtol=0.05), speeds
+
+
+@pytest.mark.integration
+def test_a_person_stepping_back_under_the_scarf_is_followed_not_dragged():
+    """scarf_head with the head stepping back 10 cm at 5 cm/s (faster than the robot plans around): held still,
+    the scarf is dragged past most of its strain limit (this start blew up); followed, the strain stays far
+    lower, and no follow move comes inside the clearance of the true body where the robot put it."""
+    from garment_insertion_ros.control.evaluate import task_from_scene, trial_seed
+    from garment_insertion_ros.control.predictors import load_predictor
+    from garment_insertion_ros.sim.env import InsertionEnv
+    from garment_insertion_ros.sim.scene import load_scene
+    scene = load_scene('scarf_head')
+    task = task_from_scene(scene, 'scarf_head')
+    predictor = load_predictor(None)
+    results = {}
+    with InsertionEnv(scene, motion='step_back') as env:
+        for follow_max in (0.0, 1.5):
+            config = load_control_config(overrides={'motion': {'follow_max': follow_max}})
+            controller = make_controller('mpc', task, config, predictor)
+            results[follow_max] = run_episode(env, controller, task, config, seed=trial_seed(0, 'scarf_head', 2))
+    held, followed = results[0.0], results[1.5]
+    limit = scene.sim.strain_limit
+    assert held.follows == 0 and followed.follows >= 3
+    assert followed.max_strain_while_body_moved < 0.7 * limit < held.max_strain_while_body_moved, \
+        (followed.max_strain_while_body_moved, held.max_strain_while_body_moved)
+    assert followed.robot_caused_clearance_violations == 0

@@ -50,7 +50,7 @@ def classify_strain_failure(max_strain, touching):
 @dataclass(frozen=True)
 class Step:
     """What to do next. ``kind``: 'decide' (ask the controller with ``observation``), 'move' (send
-    ``targets``; ``retreat`` for a back-out move), 'wait' (nothing moves this time, ``reason``) or 'end'
+    ``targets``; ``retreat`` for a back-out move, ``follow`` for one that moves with the body), 'wait' (nothing moves this time, ``reason``) or 'end'
     (``failure`` is '' for a success)."""
     kind: str
     reason: str = ''
@@ -58,6 +58,7 @@ class Step:
     observation: Observation = None
     failure: str = ''
     retreat: bool = False
+    follow: bool = False
     assessment: object = None
 
 
@@ -83,7 +84,7 @@ class EpisodeRules:
             section['depth_tolerance'] = float(section['depth_tolerance']) - margin
         self.rule = SuccessRule(task, self.captured_body, section)
         self._guards = (None, None)
-        self.decisions = self.moves = self.holds = self.retreats = 0
+        self.decisions = self.moves = self.holds = self.retreats = self.follows = 0
         self.guard_rejections = self.robot_refusals = 0
         self.consecutive_holds = self.consecutive_refusals = 0
         self.motion_waits = 0
@@ -136,10 +137,11 @@ class EpisodeRules:
             self._waiting_since_s = None
         elif self._waiting_since_s is None:
             self._waiting_since_s = now_s
-        if verdict.action == 'hold':
-            return self._motion_wait(verdict.reason, now_s, assessment)
         # the observation's own margin (how far its body cloud may be off) plus what the body's speed calls for
         extra = obs.extra_clearance + verdict.extra_clearance
+        if verdict.action == 'hold':
+            waiting = self._motion_wait(verdict.reason, now_s, assessment)
+            return (self._follow(obs, state, verdict, assessment) or waiting) if waiting.kind == 'wait' else waiting
         guard = self.guard(obs.body, extra)
         if verdict.action == 'retreat':
             targets = self.motion.retreat_targets(state, obs.grippers)
@@ -158,6 +160,34 @@ class EpisodeRules:
             return self._end('body_moving', f'the body kept moving for {waited:.1f} s (motion.max_hold_s '
                              f'{self.max_motion_hold_s:g}): {reason}', assessment)
         return Step('wait', reason, assessment=assessment)
+
+    def _follow(self, obs, state, verdict, assessment):
+        """While the robot holds for a moving body: a move that keeps the grippers where they were relative to
+        the body (MotionRules.follow_targets), when the garment is on it (touching it, or most of the opening
+        past the body part's end) and the body moves faster than ``resume_speed``; a wait with the guard's
+        reasons when the guard refuses it; else None (hold still). Held still, the garment on a person who
+        steps back or nods is pulled by them.
+
+        The guard checks the move with the observation's clearance, without the body speed's margin (that
+        margin is for moves planned towards the body), or the grippers' distance to the body when the hold
+        began where that is less: the body may have come nearer than the clearance on its own, and a follow
+        move keeps that distance where holding still would let the body come nearer still."""
+        if not (assessment.touching or assessment.depth_quantile > 0):
+            return None
+        if verdict.speed < self.motion.limits.resume_speed:
+            return None       # nearly still: a move now would take the moments planning resumes in
+        follow = self.motion.follow_targets(state, obs.grippers, obs.body)
+        if follow is None:
+            return None
+        targets, kept_distance = follow
+        limits = self.guard(obs.body, obs.extra_clearance).limits
+        guard = CommandGuard(replace(limits, clearance=min(limits.clearance, 0.999 * kept_distance)))
+        check = guard.check(obs.grippers, targets, obs.body)
+        if not check.ok:
+            return Step('wait', f'{verdict.reason}; following the body breaks a guard rule: ' + '; '.join(check.reasons),
+                        assessment=assessment)
+        return Step('move', f'{verdict.reason}: following the body with the garment on it', targets=targets,
+                    follow=True, assessment=assessment)
 
     def _in_body_frame(self, obs, state, extra_clearance):
         if state is None or not state.moved:
@@ -189,6 +219,8 @@ class EpisodeRules:
         """A move went out (``step`` from next_step or review)."""
         if step.retreat:
             self.retreats += 1
+        elif step.follow:
+            self.follows += 1
         else:
             self.moves += 1
             self.consecutive_holds = 0
@@ -226,6 +258,7 @@ class EpisodeResult:
     moves: int = 0               # controller commands executed
     holds: int = 0
     retreats: int = 0            # back-out moves for a withdrawing body
+    follows: int = 0             # moves with a moving body while holding (the garment on it)
     motion_waits: int = 0        # waits for a body that moved too fast
     guard_rejections: int = 0
     decision_ms: list = field(default_factory=list)
@@ -321,6 +354,7 @@ def run_episode(env, controller, task, config, seed, record=False, observe=obser
         result.detail = step.reason if step.failure or result.success else \
             f'the observation showed success, the ground truth does not ({step.reason})'
         result.steps, result.holds, result.retreats = rules.decisions, rules.holds, rules.retreats
+        result.follows = rules.follows
         result.motion_waits, result.guard_rejections = rules.motion_waits, rules.guard_rejections
         return result
 
@@ -348,7 +382,8 @@ def run_episode(env, controller, task, config, seed, record=False, observe=obser
             if step.kind == 'wait':
                 continue
         before_grippers, before_body = env.gripper_positions(), env.body_points()
-        moved = env.move_grippers(step.targets)
+        move = getattr(env, 'follow_grippers', env.move_grippers) if step.follow else env.move_grippers
+        moved = move(step.targets)
         refused = getattr(moved, 'refused', None)   # an env whose robot may refuse a target (robot/robot_env.py)
         if refused:
             step = rules.robot_refused(refused)

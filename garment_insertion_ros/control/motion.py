@@ -6,7 +6,10 @@ from perception's body tracking or the simulator) and how fast it moves. From it
 - the guard's clearance grows by the fastest body point's speed times ``reaction_time_s``: the body may come
   that much closer before the robot can react to it;
 - a body faster than ``max_body_speed``: hold (no new motion) until it has been slower than
-  ``resume_speed`` for ``still_time_s``;
+  ``resume_speed`` for ``still_time_s``. While the garment is on the body (control/episode.py), holding still
+  would let the person drag it: the grippers then follow the body instead (``follow_targets``: they keep
+  their place relative to it, each move guard-checked and at most ``retreat_step`` long, up to ``follow_max``
+  from where the hold began);
 - a body moving away along the task axis faster than ``withdraw_speed`` (a hand pulled back out of a
   sleeve, a head moving away): back the opening out along the axis by ``retreat_step`` (guard-checked like
   any target, never into the body), then hold until the body is still;
@@ -91,7 +94,9 @@ class MotionLimits:
     still_time_s: float         # ... for this long, then the robot resumes
     withdraw_speed: float       # radii/s along the task axis, away from the opening: back out
     reaction_time_s: float      # clearance grows by speed x this
-    retreat_step: float         # radii: how far one back-out move goes along the axis
+    retreat_step: float         # radii: how far one back-out or follow move goes at most
+    follow_max: float = 0.0     # radii: how far the grippers follow a moving body during one hold (0: never)
+    follow_min_step: float = 0.0   # radii: a smaller follow move is not sent (the tracker's jitter)
 
     @classmethod
     def from_config(cls, section, scale):
@@ -101,11 +106,14 @@ class MotionLimits:
                      still_time_s=float(section['still_time_s']),
                      withdraw_speed=float(section['withdraw_speed']) * scale,
                      reaction_time_s=float(section['reaction_time_s']),
-                     retreat_step=float(section['retreat_step']) * scale)
+                     retreat_step=float(section['retreat_step']) * scale,
+                     follow_max=float(section.get('follow_max', 0.0)) * scale,
+                     follow_min_step=float(section.get('follow_min_step', 0.0)) * scale)
         if not (0 < limits.resume_speed <= limits.max_body_speed and limits.withdraw_speed > 0
-                and limits.still_time_s >= 0 and limits.reaction_time_s >= 0 and limits.retreat_step > 0):
+                and limits.still_time_s >= 0 and limits.reaction_time_s >= 0 and limits.retreat_step > 0
+                and limits.follow_max >= 0 and limits.follow_min_step >= 0):
             raise ValueError(f'motion limits need 0 < resume_speed <= max_body_speed, withdraw_speed > 0, '
-                             f'retreat_step > 0 and non-negative times, got {limits}')
+                             f'retreat_step > 0 and non-negative times and follow distances, got {limits}')
         return limits
 
 
@@ -126,6 +134,7 @@ class MotionRules:
         self.axis_direction = np.asarray(axis_direction, dtype=np.float64) / np.linalg.norm(axis_direction)
         self._still_since_s = None
         self._unsettled = False     # held or retreated since the body was last still for still_time_s
+        self._follow_anchor = None  # (grippers in the body's frame, in the world, nearest body distance)
 
     def assess(self, state, body_points, now_s):
         if state is None:
@@ -145,6 +154,7 @@ class MotionRules:
             self._still_since_s = None
         if withdraw_rate > limits.withdraw_speed:
             self._unsettled = True
+            self._follow_anchor = None
             return MotionVerdict('retreat', f'body withdrawing along the axis at {withdraw_rate:.3g}/s '
                                  f'(withdraw_speed {limits.withdraw_speed:.3g}/s): backing the opening out',
                                  **verdict)
@@ -158,7 +168,35 @@ class MotionRules:
                 return MotionVerdict('hold', f'waiting for the body to be still for {limits.still_time_s:g} s '
                                      f'(still for {still_for:.2f} s, moving at {speed:.3g}/s)', **verdict)
             self._unsettled = False
+        self._follow_anchor = None
         return MotionVerdict('proceed', **verdict)
+
+    def follow_targets(self, state, grippers, body_points):
+        """During a hold: (targets, kept distance) that put the grippers back where they were relative to the
+        body when the hold began (the same rigid motion as the body's since then), the kept distance being the
+        grippers' nearest distance to ``body_points`` then; or None (following is off, no body state, the hold
+        has just begun, or the grippers are within ``follow_min_step`` of their place). A move goes at most
+        ``retreat_step`` and the grippers at most ``follow_max`` from where the hold began: a person who walks
+        away is not followed further."""
+        limits = self.limits
+        if limits.follow_max <= 0 or state is None:
+            return None
+        grippers = np.asarray(grippers, dtype=np.float64)
+        if self._follow_anchor is None:
+            body = np.asarray(body_points, dtype=np.float64).reshape(-1, 3)
+            kept = float(np.sqrt(((grippers[:, None] - body[None]) ** 2).sum(-1)).min()) if len(body) else 0.0
+            self._follow_anchor = (state.to_body_frame(grippers), grippers.copy(), kept)
+            return None
+        in_body_frame, start, kept = self._follow_anchor
+        place = state.from_body_frame(in_body_frame)
+        from_start = np.linalg.norm(place - start, axis=1).max()
+        if from_start > limits.follow_max:      # the same fraction for both grippers
+            place = start + (place - start) * (limits.follow_max / from_start)
+        step = place - grippers
+        length = np.linalg.norm(step, axis=1).max()
+        if length <= max(limits.follow_min_step, 1e-12):
+            return None
+        return grippers + step * min(1.0, limits.retreat_step / length), kept
 
     def retreat_targets(self, state, grippers):
         """Both grippers one retreat step back along the task axis (as the body is oriented now)."""

@@ -115,7 +115,7 @@ class PlanningCycle:
                                          still_angle_deg=floors['still_angle_deg'],
                                          speed_floor=floors['speed_floor'] * task.scale)
         self.counts = {'published': 0, 'guard_rejections': 0, 'holds': 0, 'robot_refusals': 0, 'retreats': 0,
-                       'motion_waits': 0}
+                       'follows': 0, 'motion_waits': 0}
         self.rules = None
         self.result = None
         self.fresh_after_s = None
@@ -282,7 +282,7 @@ class PlanningCycle:
             self.settled_gate.commanded(result.stamp_ns)   # the robot echoes the target's stamp
         self.rules.executed(result.step)
         self.counts['published'] += 1
-        self.counts['retreats'] = self.rules.retreats
+        self.counts['retreats'], self.counts['follows'] = self.rules.retreats, self.rules.follows
 
     @property
     def step(self):

@@ -190,6 +190,11 @@ class InsertionEnv:
         """Kinematic move of both grippers to ``targets`` (2, 3), then settle: a StepResult."""
         return self._require().move_grippers(np.asarray(targets, float).reshape(2, 3))
 
+    def follow_grippers(self, targets):
+        """The same move without waiting for the cloth to settle: the grippers follow a moving body, which keeps
+        moving the cloth (waiting for it would take the moments the body is still in)."""
+        return self._require().move_grippers(np.asarray(targets, float).reshape(2, 3), settle=False)
+
     def release(self, which=(0, 1)):
         self._require().release(which)
 
