@@ -15,6 +15,8 @@
     camera_rate_hz: 10.0           # RGB-D + ground-truth clouds
     status_rate_hz: 2.0
     depth_encoding: 16UC1          # 16UC1 (mm) like the RealSense driver, or 32FC1 (m)
+    garment_after_body_capture: false  # true: the camera shows the body alone until perception_node's body
+                                   # cloud arrives (the demo does this: the body captured before the garment)
     speed_scale: 0.3               # 30 % of Baxter's joint velocity limits (1.5 rad/s shoulder/elbow, 4 rad/s wrist)
     max_tool_speed: 0.1            # m/s: quasi-static, about the simulator's own gripper speed at these scales
     max_travel: 0.5                # m: a target farther from the current tool point is refused

@@ -121,7 +121,9 @@ def test_full_episode_reaches_success(processes, ros_node, scenario, observation
     body_topic = '/perception/body_points' if observation_source == 'perception' else '/sim/body_points'
     node = ros_node('episode_check')
     monitor = EpisodeMonitor(node, body_topic=body_topic)
-    start_node(processes, 'fake_robot_node', {'scene': scenario})
+    # with perception in the loop, the body is captured before the garment comes into the camera's view
+    start_node(processes, 'fake_robot_node', {'scene': scenario,
+                                              'garment_after_body_capture': observation_source == 'perception'})
     start_node(processes, 'perception_node')
     wait_until(lambda: monitor.grippers is not None and monitor.body is not None and monitor.sim(), 120,
                message='gripper poses, body cloud and simulator status at the monitor')

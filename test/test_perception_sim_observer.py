@@ -37,6 +37,34 @@ def test_the_observation_is_the_perceived_opening_in_the_simulators_units():
         env.close()
 
 
+def test_the_body_is_captured_as_the_camera_saw_it_before_the_garment_came_in():
+    """The gown held above the head hides part of the head's outline: a body captured from that first frame
+    misses the face under the band by centimetres, more than the clearance margin that comes with the cloud.
+    Captured from the body alone (before the robot brought the garment in), the cloud covers the head down to
+    the target depth within that margin + 1 cm; the simulation itself is untouched."""
+    from garment_insertion_ros.control.evaluate import task_from_scene
+    from garment_insertion_ros.perception.accuracy import dense_body_surface, nearest_points
+    env = env_module.InsertionEnv('gown_head')
+    task = task_from_scene(env.scene, 'gown_head')
+    truth = dense_body_surface(env.scene.body, 8000)
+    depth = (truth - task.axis_origin) @ task.axis_direction
+    head = truth[(depth >= 0) & (depth <= task.target_depth)]
+    worst = {}
+    try:
+        for capture in ('first_frame', 'before_garment'):
+            env.reset(0)
+            nodes = env.node_positions().copy()
+            observation = SimObserver(seed=0, capture=capture)(env)
+            np.testing.assert_array_equal(env.node_positions(), nodes)
+            _, gap = nearest_points(head, observation.body)
+            worst[capture] = (gap.max() - observation.extra_clearance) * env.scene.scale
+    finally:
+        env.close()
+    assert worst['before_garment'] < 0.01 < 0.02 < worst['first_frame'], worst
+    with pytest.raises(ValueError):
+        SimObserver(capture='later')
+
+
 def test_a_refused_frame_waits_for_the_next_one_then_perception_is_lost():
     env = env_module.InsertionEnv('gown_head')
     observer = SimObserver(seed=0, max_lost_frames=2)

@@ -52,7 +52,8 @@ class Demo:
         self.args, self.output = args, output
         self.processes = NodeProcesses(args.domain_id, output / 'logs')
         self.parameters = {
-            'fake_robot_node': {'scene': args.scenario, 'seed': args.seed},
+            # the body captured before the garment is in the camera's view, as a user captures it
+            'fake_robot_node': {'scene': args.scenario, 'seed': args.seed, 'garment_after_body_capture': True},
             'perception_node': {},
             'dynamics_node': {'checkpoint': str(checkpoint)},
             'mpc_node': {'scenario': args.scenario, 'controller': args.controller,

@@ -30,6 +30,9 @@ Subscribes (reliable):
                             are not the arm's, wrong sizes, NaN, times not increasing or positions outside the
                             joint limits; no points: stop and hold. The stop inputs above apply to them too.
   With cartesian_targets false the three target topics are not subscribed (only trajectories move the arms).
+  /perception/body_points   (latched; only with ``garment_after_body_capture``): until it arrives the camera
+                            shows the body alone, then the garment too, as if the robot brought it in once the
+                            body was captured
 Publishes:
   /joint_states             sensor_msgs/JointState (14 joints, left_s0 .. right_w2) every control period
   /left_arm/ee_pose, /right_arm/ee_pose  geometry_msgs/PoseStamped tool poses, frame base
@@ -135,6 +138,10 @@ class FakeRobotNode(Node):
                                   clock_ns=lambda: self.get_clock().now().nanoseconds)
         outcome = robot.reset(self.params['seed'])  # before the thread starts: no race
         self._report_reset(outcome)
+        if self.params['garment_after_body_capture']:
+            # The robot brings the garment into the camera's view once perception has captured the body.
+            robot.garment_in_view = False
+            self.create_subscription(PointCloud2, 'perception/body_points', self._on_body_captured, latched_qos())
         self.runner.set_running(self.params['start_running'])
 
         # The stop inputs have a group of their own and only set flags for the simulation thread, so neither a
@@ -251,6 +258,11 @@ class FakeRobotNode(Node):
                   'seed': self.runner.robot.seed, 'halted': state.halted, 'halt_reason': state.halt_reason,
                   'halts': state.halts, 'estop': state.estop}
         self.motion_status_pub.publish(String(data=json.dumps(status)))
+
+    def _on_body_captured(self, msg):
+        if not self.runner.robot.garment_in_view:
+            self.runner.robot.garment_in_view = True
+            self.get_logger().info('the body is captured (perception/body_points): the garment comes into view')
 
     def on_camera(self, frame, opening_base, body_base):
         if not self.context.ok():  # shutting down: the simulation thread may still be finishing a tick

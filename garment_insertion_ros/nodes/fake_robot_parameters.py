@@ -27,6 +27,10 @@ PARAMETERS = (
     ParamSpec('camera_rate_hz', 10.0, 'RGB-D frame rate (and ground-truth clouds)', min=0.1, max=60.0,
               read_only=True),
     ParamSpec('status_rate_hz', 2.0, '/sim/task_status rate', min=0.1, max=50.0, read_only=True),
+    ParamSpec('garment_after_body_capture', False, 'the camera shows the body alone until perception/body_points '
+              'arrives, then the garment too: the body captured before the robot brings the garment in, as on a '
+              'real robot (a body captured with the garment in view misses what the garment hides)',
+              read_only=True),
     ParamSpec('depth_encoding', '16UC1', 'aligned depth encoding (REP 118): 16UC1 millimetres or 32FC1 metres',
               choices=('16UC1', '32FC1'), read_only=True),
     *MOTION_PARAMETERS,

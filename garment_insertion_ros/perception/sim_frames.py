@@ -33,10 +33,12 @@ from .sensor import artefact_level, capture
 _FLAT_COLOURS = {SEG_GARMENT: RING_COLOUR[:3], SEG_BODY: BODY_COLOUR[:3], SEG_GRIPPER: GRIPPER_COLOUR[:3]}
 
 
-def render_realistic(env, level='realistic', garment='red', skin=SKIN_TONES[0], rng=None):
-    """A realistic CameraFrame of ``env``'s (an InsertionEnv after reset) scene camera."""
+def render_realistic(env, level='realistic', garment='red', skin=SKIN_TONES[0], rng=None, before_garment=False):
+    """A realistic CameraFrame of ``env``'s (an InsertionEnv after reset) scene camera; ``before_garment``: of
+    the body alone (``fine_render_before_garment``)."""
     level = artefact_level(level)
-    return compose(fine_render(env, level.supersample), level, garment, skin, rng)
+    render = fine_render_before_garment if before_garment else fine_render
+    return compose(render(env, level.supersample), level, garment, skin, rng)
 
 
 @dataclasses.dataclass
@@ -56,10 +58,20 @@ class FineRender:
 def fine_render(env, supersample=3):
     """Render ``env``'s camera at ``supersample`` times its resolution (see the module docstring)."""
     world = env._require()
+    return _fine_render(env, world.client, camera.classes_for(world), supersample)
+
+
+def fine_render_before_garment(env, supersample=3):
+    """The same rendering of the body alone (``InsertionEnv.body_alone``): before the garment came in."""
+    with env.body_alone() as (client, classes):
+        return _fine_render(env, client, classes, supersample)
+
+
+def _fine_render(env, client, classes, supersample):
     spec = env.scene.camera
     fine_spec = dataclasses.replace(spec, width=spec.width * supersample, height=spec.height * supersample,
                                     depth_noise_m=0.0, dropout=0.0)
-    fine = camera.render(world.client, fine_spec, env.scene.scale, camera.classes_for(world))
+    fine = camera.render(client, fine_spec, env.scene.scale, classes)
     rays = _rays(fine_spec.intrinsics())
     depth = fine.depth.astype(np.float64).ravel()
     labels = fine.segmentation.ravel()
@@ -69,7 +81,7 @@ def fine_render(env, supersample=3):
         mine = labels == segment
         shading[mine] = _shading(rendered[mine], flat)
     garment = np.flatnonzero((labels == SEG_GARMENT) & (depth > 0))
-    uv = _cloth_coordinates(env, fine, depth[garment, None] * rays[garment])
+    uv = _cloth_coordinates(env, fine, depth[garment, None] * rays[garment]) if len(garment) else (np.zeros(0),) * 2
     return FineRender(spec, supersample, depth, labels, shading, rays, uv, fine.world_T_camera, fine.scale)
 
 

@@ -7,7 +7,10 @@ would deliver it (``sim_frames.render_realistic``, ``level`` artefacts, the garm
 tone drawn from the seed) and runs the same perception core as perception_node:
 
 * first call: the garment's colours learned from the frame when its look is not the shipped red
-  (``calibrate``, the node's ``~/calibrate_garment``), the body captured (``capture_body``); every
+  (``calibrate``, the node's ``~/calibrate_garment``), the body captured (``capture_body``) from a frame of the
+  body alone, as a camera sees it before the robot brings the garment in (``capture='before_garment'``; with
+  ``'first_frame'`` from the first frame, where the held garment hides part of the body's outline and the
+  cloud misses up to 4-6 cm of a head: results/perception/README.md); every
   observation carries the captured cloud's ``body.clearance_margin`` as its ``extra_clearance``, which the
   command guard and the MPC add to their clearance (a gripper may be nearer the true surface than the
   nearest perceived point);
@@ -44,7 +47,11 @@ class PerceptionLost(LookupError):
 
 
 class SimObserver:
-    def __init__(self, config=None, level='realistic', look='red', calibrate=None, seed=0, max_lost_frames=5):
+    def __init__(self, config=None, level='realistic', look='red', calibrate=None, seed=0, max_lost_frames=5,
+                 capture='before_garment'):
+        if capture not in ('before_garment', 'first_frame'):
+            raise ValueError(f"capture must be 'before_garment' or 'first_frame', got {capture!r}")
+        self.capture = capture
         self.config = config or PerceptionConfig.from_yaml()
         self.level = level
         self.look = look
@@ -81,7 +88,7 @@ class SimObserver:
         grippers_camera = transform_points(grippers * scale, camera_T_world)
         self.stats['frames'] += 1
         if self.body is None:
-            self._capture(frame, grippers_camera, camera_T_world, scale)
+            self._capture(env, frame, grippers_camera, camera_T_world, scale)
         anchors = None if self.anchor_indices is None else (self.anchor_indices, grippers_camera)
         try:
             result = self.pipeline.process(frame.rgb, frame.depth, frame.intrinsics, anchors=anchors,
@@ -118,10 +125,12 @@ class SimObserver:
         self.anchor_indices = np.asarray(env.gripper_indices, int)    # the robot knows what it holds
         self._labelled = False
 
-    def _capture(self, frame, grippers_camera, camera_T_world, scale):
+    def _capture(self, env, frame, grippers_camera, camera_T_world, scale):
         try:
             if self.calibrate:
                 self.pipeline.calibrate_garment(frame.rgb, frame.depth, frame.intrinsics, grippers_camera)
+            if self.capture == 'before_garment':
+                frame = render_realistic(env, self.level, self.look, self.skin, self.rng, before_garment=True)
             body = self.pipeline.capture_body(frame.rgb, frame.depth, frame.intrinsics)
         except PerceptionError as error:
             raise PerceptionLost(f'no body cloud from the first frame: {error}') from None

@@ -90,6 +90,8 @@ class FakeRobot:
         self.seed = None
         self._episodes = 0               # resets so far: part of the key of the last rendered frame
         self._last_frame = None          # (key, CameraFrame)
+        # False: the camera shows the body alone, as before the robot brings the garment in (show_garment)
+        self.garment_in_view = True
 
     # ---- episode -----------------------------------------------------------------------------------
     def reset(self, seed):
@@ -305,12 +307,13 @@ class FakeRobot:
         simulator state (commands accepted, cloth steps so far), not by how many frames came before: while
         the robot and the cloth are at rest every frame is the same, so what the planner observes after a
         motion does not depend on when it looks."""
-        key = (self._episodes, int(self.seed or 0), int(self.commands_accepted), int(self.sim_steps))
+        key = (self._episodes, int(self.seed or 0), int(self.commands_accepted), int(self.sim_steps),
+               self.garment_in_view)
         if self._last_frame is None or self._last_frame[0] != key:
             # Rendering is most of the fake camera's CPU time; at rest the frame is the same anyway, so it
             # is rendered once and not again until the state changes (the planner's cores stay free).
-            rng = np.random.default_rng(list(key[1:]))
-            frame = self.cloth.render(rng)
+            rng = np.random.default_rng(list(key[1:4]))
+            frame = self.cloth.render(rng, before_garment=not self.garment_in_view)
             for image in (frame.rgb, frame.depth, frame.segmentation):
                 image.setflags(write=False)   # shared by every caller until the next render
             self._last_frame = (key, frame)

@@ -59,9 +59,10 @@ class ClothDriver:
         """At most ``max_steps`` steps of settling: (steps done, settled)."""
         return self.env.world.settle(max_steps=max_steps)
 
-    def render(self, rng):
-        """The scene's camera frame, its depth noise and dropout drawn from ``rng``."""
-        return self.env.render(rng)
+    def render(self, rng, before_garment=False):
+        """The scene's camera frame, its depth noise and dropout drawn from ``rng``; ``before_garment``: of the
+        body alone."""
+        return self.env.render(rng, before_garment=before_garment)
 
 
 def open_scene(name_or_path, motion=None, motion_speed=0.0):

@@ -7,6 +7,7 @@ or ``set_motion``. Its clock starts at the first observation (the end of ``reset
 simulated time of every step (gripper moves and settling), or, with ``body_clock='external'``, only as far as
 ``world.kinematic_body.schedule`` takes it (the fake robot drives it with robot time).
 """
+import contextlib
 import dataclasses
 
 import numpy as np
@@ -198,11 +199,32 @@ class InsertionEnv:
     def release(self, which=(0, 1)):
         self._require().release(which)
 
-    def render(self, rng=None):
-        """The scene camera's frame; depth noise and dropout from ``rng`` (default: the episode's generator)."""
+    def render(self, rng=None, before_garment=False):
+        """The scene camera's frame; depth noise and dropout from ``rng`` (default: the episode's generator).
+        ``before_garment``: of the body alone, where it is now (``body_alone``)."""
+        rng = self._rng if rng is None else rng
+        if before_garment:
+            with self.body_alone() as (client, classes):
+                return camera.render(client, self.scene.camera, self.scene.scale, classes, rng=rng)
         world = self._require()
-        return camera.render(world.client, self.scene.camera, self.scene.scale, camera.classes_for(world),
-                             rng=self._rng if rng is None else rng)
+        return camera.render(world.client, self.scene.camera, self.scene.scale, camera.classes_for(world), rng=rng)
+
+    @contextlib.contextmanager
+    def body_alone(self):
+        """(PyBullet client, segmentation classes) of a world of its own with only the body, where it is now:
+        what the camera saw before the robot brought the garment in (a body captured then is not cut short
+        by the garment lying across its outline). Nothing in this environment changes."""
+        import pybullet as p
+        world = self._require()
+        client = p.connect(p.DIRECT)
+        try:
+            ids = bodies.spawn(client, self.scene.body)
+            for own, body in zip(ids, world.body_ids):
+                position, orientation = p.getBasePositionAndOrientation(body, physicsClientId=world.client)
+                p.resetBasePositionAndOrientation(own, position, orientation, physicsClientId=client)
+            yield client, {i: camera.SEG_BODY for i in ids}
+        finally:
+            p.disconnect(client)
 
     def close(self):
         if self.world is not None:
