@@ -50,8 +50,8 @@ def classify_strain_failure(max_strain, touching):
 @dataclass(frozen=True)
 class Step:
     """What to do next. ``kind``: 'decide' (ask the controller with ``observation``), 'move' (send
-    ``targets``; ``retreat`` for a back-out move, ``follow`` for one that moves with the body), 'wait' (nothing moves this time, ``reason``) or 'end'
-    (``failure`` is '' for a success)."""
+    ``targets``; ``retreat`` for a back-out move, ``follow`` for one that moves with the body), 'wait'
+    (nothing moves this time, ``reason``) or 'end' (``failure`` is '' for a success)."""
     kind: str
     reason: str = ''
     targets: np.ndarray = None

@@ -90,7 +90,8 @@ class FakeRobot:
         self.seed = None
         self._episodes = 0               # resets so far: part of the key of the last rendered frame
         self._last_frame = None          # (key, CameraFrame)
-        # False: the camera shows the body alone, as before the robot brings the garment in (show_garment)
+        # False: the camera shows the body alone, as before the robot brings the garment in
+        # (fake_robot_node garment_after_body_capture)
         self.garment_in_view = True
 
     # ---- episode -----------------------------------------------------------------------------------

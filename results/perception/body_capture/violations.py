@@ -11,7 +11,6 @@ from garment_insertion_ros.control.factory import make_controller
 from garment_insertion_ros.control.predictors import load_predictor
 from garment_insertion_ros.sim.env import InsertionEnv
 from garment_insertion_ros.sim.scene import load_scene
-from garment_insertion_ros.perception.sim_observer import SimObserver
 
 scenario, seed, controller_name = sys.argv[1], int(sys.argv[2]), sys.argv[3]
 config = load_control_config()
