@@ -5,6 +5,7 @@ import pytest
 from garment_insertion_ros.robot.fake_robot import FakeRobot, FakeRobotConfig
 from garment_insertion_ros.robot.frames import SceneFrame, default_scene_origin, scene_frame_for
 from garment_insertion_ros.robot.sim_adapter import open_scene
+from garment_insertion_ros.sim.world import SEG_BODY, SEG_GARMENT
 
 ROBOT_SCENES = ('scarf_head', 'gown_head', 'sleeve_hand', 'jacket_hand')
 
@@ -183,7 +184,8 @@ def test_a_frame_at_rest_is_rendered_once_and_again_after_motion_or_reset(robot,
     """Rendering is the fake camera's main CPU cost; at rest it is skipped (the frame would be the same)."""
     rendered = []
     real_render = robot.cloth.render
-    monkeypatch.setattr(robot.cloth, 'render', lambda rng: rendered.append(1) or real_render(rng))
+    monkeypatch.setattr(robot.cloth, 'render',
+                        lambda rng, **kwargs: rendered.append(kwargs) or real_render(rng, **kwargs))
     first = robot.render()
     assert robot.render() is first and len(rendered) == 1
     with pytest.raises(ValueError):   # the reused frame cannot be changed by one of its users
@@ -194,6 +196,13 @@ def test_a_frame_at_rest_is_rendered_once_and_again_after_motion_or_reset(robot,
     robot.reset(robot.seed)
     robot.render()
     assert len(rendered) == 3
+    # the body alone until the garment comes into view (fake_robot_node garment_after_body_capture)
+    robot.garment_in_view = False
+    alone = robot.render()
+    assert robot.render() is alone and rendered[-1] == {'before_garment': True} and len(rendered) == 4
+    assert not (alone.segmentation == SEG_GARMENT).any() and (alone.segmentation == SEG_BODY).any()
+    robot.garment_in_view = True
+    assert (robot.render().segmentation == SEG_GARMENT).any() and len(rendered) == 5
 
 
 def test_reset_with_the_same_seed_gives_the_same_start(robot):
