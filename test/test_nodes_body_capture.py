@@ -9,6 +9,7 @@ import numpy as np
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import String
 
+from garment_insertion_ros.ros.header import time_msg_to_ns
 from garment_insertion_ros.ros.pointcloud import pointcloud2_to_xyz
 from garment_insertion_ros.ros.qos import latched_qos, sensor_data_qos
 from helpers.polling import wait_until
@@ -18,22 +19,25 @@ EARS_BELOW_TOP_M = 0.13        # gown_head's target depth
 
 
 def test_the_body_is_captured_before_the_garment_is_brought_into_view(processes, ros_node):
-    robot = start_node(processes, 'fake_robot_node', {'scene': 'gown_head', 'garment_after_body_capture': True})
-    perception = start_node(processes, 'perception_node')
     node = ros_node('body_capture_check')
     body = Collector(node, PointCloud2, '/perception/body_points', latched_qos())
     opening = Collector(node, PointCloud2, '/perception/opening_points', sensor_data_qos())
     truth = Collector(node, PointCloud2, '/sim/body_points', latched_qos())
     status = Collector(node, String, '/perception_node/status', 10)
-    wait_until(lambda: body.count() and opening.count() and truth.count(), 120,
-               message=f'a body cloud, then an opening (robot log:\n{robot.output}\nperception log:\n{perception.output})')
-    assert body.times[0] < opening.times[0]
-    refused = [json.loads(m.data)['reason'] for m in status.matching(lambda m: json.loads(m.data).get('reason'))]
-    assert 'no_garment_pixels' in refused, 'frames of the body alone came first'
+    robot = start_node(processes, 'fake_robot_node', {'scene': 'gown_head', 'garment_after_body_capture': True})
+    perception = start_node(processes, 'perception_node')
+    wait_until(lambda: body.count() and opening.count() and truth.count() and status.count(), 120,
+               message=f'a body cloud, then an opening (robot log:\n{robot.output}\n'
+                       f'perception log:\n{perception.output})')
+    # stamps, not arrival times (DDS discovery may deliver the latched body late): the body's frame came first
+    assert time_msg_to_ns(body.messages[0].header.stamp) < time_msg_to_ns(opening.messages[0].header.stamp)
+    # the status counts are cumulative: a frame of the body alone was refused for having no garment in it
+    reports = [json.loads(m.data) for m in status.messages]
+    assert any(r['errors'] >= 1 and 'garment colour' in (r['last_error'] or '') for r in reports), reports[-1]
     cloud = pointcloud2_to_xyz(body.messages[0])
     head = pointcloud2_to_xyz(truth.last())
     head = head[head[:, 2] > head[:, 2].max() - EARS_BELOW_TOP_M]
     gaps = np.linalg.norm(head[:, None] - cloud[None], axis=2).min(axis=1)
-    margin = max(json.loads(m.data)['body_clearance_margin_m'] or 0.0 for m in status.messages)
+    margin = max(r['body_clearance_margin_m'] or 0.0 for r in reports)
     assert gaps.max() < margin + 0.01, (gaps.max(), margin)
     assert 'the garment comes into view' in robot.output

@@ -21,7 +21,8 @@ def test_a_swaying_head_through_all_four_nodes_gets_no_unsafe_target_against_the
     scenario = 'gown_head'
     node = ros_node('moving_body_check')
     monitor = EpisodeMonitor(node, body_topic='/sim/body_points', body_latched=False)
-    start_node(processes, 'fake_robot_node', {'scene': scenario, 'body_motion': 'slow', 'garment_after_body_capture': True})
+    start_node(processes, 'fake_robot_node', {'scene': scenario, 'body_motion': 'slow',
+                                              'garment_after_body_capture': True})
     start_node(processes, 'perception_node')
     wait_until(lambda: monitor.grippers is not None and monitor.body is not None and monitor.sim(), 120,
                message='gripper poses, ground-truth body and simulator status at the monitor')

@@ -184,7 +184,8 @@ class EpisodeRules:
         guard = CommandGuard(replace(limits, clearance=min(limits.clearance, 0.999 * kept_distance)))
         check = guard.check(obs.grippers, targets, obs.body)
         if not check.ok:
-            return Step('wait', f'{verdict.reason}; following the body breaks a guard rule: ' + '; '.join(check.reasons),
+            reasons = '; '.join(check.reasons)
+            return Step('wait', f'{verdict.reason}; following the body breaks a guard rule: {reasons}',
                         assessment=assessment)
         return Step('move', f'{verdict.reason}: following the body with the garment on it', targets=targets,
                     follow=True, assessment=assessment)

@@ -81,7 +81,7 @@ def _fine_render(env, client, classes, supersample):
         mine = labels == segment
         shading[mine] = _shading(rendered[mine], flat)
     garment = np.flatnonzero((labels == SEG_GARMENT) & (depth > 0))
-    uv = _cloth_coordinates(env, fine, depth[garment, None] * rays[garment]) if len(garment) else (np.zeros(0),) * 2
+    uv = _cloth_coordinates(env, fine, depth[garment, None] * rays[garment])
     return FineRender(spec, supersample, depth, labels, shading, rays, uv, fine.world_T_camera, fine.scale)
 
 
