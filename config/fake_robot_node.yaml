@@ -7,6 +7,7 @@
     seed: 0                        # initial state rebuilt by /sim/reset
     body_motion: scene             # the scene's own motion section (static without one), or a profile
     body_motion_speed: 0.0         # 0: the profile's (or scene's) own speed
+    body_motion_start: -1.0        # s of robot time after a reset; negative: the profile's (or scene's) own start
     scene_origin_in_base: []       # [] = default placement: dressing motion centred 0.65 m in front of the base
     base_frame: base
     camera_frame: camera_color_optical_frame
@@ -17,6 +18,7 @@
     depth_encoding: 16UC1          # 16UC1 (mm) like the RealSense driver, or 32FC1 (m)
     garment_after_body_capture: false  # true: the camera shows the body alone until perception_node's body
                                    # cloud arrives (the demo does this: the body captured before the garment)
+    publish_clock: false           # true: robot time on /clock and in every stamp (other nodes: use_sim_time:=true)
     speed_scale: 0.3               # 30 % of Baxter's joint velocity limits (1.5 rad/s shoulder/elbow, 4 rad/s wrist)
     max_tool_speed: 0.1            # m/s: quasi-static, about the simulator's own gripper speed at these scales
     max_travel: 0.5                # m: a target farther from the current tool point is refused

@@ -6,6 +6,8 @@ PyPI, so the tested way to start the same four processes is `garment-insertion d
 Each node loads config/<node>.yaml from the package share directory; the arguments override a few values.
 With use_fake_robot:=false, arm_bridge_node drives the real arms' joint_trajectory_controllers instead, and
 the camera driver must provide the camera topics (README). Every node runs in ``namespace`` (default: none).
+With the fake robot every node runs on its time (publish_clock, use_sim_time): the simulation may run
+slower than real time.
 """
 import os
 
@@ -38,15 +40,15 @@ def generate_launch_description():
         DeclareLaunchArgument('use_fake_robot', default_value='true',
                               description='start the simulated robot and camera (fake_robot_node)'),
         Node(package=PACKAGE, executable='fake_robot_node', name='fake_robot_node', output='screen',
-             namespace=namespace, parameters=[_config('fake_robot_node'), {'scene': scenario}],
+             namespace=namespace, parameters=[_config('fake_robot_node'), {'scene': scenario, 'publish_clock': True}],
              condition=IfCondition(fake)),
         Node(package=PACKAGE, executable='arm_bridge_node', name='arm_bridge_node', output='screen',
              namespace=namespace, parameters=[_config('arm_bridge_node')], condition=UnlessCondition(fake)),
         Node(package=PACKAGE, executable='perception_node', name='perception_node', output='screen',
-             namespace=namespace, parameters=[_config('perception_node')]),
+             namespace=namespace, parameters=[_config('perception_node'), {'use_sim_time': fake}]),
         Node(package=PACKAGE, executable='dynamics_node', name='dynamics_node', output='screen',
-             namespace=namespace, parameters=[_config('dynamics_node')]),
+             namespace=namespace, parameters=[_config('dynamics_node'), {'use_sim_time': fake}]),
         Node(package=PACKAGE, executable='mpc_node', name='mpc_node', output='screen', namespace=namespace,
              parameters=[_config('mpc_node'), {'scenario': scenario, 'controller': controller,
-                                                'observation_source': observation}]),
+                                                'observation_source': observation, 'use_sim_time': fake}]),
     ])

@@ -1,8 +1,9 @@
 """PlanningCycle (control/planner.py) without ROS: perception refusing frames ends an episode as
-perception_lost, as the offline evaluation's SimObserver does, but not while the stack starts."""
+perception_lost, as the offline evaluation's SimObserver does, but not while the stack starts; a body
+moving fast while the cloth settles is followed at once."""
 import numpy as np
 
-from control_fixtures import cylinder_cloud, head_task, start_observation
+from control_fixtures import cylinder_cloud, head_task, ring_through, start_observation
 from garment_insertion_ros.control.config import load_control_config
 from garment_insertion_ros.control.factory import make_controller
 from garment_insertion_ros.control.planner import PlannerInputs, PlannerLimits, PlanningCycle
@@ -72,3 +73,38 @@ def test_an_opening_stamped_on_another_clock_holds_with_the_reason():
     result = planner.cycle(inputs, now_s=522_044.1)
     assert result.state == 'holding' and result.targets is None, result
     assert "s behind this node's clock" in result.reason and 'use_sim_time' in result.reason
+
+
+def test_a_body_moving_fast_while_the_cloth_settles_is_followed_without_waiting_for_the_settling():
+    planner, inputs, _ = _cycle_and_inputs()
+    depth = planner.task.target_depth / 2            # the opening halfway down the body: the garment is on it
+    grippers = np.array([[-1.0, 0.0, -depth], [1.0, 0.0, -depth]])
+    inputs.grippers, inputs.opening = grippers, ring_through(grippers[None])[0]
+    first = planner.cycle(inputs, now_s=0.1)
+    assert first.state == 'moving' and first.targets is not None, first
+    planner.published(first, now_s=0.1)
+    body = np.asarray(inputs.body)
+    second = 1_000_000_000
+
+    def observed(k, shift_x, phase):
+        """The k-th frame after the move (0.02 s apart), the body shifted by ``shift_x``."""
+        stamp = 2 * second + k * second // 50
+        inputs.body, inputs.body_stamp_ns = body + [shift_x, 0.0, 0.0], stamp
+        inputs.opening_stamp_ns = inputs.grippers_stamp_ns = stamp
+        inputs.opening_received_s = inputs.grippers_received_s = inputs.body_received_s = 2.0 + k / 50
+        inputs.robot_motion = {'phase': phase, 'settled': phase == 'idle', 'stamp_ns': 2 * second,
+                               'last_command_stamp_ns': first.stamp_ns}
+        return planner.cycle(inputs, now_s=2.0 + k / 50)
+
+    inputs.grippers = np.asarray(first.targets)
+    still = observed(0, 0.0, 'settling')
+    assert still.state == 'moving' and still.targets is None and 'settle' in still.status['waiting_for'], still
+    assert observed(1, 0.0, 'settling').targets is None, 'a still body: the planned move waits for the settling'
+    moves = [observed(k, 0.02 * (k - 1), 'settling') for k in range(2, 8)]     # 1 radius/s sideways
+    follow = next((m for m in moves if m.targets is not None), None)
+    assert follow is not None, [(m.state, m.reason) for m in moves]
+    assert follow.step.follow and 'following the body' in follow.reason
+    assert np.all(np.asarray(follow.targets)[:, 0] > inputs.grippers[:, 0]), 'the grippers go with the body'
+    planner.published(follow, now_s=2.2)
+    assert planner.settled_gate.arrival_only, 'a follow move waits for the arms only'
+    assert planner.counts['follows'] == 1

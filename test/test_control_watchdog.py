@@ -84,6 +84,23 @@ def test_settled_gate_plans_only_from_observations_after_the_robot_settled_on_th
     assert gate.waiting_for(idle, 100, 100) is None
 
 
+def test_settled_gate_lets_a_follow_move_go_on_once_the_arms_arrived():
+    gate = watchdog.SettledGate()
+    settling = {'phase': 'settling', 'settled': False, 'stamp_ns': 400, 'last_command_stamp_ns': 150}
+    gate.commanded(150)
+    assert 'settle (settling)' in gate.waiting_for(settling, 410, 410)      # a planned move: the cloth at rest
+    gate.commanded(150, arrival_only=True)
+    moving = dict(settling, phase='moving', stamp_ns=200)
+    assert 'settle (moving)' in gate.waiting_for(moving, 300, 300)          # the arms still on their way
+    assert gate.waiting_for(settling, 390, 410) is not None                 # a frame from before they arrived
+    assert gate.waiting_for(settling, 400, 410) is None
+    gate.commanded(160)                                                     # the next command: full settling
+    assert gate.waiting_for(dict(settling, last_command_stamp_ns=160), 410, 410) is not None
+    gate.commanded(170, arrival_only=True)
+    gate.clear()
+    assert not gate.arrival_only
+
+
 def test_reply_deadline_fails_then_recovers():
     deadline = watchdog.ReplyDeadline('dynamics', 0.5)
     assert deadline.reason() is None

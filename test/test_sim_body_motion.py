@@ -295,9 +295,12 @@ def test_the_fake_robot_moves_the_body_on_robot_time_with_the_arms_at_rest():
     robot = FakeRobot(env, scene_frame_for(scene), FakeRobotConfig(max_travel_m=2.0), task_monitor_factory=monitor)
     try:
         assert robot.reset(0).accepted
+        assert robot.task_status()['max_strain_while_body_moved'] is None
         robot.robot_time = 5.0          # robot time does not restart with an episode; the body's motion does
         rest = robot.body_points_base()
         steps = sum(robot.tick().sim_steps for _ in range(25))   # 0.5 s of robot time, no command
+        felt = robot.task_status()['max_strain_while_body_moved']
+        assert felt is not None and felt >= env.world.max_strain() - 1e-12   # the last tick's strain counts too
         assert robot.phase == 'idle' and steps == 25 * 10, 'one control period of cloth steps per tick'
         expected = robot.frame.points_to_base(env.motion.apply(env._body_points.astype(float), 0.5))
         np.testing.assert_allclose(robot.body_points_base(), expected, atol=1e-9)
@@ -309,6 +312,23 @@ def test_the_fake_robot_moves_the_body_on_robot_time_with_the_arms_at_rest():
         robot.close()
 
 
+def test_open_scene_takes_the_start_and_speed_of_the_motion_from_the_node_parameters():
+    from garment_insertion_ros.robot.sim_adapter import open_scene
+    env, _, _ = open_scene('gown_head', motion='step_back', motion_speed=0.02, motion_start_s=12.0)
+    try:
+        assert (env.motion_spec.profile, env.motion_spec.speed, env.motion_spec.start_s) == ('step_back', 0.02, 12.0)
+        env.reset(seed=0)
+        assert env.motion.start_s == 12.0
+    finally:
+        env.close()
+    env, _, _ = open_scene('gown_head', motion='step_back')     # negative start (the default): the profile's own
+    try:
+        env.reset(seed=0)
+        assert env.motion.start_s == body_motion.DEFAULTS['step_back'][2]
+    finally:
+        env.close()
+
+
 def test_the_fake_robot_with_a_static_body_steps_nothing_at_rest():
     from garment_insertion_ros.robot.fake_robot import FakeRobot, FakeRobotConfig
     from garment_insertion_ros.robot.frames import scene_frame_for
@@ -318,5 +338,6 @@ def test_the_fake_robot_with_a_static_body_steps_nothing_at_rest():
     try:
         assert robot.reset(0).accepted
         assert sum(robot.tick().sim_steps for _ in range(10)) == 0
+        assert robot.task_status()['max_strain_while_body_moved'] is None
     finally:
         robot.close()

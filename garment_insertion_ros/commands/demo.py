@@ -11,6 +11,8 @@ import sys
 import time
 from pathlib import Path
 
+from garment_insertion_ros.sim.body_motion import PROFILES as MOTION_PROFILES
+
 HELP = 'run the end-to-end demo: fake robot + perception + dynamics + MPC nodes, progress, result, figure'
 
 NODES = ('fake_robot_node', 'perception_node', 'dynamics_node', 'mpc_node')
@@ -24,6 +26,14 @@ def add_arguments(parser):
     parser.add_argument('--observation', default='perception', choices=('perception', 'ground_truth'),
                         help='plan from the perception pipeline or from the simulator ground truth')
     parser.add_argument('--seed', type=int, default=0, help='initial state of the scene')
+    parser.add_argument('--body-motion', default='scene', choices=('scene',) + MOTION_PROFILES,
+                        help="how the person moves (sim/body_motion.py); scene: the scene's own motion section")
+    parser.add_argument('--body-motion-start', type=float, default=-1.0,
+                        help="seconds after the start at which the person moves; negative: the profile's own")
+    parser.add_argument('--wall-clock', action='store_true',
+                        help="run the nodes on the wall clock instead of the fake robot's time (/clock, "
+                             'use_sim_time): when the simulation is slower than real time the person then seems '
+                             'to move slower to the planner than to the robot')
     parser.add_argument('--timeout', type=float, default=600.0, help='give up after this many seconds')
     parser.add_argument('--max-hold', type=float, default=60.0,
                         help='stop without a result when the planner has been holding this long')
@@ -51,13 +61,16 @@ class Demo:
         from garment_insertion_ros.nodes.processes import NodeProcesses
         self.args, self.output = args, output
         self.processes = NodeProcesses(args.domain_id, output / 'logs')
+        sim_time = not args.wall_clock
         self.parameters = {
             # the body captured before the garment is in the camera's view, as a user captures it
-            'fake_robot_node': {'scene': args.scenario, 'seed': args.seed, 'garment_after_body_capture': True},
-            'perception_node': {},
-            'dynamics_node': {'checkpoint': str(checkpoint)},
+            'fake_robot_node': {'scene': args.scenario, 'seed': args.seed, 'garment_after_body_capture': True,
+                                'body_motion': args.body_motion, 'body_motion_start': args.body_motion_start,
+                                'publish_clock': sim_time},
+            'perception_node': {'use_sim_time': sim_time},
+            'dynamics_node': {'checkpoint': str(checkpoint), 'use_sim_time': sim_time},
             'mpc_node': {'scenario': args.scenario, 'controller': args.controller,
-                         'observation_source': args.observation, 'seed': args.seed},
+                         'observation_source': args.observation, 'seed': args.seed, 'use_sim_time': sim_time},
         }
 
     def run(self):
@@ -65,7 +78,7 @@ class Demo:
         from garment_insertion_ros.ros.runtime import SpinningNode
 
         print(f'demo: scenario {self.args.scenario}, controller {self.args.controller}, observation '
-              f'{self.args.observation}, ROS_DOMAIN_ID {self.args.domain_id}; logs in {self.processes.log_dir}')
+              f'{self.args.observation}, body motion {self.args.body_motion}, ROS_DOMAIN_ID {self.args.domain_id}; logs in {self.processes.log_dir}')
         try:
             with SpinningNode('demo_monitor', domain_id=self.args.domain_id) as spinning:
                 monitor = EpisodeMonitor(spinning.node, body_topic='sim/body_points', body_latched=False)
@@ -107,8 +120,10 @@ class Demo:
             if sim.get('failure') or sim.get('blowup'):
                 what = 'the cloth simulation blew up' if sim.get('blowup') else \
                     f"{sim['failure']}: {sim.get('failure_detail') or 'strain limit passed'}"
+                moved = sim.get('max_strain_while_body_moved')
+                felt = '' if moved is None else f', largest strain while the body moved {moved:.3f}'
                 return {'code': 1, 'line': f"result: FAILURE after {planner.get('step', 0)} steps: {what} "
-                                           f'(ground truth: coverage {sim.get("coverage", 0):.2f})'}
+                                           f'(ground truth: coverage {sim.get("coverage", 0):.2f}{felt})'}
             held_since = (held_since or time.monotonic()) if planner.get('state') == 'holding' else None
             if held_since and time.monotonic() - held_since > self.args.max_hold:
                 return {'code': 1, 'line': f"no result: the planner has been holding for {self.args.max_hold:.0f} s "
@@ -148,6 +163,10 @@ def verdict(planner, sim):
     steps = planner.get('step', 0)
     facts = f"coverage {sim.get('coverage', float('nan')):.2f}, depth {sim.get('depth_m', float('nan')):.3f} of " \
             f"{sim.get('target_depth_m', float('nan')):.3f} m"
+    if sim.get('max_strain_while_body_moved') is not None:
+        facts += f", largest strain while the body moved {sim['max_strain_while_body_moved']:.3f}"
+    if planner.get('follows'):
+        facts += f", {planner['follows']} moves following the body"
     if sim.get('success'):
         return {'code': 0, 'line': f'result: SUCCESS after {steps} steps (ground truth: {facts})'}
     reason = planner.get('result') or 'unknown'

@@ -136,15 +136,25 @@ class MotionRules:
         self._unsettled = False     # held or retreated since the body was last still for still_time_s
         self._follow_anchor = None  # (grippers in the body's frame, in the world, nearest body distance)
 
+    def _rates(self, state, body_points):
+        """(fastest point's speed, speed along the task axis away from the opening)."""
+        axis_now = state.displacement[:3, :3] @ self.axis_direction
+        # The insertion goes along +axis: a body moving along +axis (the hand pulled back, the head moving
+        # away under the opening) leaves the opening behind, towards the body part's end.
+        return state.max_speed(body_points), float(state.linear @ axis_now)
+
+    def moving_fast(self, state, body_points):
+        """Whether ``assess`` would hold or back out for this body now (no state is changed)."""
+        if state is None:
+            return False
+        speed, withdraw_rate = self._rates(state, body_points)
+        return speed > self.limits.max_body_speed or withdraw_rate > self.limits.withdraw_speed
+
     def assess(self, state, body_points, now_s):
         if state is None:
             return MotionVerdict('proceed')
         limits = self.limits
-        speed = state.max_speed(body_points)
-        axis_now = state.displacement[:3, :3] @ self.axis_direction
-        # The insertion goes along +axis: a body moving along +axis (the hand pulled back, the head moving
-        # away under the opening) leaves the opening behind, towards the body part's end.
-        withdraw_rate = float(state.linear @ axis_now)
+        speed, withdraw_rate = self._rates(state, body_points)
         extra = speed * limits.reaction_time_s
         verdict = dict(extra_clearance=extra, speed=speed, withdraw_rate=withdraw_rate)
         if speed < limits.resume_speed:

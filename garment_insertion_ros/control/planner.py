@@ -5,7 +5,10 @@ Each cycle, from the newest inputs (``PlannerInputs``):
    task's axis, grippers that do not follow the last command -> hold (not an episode decision);
 2. a refusal of the last target by the robot (lock-step) -> EpisodeRules.robot_refused;
 3. the step gate: wait until the robot executed the last command and came to rest, and an opening observed
-   after that came in (``SettledGate`` with a robot that reports it, else ``StepGate``);
+   after that came in (``SettledGate`` with a robot that reports it, else ``StepGate``); after a move that
+   follows the body, until the arms arrived (the offline evaluation does not settle those either); while
+   the cloth settles with the arms at rest, a body moving fast goes on to the rules at once (a follow, a
+   back-out move or a wait; a planned move still waits for the settling);
 4. the episode's rules (control/episode.py) with the body's state (control/motion.py) estimated from the
    body clouds (a still body is planned around as its captured cloud, the clearance grown by the most the
    tracker's noise floors let a point move): success or budget ends it, a fast body waits, a withdrawing
@@ -185,6 +188,14 @@ class PlanningCycle:
             waiting = 'an opening received after the restart'
         return waiting
 
+    def _arms_at_rest(self, inputs):
+        """Lock-step: the robot executed the last command and only the cloth is still settling; an opening and
+        gripper poses observed since."""
+        if self.settled_gate is None or inputs.robot_motion is None or inputs.robot_motion.get('phase') != 'settling':
+            return False
+        arrived = SettledGate(self.settled_gate.command_stamp_ns, arrival_only=True)
+        return arrived.waiting_for(inputs.robot_motion, inputs.opening_stamp_ns, inputs.grippers_stamp_ns) is None
+
     def _done(self):
         return CycleResult('done', None, status={'result': self.result})
 
@@ -235,16 +246,21 @@ class PlanningCycle:
                 return self._end(step)
             return CycleResult('holding', step.reason, status=status)
         waiting = self._waiting_for(inputs, now_s)
-        if waiting:
-            return CycleResult('moving', None, status={'waiting_for': waiting})
         shift = float(np.linalg.norm(body.mean(axis=0) - self.bodies.captured.mean(axis=0)))
-        status = {'waiting_for': None, 'body_speed': round(state.max_speed(body), 4) if state else 0.0,
-                  'body_shift': round(shift, 4)}
+        body_status = {'body_speed': round(state.max_speed(body), 4) if state else 0.0, 'body_shift': round(shift, 4)}
+        # While the cloth settles after a move, the arms are at rest: a body moving fast meanwhile is followed
+        # (or backed out of) at once, not after the settling it keeps from ending.
+        watching = bool(waiting) and self._arms_at_rest(inputs) and self.rules.motion.moving_fast(state, body)
+        if waiting and not watching:
+            return CycleResult('moving', None, status={'waiting_for': waiting, **body_status})
+        status = {'waiting_for': None, **body_status}
         planned_body, still_clearance = self.bodies.planning_cloud(body)
         status['still_body_clearance'] = round(still_clearance, 4)
         obs = Observation(inputs.opening, planned_body, inputs.grippers,
                           extra_clearance=(inputs.body_margin or 0.0) + still_clearance)
         step = self.rules.next_step(obs, state, now_s)
+        if watching and step.kind == 'decide':     # the body slowed down: a planned move waits for the settling
+            return CycleResult('moving', None, status={'waiting_for': waiting, **body_status})
         if step.assessment is not None:
             status.update(coverage=round(step.assessment.coverage, 4), depth=round(step.assessment.depth_quantile, 4))
         if step.kind == 'end':
@@ -279,7 +295,8 @@ class PlanningCycle:
         """The target of ``result`` went out: the gates wait for it, the episode counts it."""
         self.gate.commanded(result.targets, now_s)
         if self.settled_gate is not None:
-            self.settled_gate.commanded(result.stamp_ns)   # the robot echoes the target's stamp
+            # the robot echoes the target's stamp; a follow move waits for the arms only, as offline
+            self.settled_gate.commanded(result.stamp_ns, arrival_only=result.step.follow)
         self.rules.executed(result.step)
         self.counts['published'] += 1
         self.counts['retreats'], self.counts['follows'] = self.rules.retreats, self.rules.follows

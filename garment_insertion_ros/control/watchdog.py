@@ -120,16 +120,24 @@ class SettledGate:
     the end of its previous motion, and the same seed gives the same observations and decisions however
     the processes are scheduled.
 
-    ``motion`` is the robot's latest status dict: ``settled`` (bool), ``stamp_ns`` (when that state began),
-    ``last_command_stamp_ns`` (the header stamp of the last target it accepted). Stamps are integer ns."""
+    A command given with ``arrival_only`` (a move that follows a moving body, done offline without settling
+    the cloth: ``InsertionEnv.follow_grippers``) needs the arms to have arrived, not the cloth to be at rest:
+    a moving body keeps the cloth from settling, and the next follow move would wait for seconds behind it.
+
+    ``motion`` is the robot's latest status dict: ``phase`` ('moving', 'settling', 'idle'), ``settled``
+    (bool), ``stamp_ns`` (when that state began), ``last_command_stamp_ns`` (the header stamp of the last
+    target it accepted). Stamps are integer ns."""
 
     command_stamp_ns: int = None
+    arrival_only: bool = False
 
-    def commanded(self, stamp_ns):
+    def commanded(self, stamp_ns, arrival_only=False):
         self.command_stamp_ns = int(stamp_ns)
+        self.arrival_only = bool(arrival_only)
 
     def clear(self):
         self.command_stamp_ns = None
+        self.arrival_only = False
 
     def waiting_for(self, motion, opening_stamp_ns, grippers_stamp_ns):
         """None when a step may be planned, else what the planner still waits for (a short phrase)."""
@@ -137,7 +145,8 @@ class SettledGate:
             return 'the robot motion status'
         if self.command_stamp_ns is not None and motion.get('last_command_stamp_ns') != self.command_stamp_ns:
             return 'the robot to execute the last command'
-        if not motion.get('settled'):
+        arrived = self.arrival_only and self.command_stamp_ns is not None and motion.get('phase') == 'settling'
+        if not motion.get('settled') and not arrived:
             return f"the robot to settle ({motion.get('phase', 'not settled')})"
         since = motion.get('stamp_ns')
         if since is None:

@@ -34,6 +34,10 @@ Subscribes (reliable):
                             shows the body alone, then the garment too, as if the robot brought it in once the
                             body was captured
 Publishes:
+  /clock                    rosgraph_msgs/Clock, robot time, every control period (only with ``publish_clock``;
+                            every stamp below is then robot time, and the other nodes run with
+                            use_sim_time:=true: the simulation falls behind the wall clock when a period's work
+                            takes longer, and the robot's rates, timeouts and the person's speed are in its time)
   /joint_states             sensor_msgs/JointState (14 joints, left_s0 .. right_w2) every control period
   /left_arm/ee_pose, /right_arm/ee_pose  geometry_msgs/PoseStamped tool poses, frame base
   /ee_poses                 geometry_msgs/PoseArray [left, right], frame base
@@ -51,7 +55,9 @@ Publishes:
                             robot_time_s, phase (moving, settling or idle), failure (sticky per episode: None,
                             or for a move past the scene's strain limit 'blowup' = a real simulator explosion,
                             'caught_on_body' or 'overstretched', as control/episode.py reports it),
-                            failure_detail, failure_strain, blowup (failure == 'blowup'), depth_m (mean opening
+                            failure_detail, failure_strain, max_strain_while_body_moved (the garment's largest
+                            strain in the ticks the body moved; None while it has not), blowup (failure ==
+                            'blowup'), depth_m (mean opening
                             depth along the task axis), depth_quantile_m, target_depth_m, coverage,
                             depth_reached, success, touching (control/success.py's rule), heartbeat_age_s
                             (s since the last /robot/heartbeat, None before the first), sim_steps_per_s,
@@ -81,6 +87,7 @@ from geometry_msgs.msg import PoseArray, PoseStamped
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, JointState, PointCloud2
 from std_msgs.msg import Bool, Header, String
 from std_srvs.srv import SetBool, Trigger
@@ -94,13 +101,13 @@ from garment_insertion_ros.robot.command_planning import command_report, message
 from garment_insertion_ros.robot.runner import RobotRunner
 from garment_insertion_ros.robot.stop import StopConfig
 from garment_insertion_ros.ros.camera_info import Intrinsics, intrinsics_to_camera_info
-from garment_insertion_ros.ros.header import make_header, time_msg_to_ns
+from garment_insertion_ros.ros.header import make_header, time_msg_to_ns, to_time_msg
 from garment_insertion_ros.ros.image import metres_to_depth_image, numpy_to_image
 from garment_insertion_ros.ros.joint_trajectory import msg_to_arm_command
 from garment_insertion_ros.ros.params import declare_parameters
 from garment_insertion_ros.ros.pointcloud import xyz_to_pointcloud2
 from garment_insertion_ros.ros.poses import matrix_to_pose_stamped, pose_msg, pose_orientation, pose_position
-from garment_insertion_ros.ros.qos import command_qos, latched_qos, sensor_data_qos
+from garment_insertion_ros.ros.qos import clock_qos, command_qos, latched_qos, sensor_data_qos
 
 NODE_NAME = 'fake_robot_node'
 class FakeRobotNode(Node):
@@ -128,6 +135,9 @@ class FakeRobotNode(Node):
         self.command_status_pub = self.create_publisher(String, 'robot/command_status', 10)
         self.motion_status_pub = self.create_publisher(String, 'robot/motion_status', latched_qos())
         self._motion_key = None
+        # publish_clock: robot time counted from the node clock's reading at start-up (stamps stay near wall time)
+        self.clock_pub = self.create_publisher(Clock, '/clock', clock_qos()) if self.params['publish_clock'] else None
+        self._clock_epoch_ns = self.get_clock().now().nanoseconds
 
         robot = build_robot(self.params)
         self.scene_frame = robot.frame
@@ -135,7 +145,7 @@ class FakeRobotNode(Node):
                            deadman_timeout_s=self.params['deadman_timeout_s'])
         self.runner = RobotRunner(robot, listener=self, camera_period_s=1.0 / self.params['camera_rate_hz'],
                                   status_period_s=1.0 / self.params['status_rate_hz'], stop_config=stops,
-                                  clock_ns=lambda: self.get_clock().now().nanoseconds)
+                                  clock_ns=self._now_ns)
         outcome = robot.reset(self.params['seed'])  # before the thread starts: no race
         self._report_reset(outcome)
         if self.params['garment_after_body_capture']:
@@ -230,11 +240,19 @@ class FakeRobotNode(Node):
             self.get_logger().error(f'reset failed, the robot refuses every target until a reset succeeds: '
                                     f'{outcome.reason}')
 
+    def _now_ns(self):
+        """What the robot stamps its messages with: robot time with publish_clock, else the node's clock."""
+        if self.clock_pub is None:
+            return self.get_clock().now().nanoseconds
+        return self._clock_epoch_ns + int(round(self.runner.robot.robot_time * 1e9))
+
     # ---- listener of the simulation thread ------------------------------------------------------------
     def on_state(self, state):
         if not self.context.ok():  # shutting down: the simulation thread may still be finishing a tick
             return
-        stamp = self.get_clock().now().to_msg()
+        stamp = to_time_msg(self._now_ns())
+        if self.clock_pub is not None:   # the new time first: what follows is stamped with it
+            self.clock_pub.publish(Clock(clock=stamp))
         joints = JointState(header=make_header('', stamp), name=list(state.joint_names),
                             position=[float(v) for v in state.joint_positions],
                             velocity=[float(v) for v in state.joint_velocities])
@@ -267,7 +285,7 @@ class FakeRobotNode(Node):
     def on_camera(self, frame, opening_base, body_base):
         if not self.context.ok():  # shutting down: the simulation thread may still be finishing a tick
             return
-        stamp = self.get_clock().now().to_msg()
+        stamp = to_time_msg(self._now_ns())
         camera = self.params['camera_frame']
         fx, fy, cx, cy, width, height = frame.intrinsics
         intrinsics = Intrinsics(fx=fx, fy=fy, cx=cx, cy=cy, width=int(width), height=int(height))

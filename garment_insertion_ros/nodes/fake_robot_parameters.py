@@ -14,6 +14,8 @@ PARAMETERS = (
               'motion section (static without one)', choices=('scene',) + MOTION_PROFILES, read_only=True),
     ParamSpec('body_motion_speed', 0.0, 'speed of body_motion (m/s for drifts and translations, rad/s for nod and '
               "turn); 0: the profile's (or scene's) own", min=0.0, max=10.0, read_only=True),
+    ParamSpec('body_motion_start', -1.0, 'robot time (s) after a reset at which body_motion starts; negative: '
+              "the profile's (or scene's) own", min=-1.0, max=3600.0, read_only=True),
     ParamSpec('scene_origin_in_base', [], 'position [x, y, z] (m, base frame) of the simulator origin (its axes '
               'are parallel to the base axes); empty: the default placement in front of the robot '
               '(robot.frames.default_scene_origin)', list_type='double', read_only=True),
@@ -27,6 +29,10 @@ PARAMETERS = (
     ParamSpec('camera_rate_hz', 10.0, 'RGB-D frame rate (and ground-truth clouds)', min=0.1, max=60.0,
               read_only=True),
     ParamSpec('status_rate_hz', 2.0, '/sim/task_status rate', min=0.1, max=50.0, read_only=True),
+    ParamSpec('publish_clock', False, 'publish robot time on /clock and stamp every message with it (run the '
+              'other nodes with use_sim_time:=true): when the simulation runs slower than real time, rates, '
+              "timeouts and a moving person's speed are then measured in the robot's time, as on a real robot",
+              read_only=True),
     ParamSpec('garment_after_body_capture', False, 'the camera shows the body alone until perception/body_points '
               'arrives, then the garment too: the body captured before the robot brings the garment in, as on a '
               'real robot (a body captured with the garment in view misses what the garment hides)',
@@ -49,7 +55,8 @@ PARAMETERS = (
 def build_robot(params):
     """The FakeRobot for the node's parameters (scene loaded, arms ready, not yet reset)."""
     from garment_insertion_ros.robot.sim_adapter import open_scene
-    env, scene, task_monitor_factory = open_scene(params['scene'], params['body_motion'], params['body_motion_speed'])
+    env, scene, task_monitor_factory = open_scene(params['scene'], params['body_motion'], params['body_motion_speed'],
+                                                  params['body_motion_start'])
     frame = scene_frame_for(scene, params['scene_origin_in_base'])
     config = FakeRobotConfig(
         control_period_s=1.0 / params['control_rate_hz'], speed_scale=params['speed_scale'],

@@ -222,8 +222,10 @@ class FakeRobot:
         started = time.perf_counter()
         period = self.config.control_period_s
         self.robot_time += period
+        body_before = None
         if self.ready:
             self.cloth.begin_tick(self.robot_time, period)   # a moving body follows robot time
+            body_before = self.cloth.body_pose()
         moving = self.ready and not self.trajectory.finished(self.trajectory_time)
         steps = 0
         if moving:
@@ -241,6 +243,8 @@ class FakeRobot:
             self.settling = not settled and steps > 0 and self._settle_steps < self.config.settle_max_steps
         if self.ready:
             steps += self.cloth.end_tick()   # the cloth is stepped while the body moves, arms at rest or not
+            if body_before is not None and not np.array_equal(body_before, self.cloth.body_pose()):
+                self._body_moved_at_strain(self.cloth.max_strain())
         self.sim_steps += steps
         return TickReport(moving=moving, sim_steps=steps, blowup=self.blowup,
                           seconds=time.perf_counter() - started, failure=self.failure)
@@ -248,6 +252,14 @@ class FakeRobot:
     # ---- strain-limit failures ---------------------------------------------------------------------
     def _clear_failure(self):
         self.failure = self.failure_detail = self.failure_strain = None
+        self.max_strain_while_body_moved = None
+
+    def _body_moved_at_strain(self, strain):
+        """What the person felt: the garment's largest strain over the ticks in which the body moved (the
+        offline evaluation's ``max_strain_while_body_moved``); reported, not a failure, as offline."""
+        if np.isfinite(strain):
+            previous = self.max_strain_while_body_moved
+            self.max_strain_while_body_moved = strain if previous is None else max(previous, strain)
 
     def _strain_limit_passed(self, strain):
         """The cloth passed the scene's strain limit during a move: keep the episode's first failure,
@@ -338,7 +350,8 @@ class FakeRobot:
         """JSON-ready episode status. ``step`` counts the commands executed (accepted) since the reset.
         ``failure`` (None, 'blowup', 'caught_on_body' or 'overstretched') stays for the rest of the episode
         once a move passed the scene's strain limit, with ``failure_detail`` and ``failure_strain``;
-        ``blowup`` is true only for a real simulator explosion."""
+        ``blowup`` is true only for a real simulator explosion. ``max_strain_while_body_moved``: None while the
+        body has not moved in this episode."""
         status = {'seed': self.seed, 'step': self.commands_accepted, 'ready': self.ready, 'moving': self.moving,
                   'settling': self.settling, 'phase': self.phase, 'halted': self.halted,
                   'halt_reason': self.halt_reason, 'halts': self.halts,
@@ -347,7 +360,8 @@ class FakeRobot:
                   'arm_trajectories_refused': self.arm_trajectories_refused, 'last_refusal': self.last_refusal,
                   'sim_steps': self.sim_steps, 'robot_time_s': round(self.robot_time, 3), 'blowup': self.blowup,
                   'failure': self.failure, 'failure_detail': self.failure_detail,
-                  'failure_strain': self.failure_strain}
+                  'failure_strain': self.failure_strain,
+                  'max_strain_while_body_moved': self.max_strain_while_body_moved}
         if not self.ready:
             status['error'] = self.not_ready_reason
         if self.task_monitor is not None:

@@ -48,6 +48,13 @@ class ClothDriver:
         self.env.world.advance(steps)
         return steps
 
+    def body_pose(self):
+        """The moving body's displacement from its rest pose (4x4), None when it does not move."""
+        return self.env.world.kinematic_body.displacement() if self.body_moves else None
+
+    def max_strain(self):
+        return float(self.env.world.max_strain())
+
     def follow(self, targets_sim):
         """Straight-line kinematic move of both grippers to ``targets_sim`` (2, 3): (sim steps, flagged,
         max_strain). ``flagged``: the cloth passed the scene's strain limit (the env's ``blowup`` flag, which
@@ -65,10 +72,11 @@ class ClothDriver:
         return self.env.render(rng, before_garment=before_garment)
 
 
-def open_scene(name_or_path, motion=None, motion_speed=0.0):
+def open_scene(name_or_path, motion=None, motion_speed=0.0, motion_start_s=-1.0):
     """(InsertionEnv, Scene, task monitor factory) for a scene name (config/scenes/) or YAML path.
     ``motion``: the body's motion on robot time (MotionSpec, dict or profile name; None or 'scene': the
-    scene's ``motion:``); ``motion_speed`` > 0 replaces its speed (m/s or rad/s; 0: the profile's or scene's own)."""
+    scene's ``motion:``); ``motion_speed`` > 0 replaces its speed (m/s or rad/s; 0: the profile's or scene's own),
+    ``motion_start_s`` >= 0 its start (s of robot time after a reset)."""
     from garment_insertion_ros.sim.body_motion import MotionSpec
     from garment_insertion_ros.sim.env import InsertionEnv
     from garment_insertion_ros.sim.scene import load_scene
@@ -77,6 +85,8 @@ def open_scene(name_or_path, motion=None, motion_speed=0.0):
         motion if isinstance(motion, MotionSpec) else MotionSpec.from_dict(motion))
     if motion_speed and float(motion_speed) > 0:
         spec = spec.with_overrides(speed=float(motion_speed))
+    if motion_start_s is not None and float(motion_start_s) >= 0:
+        spec = spec.with_overrides(start_s=float(motion_start_s))
     env = InsertionEnv(scene, motion=spec, body_clock='external')
 
     def task_monitor(current_env):

@@ -31,6 +31,7 @@ from rosbags.typesys import Stores, get_typestore
 from garment_insertion_ros.ros.header import to_time_msg
 from garment_insertion_ros.ros.message_types import UnknownMessageType, message_class
 from garment_insertion_ros.ros.poses import matrix_to_pose_stamped
+from garment_insertion_ros.ros.qos import clock_qos
 from garment_insertion_ros.ros.static_transforms import STATIC_TOPIC, StaticTransforms, TransformError
 
 STORAGE_PLUGINS = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
@@ -38,7 +39,6 @@ STORAGE_PLUGINS = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 # them), rosbag2's sqlite3 compresses message by message.
 COMPRESSION_MODES = {'mcap': CompressionMode.STORAGE, 'sqlite3': CompressionMode.MESSAGE}
 RECORD_QUEUE_DEPTH = 100  # generous: a burst of frames must not be dropped while the disk catches up
-CLOCK_QOS = QoSProfile(depth=10)  # reliable + volatile, like ros2 bag play --clock
 LATCHED_QOS = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)   # the camera pose from /tf_static
 CAMERA_POSE_TOPIC = '/camera/pose'
 _ZERO_TIME = QosTime(sec=0, nsec=0)  # "system default" (infinite) deadline / lifespan / lease
@@ -349,7 +349,7 @@ class BagPlayer:
         self.published = 0
         self._qos_overrides = dict(qos_overrides or {})
         self._on_event = on_event or (lambda text: node.get_logger().info(text))
-        self._clock_publisher = node.create_publisher(Clock, '/clock', CLOCK_QOS) if clock else None
+        self._clock_publisher = node.create_publisher(Clock, '/clock', clock_qos()) if clock else None
         self._reader = _open_reader(self.path)
         self._camera_pose = self._camera_pose_publisher = None
         try:

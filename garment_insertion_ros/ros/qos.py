@@ -7,6 +7,7 @@
 - commands (gripper targets, requests): reliable, so no target is silently lost.
 - best-effort commands: the second subscription of a stop input (nodes/stop_inputs.py), which a best-effort
   publisher matches too.
+- /clock: reliable + volatile, like ``ros2 bag play --clock`` (rclpy's own subscription is best effort).
 """
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -29,3 +30,8 @@ def command_qos(depth=10):
 def best_effort_command_qos(depth=10):
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                       reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
+
+
+def clock_qos(depth=10):
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
