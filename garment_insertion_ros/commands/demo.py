@@ -78,7 +78,8 @@ class Demo:
         from garment_insertion_ros.ros.runtime import SpinningNode
 
         print(f'demo: scenario {self.args.scenario}, controller {self.args.controller}, observation '
-              f'{self.args.observation}, body motion {self.args.body_motion}, ROS_DOMAIN_ID {self.args.domain_id}; logs in {self.processes.log_dir}')
+              f'{self.args.observation}, body motion {self.args.body_motion}, ROS_DOMAIN_ID {self.args.domain_id}; '
+              f'logs in {self.processes.log_dir}')
         try:
             with SpinningNode('demo_monitor', domain_id=self.args.domain_id) as spinning:
                 monitor = EpisodeMonitor(spinning.node, body_topic='sim/body_points', body_latched=False)

@@ -57,8 +57,8 @@ Publishes:
                             'caught_on_body' or 'overstretched', as control/episode.py reports it),
                             failure_detail, failure_strain, max_strain_while_body_moved (the garment's largest
                             strain in the ticks the body moved; None while it has not), blowup (failure ==
-                            'blowup'), depth_m (mean opening
-                            depth along the task axis), depth_quantile_m, target_depth_m, coverage,
+                            'blowup'), depth_m (mean opening depth along the task axis), depth_quantile_m,
+                            target_depth_m, coverage,
                             depth_reached, success, touching (control/success.py's rule), heartbeat_age_s
                             (s since the last /robot/heartbeat, None before the first), sim_steps_per_s,
                             tick_ms_median, tick_ms_max, real_time_factor, running, error (only when not ready)
