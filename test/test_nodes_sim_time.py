@@ -2,8 +2,8 @@
 time and publishes it on /clock, and the planner and the dynamics node run on it (use_sim_time). The
 simulation runs slower than real time on a busy machine; on the wall clock a person stepping back under the
 scarf then moved slower than max_body_speed to the planner while dragging the garment in the robot's time
-(largest strain while the body moved 1.0-2.6 in 8 of 10 demo runs, results/motion/README.md). On robot time the
-planner sees the step at its speed and the grippers follow it."""
+(0 of 10 demo runs inserted, strain up to 2.05 against 0.9 while the head moved, results/motion/README.md).
+On robot time the planner sees the step at its speed and the grippers follow it."""
 from rosgraph_msgs.msg import Clock
 
 from garment_insertion_ros.nodes.dynamics_parameters import SHIPPED_CHECKPOINT
