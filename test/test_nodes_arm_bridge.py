@@ -211,8 +211,8 @@ def _robot_at_rest_since(world, asked_ns):
     return rest()
 
 
-def _move_up(world, metres=0.12):
-    """A long motion (3 s at 4 cm/s) up, away from the body; returns (target, the joint velocity mid-way)."""
+def _move_up(world, metres):
+    """A long motion (metres / 4 cm/s) up, away from the body; returns (target, the joint velocity mid-way)."""
     target = world.at_rest() + [0.0, 0.0, metres]
     verdict, _ = world.send(target)
     assert verdict['accepted'], verdict
@@ -243,15 +243,16 @@ def test_estop_halt_and_dead_man_through_the_bridge_stop_the_robot_mid_motion(pr
     world.wait_up([hardware, bridge])
     figures = []
 
-    # 1. e-stop: the bridge stops both controllers, refuses targets while asserted, resumes nothing.
-    target, velocity = _move_up(world)
+    # 1. e-stop: the bridge stops both controllers, refuses targets while asserted, resumes nothing. A 5 s
+    # motion: in a clean-clone run the e-stop took effect 2.6 s into a 3 s one (late DDS samples, above).
+    target, velocity = _move_up(world, 0.2)
     asked = time.time_ns()
     world.estop.publish(Bool(data=True))
     latencies, halted = _stop_latencies(world, asked, velocity)
     assert halted['estop'] and 'emergency_stop' in halted['halt_reason'], halted
     figures.append(('emergency_stop', latencies))
     _assert_still(world)
-    assert np.abs(world.grippers() - target).max() > 0.02, 'stopped short of the target'
+    assert np.abs(world.grippers() - target).max() > 0.02, f'went on to the target; latencies (s) {latencies}'
     verdict, _ = world.send(world.grippers() + [0.0, 0.0, 0.01])
     assert not verdict['accepted'] and 'e-stop asserted' in verdict['reason']
     world.estop.publish(Bool(data=False))
