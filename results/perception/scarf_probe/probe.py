@@ -11,6 +11,13 @@ the true ring moved onto its nearest point); oracle_index_MM (perceived points m
 true ring at the same index replaced by it); visible_fraction_F (opening.min_visible_hole_fraction F); pin,
 pin_K (the grasped points put at the grippers, the correction spread over K neighbours); perceived_log,
 index_log (the perceived opening's errors, printed).
+Added for the section "the scarf's last phase seen from above": erode_MM (the MPC's cross-section for C_cov
+without its samples within MM of its outline), erodeboth_MM / erodesuccess_MM (also / only the planner's
+success slice), ringw_W (the coverage weight W on ring_points frames), fuse_A (ring_points frames blended
+with the last opening moved with the grippers, weight A on the new frame); with 'steplog' in the mode every
+decision is printed (perceived against true coverage and depth quantile, the simulator's strain, the
+opening's source and errors, the MPC's stretch check), with 'support' the share of the ring centre line's
+sectors that hold garment pixels, with 'viz' frames 8-22 are written to /tmp/pr/ with the rings drawn.
 """
 import sys
 from garment_insertion_ros.control import evaluate
@@ -24,6 +31,7 @@ GDIST = []
 GRIP = []
 import numpy
 RNG = numpy.random.default_rng(0)
+np = numpy
 mode, scenario, trials = sys.argv[1], sys.argv[2], int(sys.argv[3])
 
 
@@ -34,7 +42,53 @@ class Hybrid(SimObserver):
     def __call__(self, env):
         if self not in INSTANCES:
             INSTANCES.append(self)
+        before = dict(self.stats['sources'])
         obs = super().__call__(env)
+        after = dict(self.stats['sources'])
+        SRC[:] = [k for k in after if after[k] != before.get(k, 0)]
+        if 'steplog' in mode:
+            from garment_insertion_ros.perception.ordering import resample_between_anchors
+            truth = env.opening_points()
+            res = resample_between_anchors(truth, len(truth), env.gripper_indices, obs.grippers)
+            e = numpy.linalg.norm(numpy.asarray(obs.opening) - res, axis=1) * env.scene.scale * 1000
+            dn = numpy.linalg.norm(numpy.asarray(obs.opening)[:, None] - truth[None], axis=2).min(1) * env.scene.scale * 1000
+            ERR[:] = [numpy.median(e), e.max(), int(e.argmax()), numpy.median(dn), dn.max(), int(dn.argmax())]
+        if 'viz' in mode and len(FRAMES) and self.observations in (8, 14, 16, 18, 20, 22):
+            import cv2
+            from garment_insertion_ros.perception.geometry import transform_points, project
+            f = FRAMES[-1]
+            img = cv2.cvtColor(numpy.ascontiguousarray(f.rgb), cv2.COLOR_RGB2BGR)
+            img = cv2.resize(img, None, fx=3, fy=3, interpolation=cv2.INTER_NEAREST)
+            cTw = numpy.linalg.inv(f.world_T_camera)
+            sc = env.scene.scale
+            rows = numpy.asarray(env.world.node_positions()).reshape(env.world.ring.rows, env.world.ring.columns, 3)
+            for pts, col in ((rows[0], (255, 255, 0)), (rows[-1], (255, 0, 255)), (env.opening_points(), (0, 255, 0)), (numpy.asarray(obs.opening), (255, 255, 255))):
+                cp = transform_points(pts * sc, cTw); fx, fy, cx, cy = f.intrinsics[:4]; uv = numpy.stack([fx * cp[:, 0] / cp[:, 2] + cx, fy * cp[:, 1] / cp[:, 2] + cy], 1) * 3
+                for i, (u, v) in enumerate(uv):
+                    cv2.circle(img, (int(u), int(v)), 3, col, -1)
+                    if col == (255, 255, 255) and i % 4 == 0:
+                        cv2.putText(img, str(i), (int(u) + 4, int(v)), cv2.FONT_HERSHEY_SIMPLEX, 0.4, col, 1)
+            cv2.imwrite(f'/tmp/pr/viz_{self.observations}.png', img)
+        ENV.append(env)
+        del ENV[:-1]
+        if mode.startswith('fuse_'):
+            alpha = float(mode.split('_')[1])
+            opening = numpy.asarray(obs.opening, float)
+            grippers = numpy.asarray(obs.grippers, float)
+            prev = FUSED.get(id(env.world))
+            if prev is not None and SRC == ['ring_points']:
+                f_prev, g_prev = prev
+                n = len(opening)
+                idx = numpy.asarray(env.gripper_indices, int)
+                k = numpy.arange(n)
+                d0 = numpy.minimum((k - idx[0]) % n, (idx[0] - k) % n)
+                d1 = numpy.minimum((k - idx[1]) % n, (idx[1] - k) % n)
+                w0 = d1 / numpy.maximum(d0 + d1, 1e-9)
+                disp = w0[:, None] * (grippers[0] - g_prev[0]) + (1 - w0)[:, None] * (grippers[1] - g_prev[1])
+                prior = f_prev + disp
+                opening = alpha * opening + (1 - alpha) * prior
+            FUSED[id(env.world)] = (opening, grippers)
+            obs = Observation(opening, obs.body, obs.grippers, extra_clearance=obs.extra_clearance)
         if mode == 'true_body':
             return Observation(obs.opening, env.body_points(), obs.grippers)
         if mode == 'true_opening':
@@ -134,6 +188,82 @@ def make_observer(seed, max_lost_frames):
     return Hybrid(seed=seed, max_lost_frames=max_lost_frames)
 
 
+if mode.startswith('erode'):   # the MPC's cross-section for C_cov without the samples within MM of its outline
+    import numpy as np
+    from garment_insertion_ros.control import context as _ctx
+    from garment_insertion_ros.control.cross_section import CrossSection, outline_samples
+    _orig = _ctx.body_cross_section
+    _mm = float(mode.split('_')[-1])
+    _scale = {'scarf_head': 0.085, 'sleeve_hand': 0.075, 'gown_head': 0.13, 'jacket_hand': 0.12}[scenario]
+    def _eroded(*a, **k):
+        cs = _orig(*a, **k)
+        d = np.sqrt(((cs.samples[:, None] - cs.outline[None]) ** 2).sum(-1)).min(1)
+        keep = d >= _mm / 1000 / _scale
+        s = cs.samples[keep]
+        return CrossSection(frame=cs.frame, samples=s, centroid=s.mean(0), cell_area=cs.cell_area, outline=outline_samples(s, np.sqrt(cs.cell_area)))
+    _ctx.body_cross_section = _eroded
+if mode.startswith('erodeboth') or mode.startswith('erodesuccess'):   # also the planner's success slice
+    from garment_insertion_ros.control import episode as _ep
+    _init = _ep.EpisodeRules.__init__
+    def _init2(self, task, config, body, perceived=False):
+        _init(self, task, config, body, perceived)
+        if perceived:
+            cs = self.rule.cross_section
+            d = np.sqrt(((cs.samples[:, None] - cs.outline[None]) ** 2).sum(-1)).min(1)
+            s = cs.samples[d >= _mm / 1000 / _scale]
+            self.rule.cross_section = CrossSection(frame=cs.frame, samples=s, centroid=s.mean(0), cell_area=cs.cell_area, outline=outline_samples(s, np.sqrt(cs.cell_area)))
+    _ep.EpisodeRules.__init__ = _init2
+if mode.startswith('erodesuccess'):
+    _ctx.body_cross_section = _orig
+ENV = []
+SUPPORT = []
+if 'support' in mode:
+    from garment_insertion_ros.perception import opening as _op
+    _rcl = _op.ring_centre_line
+    def _rcl2(depth, garment, intrinsics, config, trust=_op.DepthTrust()):
+        c = _rcl(depth, garment, intrinsics, config, trust)
+        SUPPORT.append(len(c) / (4 * config.num_points))
+        return c
+    _op.ring_centre_line = _rcl2
+FUSED = {}
+FRAMES = []
+if 'viz' in mode:
+    from garment_insertion_ros.perception import sim_observer as _so
+    _rr = _so.render_realistic
+    def _rr2(*a, **k):
+        f = _rr(*a, **k)
+        FRAMES.append(f); del FRAMES[:-1]
+        return f
+    _so.render_realistic = _rr2
+SRC = []
+ERR = []
+if 'steplog' in mode:
+    from garment_insertion_ros.control import episode as _ep2
+    from garment_insertion_ros.control.success import SuccessRule as _SR
+    _ns = _ep2.EpisodeRules.next_step
+    def _ns2(self, obs, state=None, now_s=0.0):
+        step = _ns(self, obs, state, now_s)
+        env = ENV[-1]
+        tr = _SR(self.task, env.body_points(), self.success_section).assess(env.opening_points())
+        pa = self.assess(obs.opening, state)
+        w = getattr(env, 'world', None)
+        strain = float(w.max_strain()) if w is not None else float('nan')
+        print(f'STEP {self.decisions:3d} {step.kind:7s} perc cov {pa.coverage:.2f} dq {pa.depth_quantile:.2f} | true cov {tr.coverage:.2f} dq {tr.depth_quantile:.2f} succ {int(tr.success)} strain {strain:.2f} | sup {SUPPORT[-1] if SUPPORT else -1:.2f} {SRC} idx-err med {ERR[0]:.0f} max {ERR[1]:.0f}@{ERR[2]} near-err med {ERR[3]:.0f} max {ERR[4]:.0f}@{ERR[5]}', flush=True)
+        return step
+    _ep2.EpisodeRules.next_step = _ns2
+from garment_insertion_ros.control import mpc as _mpc
+_act = _mpc.MPCController.act
+def _act2(self, obs):
+    w0 = self.weight
+    if mode.startswith('ringw') and SRC == ['ring_points']:
+        self.weight = float(mode.split('_')[1])
+    d = _act(self, obs)
+    self.weight = w0
+    i = d.info
+    if 'steplog' in mode:
+        print(f"   MPC obs_strain {i.get('observed_strain', float('nan')):.2f} pred_strain {i.get('predicted_strain', float('nan')):.2f} overstretched {i.get('n_overstretched')}/{i.get('n_safe')} cost {i.get('cost', float('nan')):.2f} shape {i.get('shape_cost', float('nan')):.2f}", flush=True)
+    return d
+_mpc.MPCController.act = _act2
 original = evaluate.observer_for
 evaluate.observer_for = lambda observation, seed, max_lost_frames: (
     make_observer(seed, max_lost_frames) if observation == 'perception'
