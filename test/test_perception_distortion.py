@@ -106,12 +106,12 @@ def opening_error_mm(scene_name, camera_shift):
         opening = pipeline.process(rgb, depth, intrinsics, anchors=anchors).opening
         return 1e3 * np.linalg.norm(opening[:, None] - truth[None], axis=2).min(axis=1).mean()
     return error(frame.rgb, frame.depth, pinhole), error(rgb, depth, lens), error(rgb, depth, pinhole), \
-        project(truth, pinhole).mean(axis=0)
+        (project(truth, pinhole).mean(axis=0)[0] - pinhole.cx) / pinhole.width
 
 
 @pytest.mark.parametrize('scene_name, camera_shift', [('jacket_hand', 2.5), ('gown_head', 1.5)])
 def test_an_opening_near_the_edge_of_a_distorted_image_is_found_as_in_a_rectified_one(scene_name, camera_shift):
-    pinhole_mm, with_d_mm, without_d_mm, centre = opening_error_mm(scene_name, camera_shift)
-    assert abs(centre[0] - 160) > 70     # the opening lies well off the image's centre
+    pinhole_mm, with_d_mm, without_d_mm, offset = opening_error_mm(scene_name, camera_shift)
+    assert abs(offset) > 0.22     # the opening lies well off the image's centre (in image widths)
     assert with_d_mm <= pinhole_mm + 3.0
-    assert without_d_mm >= with_d_mm + 4.0       # measured 15.2 against 2.3 (jacket), 14.6 against 8.2 (gown)
+    assert without_d_mm >= with_d_mm + 4.0       # at 320 x 240: 15.2 against 2.3 (jacket), 14.6 against 8.2 (gown)
