@@ -91,6 +91,8 @@ def test_a_robots_compressed_wide_lens_bag_with_tf_static_replays_through_percep
                                                            'depth_transport': 'compressedDepth'})
     node = ros_node('robot_bag_check')
     opening = Collector(node, PointCloud2, '/perception/opening_points', sensor_data_qos())
+    # The bag lasts 2 s and the openings are best effort: the collector must have found perception_node first.
+    wait_until(lambda: node.count_publishers('/perception/opening_points'), 60, message="perception_node's openings")
     player = processes.script('garment-insertion', 'play', bag, '--camera-pose-from-tf', 'base', OPTICAL,
                               '--wait-for-subscribers', '60')
     assert player.wait(120) == 0, player.output

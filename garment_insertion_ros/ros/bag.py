@@ -450,13 +450,16 @@ class BagPlayer:
         return sum(c.msgcount for c in self._connections)
 
     def wait_for_subscribers(self, timeout_s, stop=None):
-        """Wait until every played topic (and the camera pose from /tf_static) has a subscriber; False on
-        timeout."""
+        """Wait until every played topic (and the camera pose from /tf_static) has a subscriber, and the
+        camera pose has reached them; False on timeout. A latched sample reaches a subscriber that joins
+        later only after the writer's next heartbeat (about 3 s in Fast DDS), after every frame of a short
+        bag had been refused for want of it."""
         publishers = [p for p in (*self._publishers.values(), self._camera_pose_publisher) if p is not None]
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline and not (stop and stop.is_set()):
             if all(p.get_subscription_count() > 0 for p in publishers):
-                return True
+                return self._camera_pose_publisher is None or self._camera_pose_publisher.wait_for_all_acked(
+                    Duration(seconds=max(0.0, deadline - time.monotonic())))
             time.sleep(0.05)
         return False
 
