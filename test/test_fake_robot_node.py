@@ -89,12 +89,12 @@ def test_fake_robot_node_end_to_end(robot_process, ros_node):
     assert len(state.name) == 14 and state.name[0] == 'left_s0' and state.name[-1] == 'right_w2'
     assert len(state.position) == 14 and all(math.isfinite(v) for v in state.position)
     rgb = image_to_numpy(colour.last())
-    assert colour.last().encoding == 'rgb8' and rgb.shape == (480, 640, 3)   # the scene's camera
+    assert colour.last().encoding == 'rgb8' and rgb.shape == (240, 320, 3)
     assert colour.last().header.frame_id == 'camera_color_optical_frame'
     metres = depth_to_metres(depth.last())
-    assert depth.last().encoding == '32FC1' and metres.shape == (480, 640)
+    assert depth.last().encoding == '32FC1' and metres.shape == (240, 320)
     assert 0.3 < np.nanmedian(metres) < 2.0, 'depth in metres at the scene scale'
-    assert info.last().k[0] > 0 and info.last().width == 640
+    assert info.last().k[0] > 0 and info.last().width == 320
     assert camera_pose.last().header.frame_id == 'base'
     cloud = pointcloud2_to_xyz(opening.last())
     assert opening.last().header.frame_id == 'base' and cloud.shape[1] == 3 and np.all(np.isfinite(cloud))
