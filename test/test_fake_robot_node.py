@@ -118,13 +118,14 @@ def test_fake_robot_node_end_to_end(robot_process, ros_node):
 
     # --- refusals: unreachable, wrong frame, wrong length, NaN; nothing moves -------------------------
     here = positions_at_rest()
-    bad = [(pose_array([[1.8, 0.4, 0.2], here[1]]), 'cannot reach'),
-           (pose_array(here + 0.01, frame_id='world'), "frame 'world'"),
-           (pose_array(here[:1]), 'holds 1 poses'),
-           (pose_array([[math.nan, 0.0, 0.0], here[1]]), 'NaN')]
-    for msg, reason in bad:
+    # each stamped when sent: the verdicts before it may take longer than max_target_age_s in all
+    bad = [(lambda: pose_array([[1.8, 0.4, 0.2], here[1]]), 'cannot reach'),
+           (lambda: pose_array(here + 0.01, frame_id='world'), "frame 'world'"),
+           (lambda: pose_array(here[:1]), 'holds 1 poses'),
+           (lambda: pose_array([[math.nan, 0.0, 0.0], here[1]]), 'NaN')]
+    for make, reason in bad:
         seen = verdicts.count()
-        target_pub.publish(msg)
+        target_pub.publish(make())
         wait_until(lambda: verdicts_since(seen), 10.0, message=f'a verdict on a target expected to fail: {reason}')
         verdict = verdicts_since(seen)[0]
         assert not verdict['accepted'] and reason in verdict['reason'], verdict
