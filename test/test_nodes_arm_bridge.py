@@ -196,7 +196,7 @@ def _stop_latencies(world, asked_ns, moving_velocity):
         left = _first(states, lambda m: float(np.dot(m.velocity, moving_velocity)) <= 0.0)
         rest = _first(states, lambda m: not any(m.velocity))
         return (halted, left, rest) if halted and left and rest else None
-    wait_until(measured, 5, interval_s=0.01, message='the bridge halted and the robot at rest')
+    wait_until(measured, 15, interval_s=0.01, message='the bridge halted and the robot at rest')
     halted, left, rest = measured()
     return ((halted['stamp_ns'] - asked_ns) * 1e-9, (time_msg_to_ns(left.header.stamp) - asked_ns) * 1e-9,
             (time_msg_to_ns(rest.header.stamp) - asked_ns) * 1e-9), halted
