@@ -451,9 +451,9 @@ class BagPlayer:
 
     def wait_for_subscribers(self, timeout_s, stop=None):
         """Wait until every played topic (and the camera pose from /tf_static) has a subscriber, and the
-        camera pose has reached them; False on timeout. A latched sample reaches a subscriber that joins
-        later only after the writer's next heartbeat (about 3 s in Fast DDS), after every frame of a short
-        bag had been refused for want of it."""
+        camera pose has been acknowledged by them; False on timeout. A subscription being matched is not
+        enough: the latched pose reached perception_node after all 20 frames (2 s) of a short bag, which
+        were refused for want of it."""
         publishers = [p for p in (*self._publishers.values(), self._camera_pose_publisher) if p is not None]
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline and not (stop and stop.is_set()):
@@ -546,7 +546,8 @@ def play_bag(node, path, rate=1.0, loop=False, topics=None, clock=False, wait_fo
         say(f'playing {path}: {player.message_count()} messages on {", ".join(player.topics) or "no topics"} '
             f'at rate {rate}{" in a loop" if loop else ""}')
         if wait_for_subscribers_s > 0 and not player.wait_for_subscribers(wait_for_subscribers_s, stop):
-            say(f'warning: not every topic has a subscriber after {wait_for_subscribers_s} s; playing anyway')
+            say(f'warning: not every topic has a subscriber (or the camera pose was not acknowledged) after '
+                f'{wait_for_subscribers_s} s; playing anyway')
         published = player.play(stop)
         player.wait_for_delivery()
         return published
