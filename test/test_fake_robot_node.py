@@ -74,6 +74,12 @@ def test_fake_robot_node_end_to_end(robot_process, ros_node):
     def verdicts_since(count):
         return [json.loads(m.data) for m in verdicts.messages[count:]]
 
+    def refusals_settled(quiet_s=1.0):
+        """No new refusal counted for ``quiet_s``."""
+        before = latest_status().get('commands_refused')
+        time.sleep(quiet_s)
+        return latest_status().get('commands_refused') == before
+
     def positions_at_rest():
         """The tool positions once the joints report zero velocity (and a few ee poses later, since the
         ee poses of a tick arrive after its joint state)."""
@@ -89,12 +95,12 @@ def test_fake_robot_node_end_to_end(robot_process, ros_node):
     assert len(state.name) == 14 and state.name[0] == 'left_s0' and state.name[-1] == 'right_w2'
     assert len(state.position) == 14 and all(math.isfinite(v) for v in state.position)
     rgb = image_to_numpy(colour.last())
-    assert colour.last().encoding == 'rgb8' and rgb.shape == (240, 320, 3)
+    assert colour.last().encoding == 'rgb8' and rgb.shape == (480, 640, 3)
     assert colour.last().header.frame_id == 'camera_color_optical_frame'
     metres = depth_to_metres(depth.last())
-    assert depth.last().encoding == '32FC1' and metres.shape == (240, 320)
+    assert depth.last().encoding == '32FC1' and metres.shape == (480, 640)
     assert 0.3 < np.nanmedian(metres) < 2.0, 'depth in metres at the scene scale'
-    assert info.last().k[0] > 0 and info.last().width == 320
+    assert info.last().k[0] > 0 and info.last().width == 640
     assert camera_pose.last().header.frame_id == 'base'
     cloud = pointcloud2_to_xyz(opening.last())
     assert opening.last().header.frame_id == 'base' and cloud.shape[1] == 3 and np.all(np.isfinite(cloud))
@@ -138,6 +144,7 @@ def test_fake_robot_node_end_to_end(robot_process, ros_node):
     for _ in range(200):
         target_pub.publish(garbage)
     wait_until(lambda: latest_status().get('commands_refused', 0) >= len(bad) + 1, 10.0, message='flood refused')
+    wait_until(refusals_settled, 20.0, message='the whole flood refused')  # else its last NaN supersedes the next target
     np.testing.assert_allclose(positions(ee.last()), here, atol=1e-4)
     assert robot_process.popen.poll() is None, 'refusals must not crash the node'
     assert sum('target refused' in line for line in robot_process.lines) - logged_before < 20
@@ -187,6 +194,31 @@ def test_fake_robot_node_end_to_end(robot_process, ros_node):
 
     assert robot_process.stop() == 0
     assert 'Traceback' not in robot_process.output, robot_process.output
+
+
+def test_fake_robot_node_delivers_every_camera_frame(processes, ros_node):
+    """The scenes' frames (about a megabyte at 640 x 480) reach a best-effort subscriber in another process:
+    with Fast DDS's default 512 KB shared-memory segment 3 of 200 colour frames arrived. Each frame goes with a
+    CameraInfo of the same stamp, small enough to always arrive, so the count does not depend on how fast
+    the robot renders on a loaded machine."""
+    process = start_node(processes, 'fake_robot_node', {'scene': 'gown_head', 'camera_rate_hz': 10.0})
+    node = ros_node('camera_frame_counter')
+    colour = Collector(node, Image, '/camera/color/image_raw', sensor_data_qos())
+    depth = Collector(node, Image, '/camera/aligned_depth_to_color/image_raw', sensor_data_qos())
+    info = Collector(node, CameraInfo, '/camera/color/camera_info', sensor_data_qos())
+    wait_until(lambda: info.count() >= 60, START_TIMEOUT_S, message='60 camera_info messages')
+    time.sleep(0.5)   # the last frames' images after their camera_info
+
+    def stamps(collector):
+        return {Time.from_msg(m.header.stamp).nanoseconds for m in collector.matching(lambda m: True)}
+    infos = sorted(stamps(info))[5:-5]     # the first and last may have passed before or after the others
+    assert colour.count() and depth.count(), f'{colour.count()} colour, {depth.count()} depth, {info.count()} infos'
+    assert colour.last().width * colour.last().height >= 640 * 480 and len(depth.last().data) > 512 * 1024
+    for name, collector in (('colour', colour), ('depth', depth)):
+        received = len(stamps(collector) & set(infos))
+        assert received >= 0.9 * len(infos), f'{name}: {received} of {len(infos)} frames received'
+    assert 'Fast DDS profile' in process.output
+    process.kill()
 
 
 def test_fake_robot_node_rejects_a_bad_parameter(processes):

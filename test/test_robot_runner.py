@@ -60,7 +60,7 @@ def test_publishes_state_camera_and_status_at_their_rates(running):
     wait_until(lambda: len(listener.cameras) >= 2 and len(listener.statuses) >= 3, 30.0, message='camera + status')
     assert len(listener.states) > len(listener.cameras), 'state every control period, camera less often'
     rgb_shape, opening_shape, _ = listener.cameras[-1]
-    assert rgb_shape == (240, 320, 3) and opening_shape[1] == 3
+    assert rgb_shape == (480, 640, 3) and opening_shape[1] == 3   # the scene's camera
     assert listener.statuses[-1]['running'] is True and listener.errors == []
 
 

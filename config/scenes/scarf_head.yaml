@@ -43,8 +43,9 @@ camera:
   position: [0.0, 0.0, 8.2] # 0.7 m above the skull centre
   target: [0.0, 0.0, 0.0]
   up: [1.0, 0.0, 0.0]
-  width: 320
-  height: 240
+  width: 640                # a RealSense-class depth stream (the L515 gives 1024 x 768); at 320 x 240 a band
+                            # seen edge-on or on the side of the head is 1-2 pixels (results/perception)
+  height: 480
   horizontal_fov_deg: 70.0
   depth_noise_m: 0.002
   dropout: 0.01

@@ -15,6 +15,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
+from garment_insertion_ros.ros.middleware import use_large_image_profile
 from garment_insertion_ros.ros.params import ParameterError, with_default_params
 from garment_insertion_ros.ros.runtime import stop_on_signals
 
@@ -34,6 +35,7 @@ def run_node(node_name, build, args=None, make_executor=SingleThreadedExecutor, 
     """Run the node ``build()`` returns until a signal asks it to stop; returns the process exit code."""
     stop = threading.Event()
     stop_on_signals(stop)
+    profile = use_large_image_profile()
     rclpy.init(args=with_default_params(args, node_name), signal_handler_options=SignalHandlerOptions.NO)
     try:
         node = build()
@@ -44,6 +46,7 @@ def run_node(node_name, build, args=None, make_executor=SingleThreadedExecutor, 
     except BaseException:
         rclpy.try_shutdown()
         raise
+    node.get_logger().info(f'Fast DDS profile: {profile}' if profile else 'middleware profile: its own defaults')
     executor = make_executor()
     executor.add_node(node)
     try:

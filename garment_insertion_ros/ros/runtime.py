@@ -12,6 +12,8 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
+from garment_insertion_ros.ros.middleware import use_large_image_profile
+
 
 def stop_on_signals(stop):
     """SIGINT and SIGTERM set ``stop`` instead of killing the process, so that it can close what it has open
@@ -36,6 +38,7 @@ class SpinningNode:
     """
 
     def __init__(self, node_name, args=None, domain_id=None, **node_kwargs):
+        use_large_image_profile()   # before this process's first DDS participant
         self.context = Context()
         rclpy.init(args=args, context=self.context, domain_id=domain_id,
                    signal_handler_options=SignalHandlerOptions.NO)
