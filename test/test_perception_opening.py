@@ -243,3 +243,35 @@ def test_a_thin_broken_line_is_bridged_by_dilation_not_by_closing():
     assert mask[contours.hole[:, 1], contours.hole[:, 0]].all()
     radii = np.hypot(contours.hole[:, 0] - 80, contours.hole[:, 1] - 60)
     assert np.abs(radii - 40).max() <= 1.5
+
+
+def test_the_band_another_camera_sees_fills_the_stretch_this_one_does_not():
+    """A third of the band hidden from the camera (under the body's widest section, seen from above): the
+    centre line bridges it with a chord; the band pixels of a camera that sees it, passed as
+    ``extra_band_points``, put the opening back on the band."""
+    band = Band(centre=(0.0, 0.0, 0.55), axis=(0.2, 0.0, 1.0), semi_axes=(OPENING_RADIUS,) * 2, height=BAND_HEIGHT)
+    seen_whole = band_scene(band, grippers=False, depth_noise_std=0.001)
+    hidden = band_scene(band, grippers=False, depth_noise_std=0.001, seed=1)
+    hidden.rgb[:, 200:] = 255
+    hidden.depth[:, 200:] = 0.0
+    pipeline = PerceptionPipeline(config())
+    alone = pipeline.process(hidden.rgb, hidden.depth, hidden.intrinsics)
+    other_view = PerceptionPipeline(config()).band_points(seen_whole.rgb, seen_whole.depth, seen_whole.intrinsics)
+    assert distance_to_curve(other_view, band.curve(3000)).max() < BAND_HEIGHT
+    both = PerceptionPipeline(config()).process(hidden.rgb, hidden.depth, hidden.intrinsics,
+                                                extra_band_points=other_view)
+    assert alone.source == both.source == 'ring_points'
+    curve = band.curve(3000)
+    assert distance_to_curve(alone.opening, curve).max() > 0.03, 'the hidden stretch is bridged by a chord'
+    assert distance_to_curve(both.opening, curve).max() < 0.01
+
+
+def test_band_points_leave_the_tracker_alone_and_bad_extra_points_are_input_errors():
+    band = Band(centre=(0.0, 0.0, 0.55), semi_axes=(OPENING_RADIUS,) * 2, height=BAND_HEIGHT)
+    frame = band_scene(band)
+    pipeline = PerceptionPipeline(config())
+    pipeline.band_points(frame.rgb, frame.depth, frame.intrinsics)
+    assert pipeline.tracker.previous is None
+    for bad in (np.zeros((4, 2)), np.full((3, 3), np.nan)):
+        with pytest.raises(InputError, match='extra_band_points'):
+            pipeline.process(frame.rgb, frame.depth, frame.intrinsics, extra_band_points=bad)

@@ -262,10 +262,10 @@ def smoothed_cloud(points, config):
     return smoothed[np.argsort(nearest_index(contour, smoothed), kind='stable')]
 
 
-def ring_centre_line(depth, garment, intrinsics, config, trust=DepthTrust()):
+def trusted_band_points(depth, garment, intrinsics, trust=DepthTrust()):
     """The garment pixels whose depth agrees with the garment's own depths around them (the window mode
     of ``contour_depth.window_reference``: not a mixed pixel carrying what lies behind or beside the
-    band) -> their per-sector medians around the ring (a band's centre line)."""
+    band), back-projected: (M,3) camera frame."""
     rows, cols = np.nonzero(garment & valid_depth_mask(depth))
     z = depth[rows, cols].astype(np.float64)
     if trust.config.window_radius_px > 0 and len(z):
@@ -273,7 +273,15 @@ def ring_centre_line(depth, garment, intrinsics, config, trust=DepthTrust()):
                                            trust.config.window_radius_px, trust.config.tolerance_m, trust.reliable)
         agrees = np.abs(z - reference) <= trust.config.tolerance_m
         rows, cols, z = rows[agrees], cols[agrees], z[agrees]
-    points = back_project(cols, rows, z, intrinsics)
+    return back_project(cols, rows, z, intrinsics)
+
+
+def ring_centre_line(depth, garment, intrinsics, config, trust=DepthTrust(), extra_points=None):
+    """``trusted_band_points`` (with ``extra_points``, (K,3) in the same camera frame: the band as other
+    cameras see it) -> their per-sector medians around the ring (a band's centre line)."""
+    points = trusted_band_points(depth, garment, intrinsics, trust)
+    if extra_points is not None and len(extra_points):
+        points = np.concatenate([points, np.asarray(extra_points, np.float64).reshape(-1, 3)])
     if len(points) >= config.min_points:
         points = remove_ring_outliers(filter_cloud(points, config), config)
     _require_points(points, config, 'ring')
@@ -283,15 +291,16 @@ def ring_centre_line(depth, garment, intrinsics, config, trust=DepthTrust()):
 
 
 def extract_opening(depth, garment, intrinsics, config, previous=None, topology=None, anchors=None,
-                    trust=DepthTrust()):
+                    trust=DepthTrust(), extra_points=None):
     """Garment mask + depth -> ((N_o,3) ordered opening points, source); see ``_extract_opening``. The
     result has passed the continuity check (``continuity.check_ring``: isolated spikes repaired, else
     ``OpeningNotFound('discontinuous')``)."""
-    opening, source = _extract_opening(depth, garment, intrinsics, config, previous, topology, anchors, trust)
+    opening, source = _extract_opening(depth, garment, intrinsics, config, previous, topology, anchors, trust,
+                                       extra_points)
     return check_ring(opening, config), source
 
 
-def _extract_opening(depth, garment, intrinsics, config, previous, topology, anchors, trust):
+def _extract_opening(depth, garment, intrinsics, config, previous, topology, anchors, trust, extra_points):
     """Garment mask + depth -> ((N_o,3) ordered opening points, source 'inner' / 'ring_points' / 'outer').
 
     A hole whose contour keeps less than ``config.min_visible_hole_fraction`` of its pixels (the rest
@@ -302,7 +311,9 @@ def _extract_opening(depth, garment, intrinsics, config, previous, topology, anc
     ``topology`` (default: ``garment``) is the mask the contours are searched in, e.g. the garment plus
     the grippers holding it; depth is only ever read from ``garment`` pixels. ``previous`` is the last
     frame's ordered opening, which fixes start and direction; ``anchors`` (indices, positions) pins
-    the grasped points' indices (see ``ordering.ordered_opening``). With ``config.contour == 'midline'`` the
+    the grasped points' indices (see ``ordering.ordered_opening``). ``extra_points`` (K,3), this camera's
+    frame: the band as other cameras see it, which the ring centre line also takes (a band hidden from this
+    camera under the body's widest section, seen from beside the body). With ``config.contour == 'midline'`` the
     result is the mean of the ordered hole contour and the ordered outer contour (the middle of the
     cloth band, e.g. the sim's ground truth) instead of the hole contour alone.
     """
@@ -310,14 +321,14 @@ def _extract_opening(depth, garment, intrinsics, config, previous, topology, anc
     count = config.num_points
     if contours.hole is None:
         if contours.broken_ring or contours.fill_ratio < config.ring_fill_ratio:
-            return ordered_opening(ring_centre_line(depth, garment, intrinsics, config, trust), count, previous,
-                                   anchors), 'ring_points'
+            ring = ring_centre_line(depth, garment, intrinsics, config, trust, extra_points)
+            return ordered_opening(ring, count, previous, anchors), 'ring_points'
         return ordered_opening(contour_cloud(depth, garment, contours.outer, intrinsics, config, trust), count,
                                previous, anchors, in_order=True), 'outer'
     hole_points, visible = visible_contour_points(depth, garment, contours.hole, intrinsics, config, trust)
     if visible < config.min_visible_hole_fraction:   # the hole's edge is mostly the outline of the body in front
-        return ordered_opening(ring_centre_line(depth, garment, intrinsics, config, trust), count, previous,
-                               anchors), 'ring_points'
+        ring = ring_centre_line(depth, garment, intrinsics, config, trust, extra_points)
+        return ordered_opening(ring, count, previous, anchors), 'ring_points'
     inner = ordered_opening(smoothed_cloud(hole_points, config), count, previous, anchors, in_order=True)
     if config.contour == 'inner':
         return inner, 'inner'

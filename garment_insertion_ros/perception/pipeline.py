@@ -23,7 +23,7 @@ from .depth_gate import garment_depth_gate
 from .errors import InputError
 from .inputs import validate_depth, validate_frame
 from .geometry import Intrinsics, cropped
-from .opening import DepthTrust, extract_opening
+from .opening import DepthTrust, extract_opening, trusted_band_points
 from .segmentation import (bounding_window, colour_mask, depth_discontinuities, garment_mask, to_hsv,
                            with_touching_occluders)
 
@@ -55,6 +55,15 @@ class PerceptionResult:
     body: np.ndarray                 # (N_b,3) camera frame, or None before capture_body
     source: str                      # 'inner' (hole contour), 'ring_points' or 'outer' (fallbacks)
     timings_ms: dict = field(default_factory=dict)
+
+
+@dataclass
+class _GarmentView:
+    depth: np.ndarray
+    mask: np.ndarray
+    intrinsics: Intrinsics
+    topology: np.ndarray
+    trust: DepthTrust
 
 
 class PerceptionPipeline:
@@ -96,22 +105,47 @@ class PerceptionPipeline:
         self.body = extract_body(depth, intrinsics, self.config.body, exclude=exclude, depth_config=self.config.depth)
         return self.body
 
-    def process(self, rgb, depth, intrinsics, anchors=None, grippers=None):
+    def process(self, rgb, depth, intrinsics, anchors=None, grippers=None, extra_band_points=None):
         """One frame -> PerceptionResult. ``anchors`` = (indices (A,), positions (A,3) camera frame):
         the grasped points' indices in the opening ordering and the grippers' positions, which pin
         those indices (the controller's gripper_indices stay true). ``grippers`` (G,3) camera frame
         (default: the anchors' positions): where the garment is held, which gates its depth
-        (``depth_gate.py``); without either, the gate comes from the garment-coloured pixels' depths."""
+        (``depth_gate.py``); without either, the gate comes from the garment-coloured pixels' depths.
+        ``extra_band_points`` (K,3) in this camera's frame: the band as other cameras see it
+        (``band_points`` of their frames, moved into this one), used where this camera sees too little of
+        the band for the hole's contour (the ``ring_points`` centre line)."""
         timings = {}
         start = time.perf_counter()
         intrinsics = validate_frame(rgb, depth, intrinsics)
         anchors = self._checked_anchors(anchors)
         grippers = self._checked_grippers(grippers if grippers is not None else
                                           (anchors[1] if anchors is not None else None))
+        extra = self._checked_points(extra_band_points, 'extra_band_points')
+        view = self._segment(rgb, depth, intrinsics, grippers, self.body)
+        timings['segmentation'] = _elapsed_ms(start)
+        opening, source = extract_opening(view.depth, view.mask, view.intrinsics, self.config.opening,
+                                          self.tracker.previous, view.topology, anchors, view.trust, extra)
+        self.tracker.update(opening)
+        timings['total'] = _elapsed_ms(start)
+        timings['opening'] = timings['total'] - timings['segmentation']
+        return PerceptionResult(opening.copy(), self.body, source, timings)
+
+    def band_points(self, rgb, depth, intrinsics, grippers=None):
+        """The garment's pixels of one frame that perception trusts (segmented and depth-gated as in
+        ``process``, mixed pixels left out), back-projected: (M,3) in that frame's camera frame, metres. For
+        a second camera: its points, moved into the first camera's frame, are ``process``'s
+        ``extra_band_points``. Nothing of the pipeline's state changes."""
+        intrinsics = validate_frame(rgb, depth, intrinsics)
+        view = self._segment(rgb, depth, intrinsics, self._checked_grippers(grippers), body=None)  # self.body: the first camera's
+        return trusted_band_points(view.depth, view.mask, view.intrinsics, view.trust)
+
+    def _segment(self, rgb, depth, intrinsics, grippers, body):
+        """The garment's mask, cropped to its surroundings, with what the opening search reads from it;
+        ``grippers`` and ``body`` in this frame's camera frame gate the garment's depth."""
         garment = self.config.garment
         hsv = to_hsv(rgb)
         coloured = colour_mask(hsv, garment.colour)
-        gate = garment_depth_gate(depth, coloured, garment, grippers, self.body)
+        gate = garment_depth_gate(depth, coloured, garment, grippers, body)
         mask = garment_mask(hsv, depth, garment.colour, gate, garment.closing_px)
         window = bounding_window(mask, garment.roi_margin_px)
         if window is not None:   # the rest only looks at the garment's surroundings
@@ -121,13 +155,7 @@ class PerceptionPipeline:
         topology = with_touching_occluders(mask, colour_mask(hsv, garment.occluders))
         depth_config = self.config.depth
         trust = DepthTrust(~depth_discontinuities(depth, depth_config.jump_m, depth_config.jump_ratio), depth_config)
-        timings['segmentation'] = _elapsed_ms(start)
-        opening, source = extract_opening(depth, mask, intrinsics, self.config.opening,
-                                          self.tracker.previous, topology, anchors, trust)
-        self.tracker.update(opening)
-        timings['total'] = _elapsed_ms(start)
-        timings['opening'] = timings['total'] - timings['segmentation']
-        return PerceptionResult(opening.copy(), self.body, source, timings)
+        return _GarmentView(depth, mask, intrinsics, topology, trust)
 
     def _checked_anchors(self, anchors):
         if anchors is None:
@@ -140,6 +168,15 @@ class PerceptionPipeline:
             raise InputError(f'anchors must be distinct indices in [0, {count}) and finite (A, 3) positions, '
                              f'got indices {indices.tolist()} and positions of shape {positions.shape}')
         return indices.astype(int), positions.astype(np.float64)
+
+    @staticmethod
+    def _checked_points(points, name):
+        if points is None:
+            return None
+        points = np.asarray(points, np.float64)
+        if points.ndim != 2 or points.shape[1] != 3 or not np.all(np.isfinite(points)):
+            raise InputError(f'{name} must be finite (K, 3) points, got shape {points.shape}')
+        return points
 
     @staticmethod
     def _checked_grippers(grippers):

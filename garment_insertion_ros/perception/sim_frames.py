@@ -33,12 +33,14 @@ from .sensor import artefact_level, capture
 _FLAT_COLOURS = {SEG_GARMENT: RING_COLOUR[:3], SEG_BODY: BODY_COLOUR[:3], SEG_GRIPPER: GRIPPER_COLOUR[:3]}
 
 
-def render_realistic(env, level='realistic', garment='red', skin=SKIN_TONES[0], rng=None, before_garment=False):
-    """A realistic CameraFrame of ``env``'s (an InsertionEnv after reset) scene camera; ``before_garment``: of
-    the body alone (``fine_render_before_garment``)."""
+def render_realistic(env, level='realistic', garment='red', skin=SKIN_TONES[0], rng=None, before_garment=False,
+                     camera_spec=None):
+    """A realistic CameraFrame of ``env``'s (an InsertionEnv after reset) scene camera, or of ``camera_spec``
+    (a CameraSpec, e.g. one of the scene's ``extra_cameras``); ``before_garment``: of the body alone
+    (``fine_render_before_garment``)."""
     level = artefact_level(level)
     render = fine_render_before_garment if before_garment else fine_render
-    return compose(render(env, level.supersample), level, garment, skin, rng)
+    return compose(render(env, level.supersample, camera_spec), level, garment, skin, rng)
 
 
 @dataclasses.dataclass
@@ -55,20 +57,21 @@ class FineRender:
     scale: float
 
 
-def fine_render(env, supersample=3):
-    """Render ``env``'s camera at ``supersample`` times its resolution (see the module docstring)."""
+def fine_render(env, supersample=3, camera_spec=None):
+    """Render ``env``'s camera (or ``camera_spec``) at ``supersample`` times its resolution (see the module
+    docstring)."""
     world = env._require()
-    return _fine_render(env, world.client, camera.classes_for(world), supersample)
+    return _fine_render(env, world.client, camera.classes_for(world), supersample, camera_spec)
 
 
-def fine_render_before_garment(env, supersample=3):
+def fine_render_before_garment(env, supersample=3, camera_spec=None):
     """The same rendering of the body alone (``InsertionEnv.body_alone``): before the garment came in."""
     with env.body_alone() as (client, classes):
-        return _fine_render(env, client, classes, supersample)
+        return _fine_render(env, client, classes, supersample, camera_spec)
 
 
-def _fine_render(env, client, classes, supersample):
-    spec = env.scene.camera
+def _fine_render(env, client, classes, supersample, camera_spec=None):
+    spec = env.scene.camera if camera_spec is None else camera_spec
     fine_spec = dataclasses.replace(spec, width=spec.width * supersample, height=spec.height * supersample,
                                     depth_noise_m=0.0, dropout=0.0)
     fine = camera.render(client, fine_spec, env.scene.scale, classes)

@@ -14,7 +14,8 @@ tone drawn from the seed) and runs the same perception core as perception_node:
   observation carries the captured cloud's ``body.clearance_margin`` as its ``extra_clearance``, which the
   command guard and the MPC add to their clearance (a gripper may be nearer the true surface than the
   nearest perceived point);
-* every call: the opening with the grippers known (the robot's poses: depth gate and anchors). The points
+* every call: the opening with the grippers known (the robot's poses: depth gate and anchors), and the band
+  as the scene's ``extra_cameras`` beside the body see it (``extra_band_points``), if it has any. The points
   are labelled as the simulator labels its opening: the grasped points are the grasped columns'
   indices and the indices run counterclockwise about the scene's opening normal (fixed on the first
   frame). The planner does not depend on the labels; the evaluation's index-wise prediction error does;
@@ -91,8 +92,9 @@ class SimObserver:
             self._capture(env, frame, grippers_camera, camera_T_world, scale)
         anchors = None if self.anchor_indices is None else (self.anchor_indices, grippers_camera)
         try:
+            extra = self._extra_band_points(env, camera_T_world, grippers * scale)
             result = self.pipeline.process(frame.rgb, frame.depth, frame.intrinsics, anchors=anchors,
-                                           grippers=grippers_camera)
+                                           grippers=grippers_camera, extra_band_points=extra)
         except PerceptionError as error:
             reason = getattr(error, 'reason', type(error).__name__)
             self.stats['refused'][reason] += 1
@@ -106,6 +108,19 @@ class SimObserver:
                 self.pipeline.tracker.update(result.opening[order])
         self.stats['sources'][result.source] += 1
         return Observation(opening, self.body, grippers, extra_clearance=self.margin), None
+
+    def _extra_band_points(self, env, camera_T_world, grippers_m):
+        """The band as the scene's ``extra_cameras`` see it now, in the scene camera's frame (metres); None
+        without extra cameras. Each is rendered with the same artefacts and runs the same segmentation."""
+        if not env.scene.extra_cameras:
+            return None
+        pooled = []
+        for spec in env.scene.extra_cameras:
+            frame = render_realistic(env, self.level, self.look, self.skin, self.rng, camera_spec=spec)
+            own = transform_points(grippers_m, np.linalg.inv(frame.world_T_camera))
+            points = self.pipeline.band_points(frame.rgb, frame.depth, frame.intrinsics, own)
+            pooled.append(transform_points(points, camera_T_world @ frame.world_T_camera))
+        return np.concatenate(pooled)
 
     def summary(self):
         """JSON-able stats of the episode's perception."""

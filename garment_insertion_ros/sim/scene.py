@@ -66,6 +66,9 @@ class Scene:
     source: str = ''
     motion: MotionSpec = dataclasses.field(default_factory=MotionSpec)   # the body's motion (sim/body_motion.py)
     garment: GarmentSpec = dataclasses.field(default_factory=GarmentSpec)   # kind, permitted strain, rest size
+    # cameras beside the body whose view of the band perception adds where the scene camera sees too
+    # little of it (perception/pipeline.py extra_band_points)
+    extra_cameras: tuple = ()
 
     def to_dict(self):
         out = dataclasses.asdict(self)
@@ -136,6 +139,7 @@ def scene_from_dict(d, base_dir='.', source=''):
         source=source,
         motion=MotionSpec.from_dict(d.get('motion')),
         garment=garment_from_dict(d.get('garment')),
+        extra_cameras=tuple(CameraSpec.from_dict(c) for c in d.get('extra_cameras') or ()),
     )
 
 
