@@ -13,6 +13,9 @@
     colour_transport: raw             # compressed: image_raw/compressed (a bag recorded compressed)
     depth_transport: raw              # compressedDepth: image_raw/compressedDepth
     camera_info_wait_s: 1.0           # a frame before the first CameraInfo is held this long, not dropped
+    extra_cameras: []                 # cameras beside the body (e.g. [extra_camera_1, extra_camera_2]): their view
+                                      # of the band fills what the main camera cannot see
+    extra_camera_max_age_s: 0.25
     # Garment colour, OpenCV HSV (H 0..179, S and V 0..255); hue_min > hue_max wraps around 0: the sim's red.
     garment_hue_min: 172
     garment_saturation_min: 150

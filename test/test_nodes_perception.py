@@ -65,6 +65,30 @@ def test_opening_and_body_from_the_live_camera_match_the_ground_truth(processes,
     assert _nearest_mean_mm(in_base, pointcloud2_to_xyz(reference)) < 15.0
 
 
+def test_the_scarf_scenes_side_cameras_reach_perception(processes, ros_node):
+    """The fake robot publishes the scene's extra_cameras; perception_node takes the band from each, and says
+    which it could not use (here one it has no frames from)."""
+    from sensor_msgs.msg import Image
+    start_node(processes, 'fake_robot_node', {'scene': 'scarf_head'})
+    names = [f'extra_camera_{index}' for index in range(1, 5)]
+    perception = start_node(processes, 'perception_node', {'extra_cameras': names + ['no_such_camera']})
+    node = ros_node('side_camera_check')
+    side = Collector(node, Image, '/extra_camera_1/color/image_raw', sensor_data_qos())
+    side_pose = Collector(node, PoseStamped, '/extra_camera_1/pose', latched_qos())
+    opening = Collector(node, PointCloud2, '/perception/opening_points', sensor_data_qos())
+    status = Collector(node, String, '/perception_node/status', 10)
+
+    def every_side_camera_used():
+        return status.matching(lambda m: all(json.loads(m.data).get('extra_cameras', {}).get(name) == 'used'
+                                             for name in names))
+    last = wait_until(every_side_camera_used, 90, message=f'the side cameras used (log:\n{perception.output})')[-1]
+    assert json.loads(last.data)['extra_cameras']['no_such_camera'] == 'no frame yet'
+    assert side.last().width == 320 and side.last().header.frame_id == 'extra_camera_1_color_optical_frame'
+    assert side_pose.last().header.frame_id == 'base'
+    wait_until(lambda: opening.count() >= 3, 30, message='openings with the side cameras')
+    assert 'Traceback' not in perception.output
+
+
 # --- issue #16: any garment colour, the body without an opening, stamped status (real node process) ---------
 
 def _camera_rig(node):

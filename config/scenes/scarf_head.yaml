@@ -55,3 +55,39 @@ task:
   target_depth: 1.53                # ears' height: 0.13 m below the top
   step_budget: 50
   delta: 0.3
+# From above, the knit's last part is hidden under the head's widest section (results/perception/README.md):
+# four cameras 0.7 m from the head's centre, level with it, on +x, -x, +y and -y, show it to perception
+# (perception_node extra_cameras; the fake robot publishes them as extra_camera_1 ... extra_camera_4).
+extra_cameras:
+  - position: [8.235, 0.0, 0.0]
+    target: [0.0, 0.0, 0.0]
+    up: [0.0, 0.0, 1.0]
+    width: 320
+    height: 240
+    horizontal_fov_deg: 70.0
+    depth_noise_m: 0.002
+    dropout: 0.01
+  - position: [-8.235, 0.0, 0.0]
+    target: [0.0, 0.0, 0.0]
+    up: [0.0, 0.0, 1.0]
+    width: 320
+    height: 240
+    horizontal_fov_deg: 70.0
+    depth_noise_m: 0.002
+    dropout: 0.01
+  - position: [0.0, 8.235, 0.0]
+    target: [0.0, 0.0, 0.0]
+    up: [0.0, 0.0, 1.0]
+    width: 320
+    height: 240
+    horizontal_fov_deg: 70.0
+    depth_noise_m: 0.002
+    dropout: 0.01
+  - position: [0.0, -8.235, 0.0]
+    target: [0.0, 0.0, 0.0]
+    up: [0.0, 0.0, 1.0]
+    width: 320
+    height: 240
+    horizontal_fov_deg: 70.0
+    depth_noise_m: 0.002
+    dropout: 0.01

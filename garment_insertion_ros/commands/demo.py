@@ -56,6 +56,15 @@ def run(args):
     return Demo(args, checkpoint, output).run()
 
 
+def scene_extra_cameras(scene):
+    """perception_node's ``extra_cameras`` for the cameras the fake robot publishes beside the body of
+    ``scene`` (none for most scenes: then no parameter)."""
+    from garment_insertion_ros.nodes.camera_publishers import extra_camera_names
+    from garment_insertion_ros.sim.scene import load_scene
+    names = extra_camera_names(load_scene(scene).extra_cameras)
+    return {'extra_cameras': names} if names else {}
+
+
 class Demo:
     def __init__(self, args, checkpoint, output):
         from garment_insertion_ros.nodes.processes import NodeProcesses
@@ -67,7 +76,7 @@ class Demo:
             'fake_robot_node': {'scene': args.scenario, 'seed': args.seed, 'garment_after_body_capture': True,
                                 'body_motion': args.body_motion, 'body_motion_start': args.body_motion_start,
                                 'publish_clock': sim_time},
-            'perception_node': {'use_sim_time': sim_time},
+            'perception_node': dict({'use_sim_time': sim_time}, **scene_extra_cameras(args.scenario)),
             'dynamics_node': {'checkpoint': str(checkpoint), 'use_sim_time': sim_time},
             'mpc_node': {'scenario': args.scenario, 'controller': args.controller,
                          'observation_source': args.observation, 'seed': args.seed, 'use_sim_time': sim_time},

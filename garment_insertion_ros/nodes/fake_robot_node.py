@@ -46,6 +46,8 @@ Publishes:
   /camera/color/camera_info sensor_msgs/CameraInfo (pinhole, no distortion)
   /camera/pose              geometry_msgs/PoseStamped base_T_camera_color_optical_frame (latched): there is no
                             tf2 on PyPI, so this pose stands in for the static transform
+  /extra_camera_<i>/...     the same four topics for each of the scene's extra_cameras (cameras beside the body;
+                            i = 1, 2, ...), frame extra_camera_<i>_color_optical_frame, stamped like /camera's frame
   /sim/opening_points       sensor_msgs/PointCloud2 ground-truth ordered opening (x, y, z float32), frame base,
                             stamped like the camera frame it goes with
   /sim/body_points          sensor_msgs/PointCloud2 ground-truth body surface where the body is now (it moves
@@ -88,25 +90,24 @@ from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallb
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import CameraInfo, Image, JointState, PointCloud2
+from sensor_msgs.msg import JointState, PointCloud2
 from std_msgs.msg import Bool, Header, String
 from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from garment_insertion_ros.control.watchdog import RateLimitedLogger
+from garment_insertion_ros.nodes.camera_publishers import CameraPublishers, extra_camera_names
 from garment_insertion_ros.nodes.fake_robot_parameters import PARAMETERS, build_robot
 from garment_insertion_ros.nodes.node_main import run_node
 from garment_insertion_ros.nodes.stop_inputs import subscribe_stop_input
 from garment_insertion_ros.robot.command_planning import command_report, message_refusal
 from garment_insertion_ros.robot.runner import RobotRunner
 from garment_insertion_ros.robot.stop import StopConfig
-from garment_insertion_ros.ros.camera_info import Intrinsics, intrinsics_to_camera_info
 from garment_insertion_ros.ros.header import make_header, time_msg_to_ns, to_time_msg
-from garment_insertion_ros.ros.image import metres_to_depth_image, numpy_to_image
 from garment_insertion_ros.ros.joint_trajectory import msg_to_arm_command
 from garment_insertion_ros.ros.params import declare_parameters
 from garment_insertion_ros.ros.pointcloud import xyz_to_pointcloud2
-from garment_insertion_ros.ros.poses import matrix_to_pose_stamped, pose_msg, pose_orientation, pose_position
+from garment_insertion_ros.ros.poses import pose_msg, pose_orientation, pose_position
 from garment_insertion_ros.ros.qos import clock_qos, command_qos, latched_qos, sensor_data_qos
 
 NODE_NAME = 'fake_robot_node'
@@ -119,16 +120,13 @@ class FakeRobotNode(Node):
         self._warn = RateLimitedLogger(self.get_logger().warning, self.params['log_period_s'])
         self._error = RateLimitedLogger(self.get_logger().error, self.params['log_period_s'])
         self._publish_lock = threading.Lock()   # command status is published from two threads
-        self._camera_pose_sent = None
 
         sensor = sensor_data_qos()
         self.joint_pub = self.create_publisher(JointState, 'joint_states', 10)
         self.ee_pubs = [self.create_publisher(PoseStamped, f'{arm}_arm/ee_pose', 10) for arm in ('left', 'right')]
         self.ee_array_pub = self.create_publisher(PoseArray, 'ee_poses', 10)
-        self.colour_pub = self.create_publisher(Image, 'camera/color/image_raw', sensor)
-        self.depth_pub = self.create_publisher(Image, 'camera/aligned_depth_to_color/image_raw', sensor)
-        self.info_pub = self.create_publisher(CameraInfo, 'camera/color/camera_info', sensor)
-        self.camera_pose_pub = self.create_publisher(PoseStamped, 'camera/pose', latched_qos())
+        self.camera = CameraPublishers(self, 'camera', self.params['camera_frame'], self.params['depth_encoding'],
+                                       self._base)
         self.opening_pub = self.create_publisher(PointCloud2, 'sim/opening_points', sensor)
         self.body_pub = self.create_publisher(PointCloud2, 'sim/body_points', latched_qos())
         self.status_pub = self.create_publisher(String, 'sim/task_status', 10)
@@ -141,6 +139,9 @@ class FakeRobotNode(Node):
 
         robot = build_robot(self.params)
         self.scene_frame = robot.frame
+        # The scene's cameras beside the body (scene file extra_cameras), for perception_node's extra_cameras.
+        self.extra_cameras = [CameraPublishers(self, name, f'{name}_color_optical_frame', self.params['depth_encoding'],
+                                               self._base) for name in extra_camera_names(robot.extra_cameras)]
         stops = StopConfig(max_target_age_s=self.params['max_target_age_s'],
                            deadman_timeout_s=self.params['deadman_timeout_s'])
         self.runner = RobotRunner(robot, listener=self, camera_period_s=1.0 / self.params['camera_rate_hz'],
@@ -222,7 +223,8 @@ class FakeRobotNode(Node):
         seed = int(self.get_parameter('seed').value)
         outcome = self.runner.request_reset(seed)
         self._report_reset(outcome)
-        self._camera_pose_sent = None
+        for camera in [self.camera] + self.extra_cameras:
+            camera.forget_pose()
         response.success = outcome.accepted
         response.message = f'reset to seed {seed}' if outcome.accepted else outcome.reason
         return response
@@ -286,23 +288,15 @@ class FakeRobotNode(Node):
         if not self.context.ok():  # shutting down: the simulation thread may still be finishing a tick
             return
         stamp = to_time_msg(self._now_ns())
-        camera = self.params['camera_frame']
-        fx, fy, cx, cy, width, height = frame.intrinsics
-        intrinsics = Intrinsics(fx=fx, fy=fy, cx=cx, cy=cy, width=int(width), height=int(height))
-        self.colour_pub.publish(numpy_to_image(np.ascontiguousarray(frame.rgb, dtype=np.uint8), 'rgb8', camera, stamp))
-        self.depth_pub.publish(metres_to_depth_image(frame.depth, self.params['depth_encoding'], camera, stamp))
-        self.info_pub.publish(intrinsics_to_camera_info(intrinsics, camera, stamp))
-        self._publish_camera_pose(frame, stamp)
+        self.camera.publish(frame, self._base_T(frame), stamp)
+        if self.extra_cameras:    # rendered here, in the simulation thread, for the same state
+            for publishers, extra in zip(self.extra_cameras, self.runner.robot.render_extra_cameras()):
+                publishers.publish(extra, self._base_T(extra), stamp)
         self.opening_pub.publish(xyz_to_pointcloud2(np.asarray(opening_base, np.float32), self._base, stamp))
         self.body_pub.publish(xyz_to_pointcloud2(np.asarray(body_base, np.float32), self._base, stamp))
 
-    def _publish_camera_pose(self, frame, stamp):
-        base_T_camera = self.scene_frame.transform_to_base(frame.world_T_camera, translation_in_metres=True)
-        key = np.round(base_T_camera, 9).tobytes()
-        if key == self._camera_pose_sent:
-            return
-        self.camera_pose_pub.publish(matrix_to_pose_stamped(base_T_camera, self._base, stamp))
-        self._camera_pose_sent = key
+    def _base_T(self, frame):
+        return self.scene_frame.transform_to_base(frame.world_T_camera, translation_in_metres=True)
 
     def on_status(self, status):
         if not self.context.ok():  # shutting down: the simulation thread may still be finishing a tick

@@ -21,10 +21,13 @@ Publishes:
   /perception_node/status          std_msgs/String JSON {frames, published, errors, last_error, reason, source,
                               timings_ms, stamp_ns (the stamp of the frame it describes; null for an input
                               that is not a frame, e.g. a bad CameraInfo), body_clearance_margin_m (what a
-                              planner keeping a clearance from the body cloud should add: perception/body.py)}
+                              planner keeping a clearance from the body cloud should add: perception/body.py),
+                              extra_cameras ({name: 'used' or why not} for the last frame)}
   With body_tracking (nodes/body_tracking_publisher.py): /perception/body_points is the captured cloud moved
   to where the body is, on every tracked frame (nothing on a frame where tracking fails), with
   /perception/body_pose, /perception/body_velocity and /perception_node/body_tracking_status.
+  With extra_cameras: each camera's NAME/color/image_raw, NAME/aligned_depth_to_color/image_raw,
+  NAME/color/camera_info and NAME/pose (nodes/extra_camera_inputs.py).
 Services: /perception_node/capture_body (std_srvs/Trigger): re-capture the body and restart the opening ordering.
   ~/calibrate_garment (std_srvs/Trigger): learn the garment's colour ranges from the last frame's pixels around
   the grippers (/ee_poses), set them as the garment_* parameters, re-capture the body and restart the ordering.
@@ -51,6 +54,7 @@ from std_msgs.msg import Float32, String
 from std_srvs.srv import Trigger
 
 from garment_insertion_ros.nodes.body_tracking_publisher import BODY_TRACKING_PARAMETERS, BodyTrackingPublisher
+from garment_insertion_ros.nodes.extra_camera_inputs import ExtraCameraInputs
 from garment_insertion_ros.control.watchdog import RateLimitedLogger
 from garment_insertion_ros.perception.anchors import GripperAnchors
 from garment_insertion_ros.perception.body import clearance_margin
@@ -91,6 +95,13 @@ PARAMETERS = (
     ParamSpec('depth_transport', 'raw', 'raw: sensor_msgs/Image on camera/aligned_depth_to_color/image_raw; '
               'compressedDepth: image_transport\'s CompressedImage (png) on .../image_raw/compressedDepth',
               choices=('raw', 'compressedDepth'), read_only=True),
+    ParamSpec('extra_cameras', [], 'cameras beside the body whose view of the band the ring centre line also '
+              'takes (nodes/extra_camera_inputs.py): names whose NAME/color/image_raw, '
+              'NAME/aligned_depth_to_color/image_raw, NAME/color/camera_info and NAME/pose (latched) are read; '
+              'the fake robot publishes a scene\'s as extra_camera_1, extra_camera_2, ...', list_type='string',
+              read_only=True),
+    ParamSpec('extra_camera_max_age_s', 0.25, 'an extra camera frame further than this (s) from the main frame '
+              'is not used with it', min=0.0, max=5.0),
     ParamSpec('camera_info_wait_s', 1.0, 'a frame that arrives before the first CameraInfo is held this long '
               '(s) and processed when one comes (a driver or bag may start the images first); 0: dropped',
               min=0.0, max=10.0),
@@ -135,6 +146,7 @@ class PerceptionNode(Node):
         self.create_service(Trigger, '~/capture_body', self._on_capture_body)
         self.create_service(Trigger, '~/calibrate_garment', self._on_calibrate_garment)
         self.body_tracking = BodyTrackingPublisher(self, self.params, self.pipeline, self.body_pub)
+        self.extra_cameras = ExtraCameraInputs(self, self.params['extra_cameras'], self.params['sync_tolerance_s'])
 
     # --- inputs ---------------------------------------------------------------------------------
 
@@ -302,9 +314,12 @@ class PerceptionNode(Node):
             self.body_pub.publish(xyz_to_pointcloud2(self._in_output_frame(self.pipeline.body, base_T_camera),
                                                      frame_id, stamp))
             self.body_published = True
+        extra = self.extra_cameras.band_points(self.pipeline, stamp_ns, self.base_T_camera,
+                                               self.params['extra_camera_max_age_s'], self.anchors.in_camera)
         result = self.pipeline.process(rgb, depth, self.intrinsics,
                                        anchors=self.anchors.anchors(stamp_ns, self.base_T_camera),
-                                       grippers=self.anchors.in_camera(stamp_ns, self.base_T_camera))
+                                       grippers=self.anchors.in_camera(stamp_ns, self.base_T_camera),
+                                       extra_band_points=extra)
         self.anchors.choose_indices(result.opening, stamp_ns, self.base_T_camera)
         self.opening_pub.publish(xyz_to_pointcloud2(self._in_output_frame(result.opening, base_T_camera),
                                                     frame_id, stamp))
@@ -326,7 +341,7 @@ class PerceptionNode(Node):
     def _publish_status(self, timings, source, stamp_ns=None, reason=None):
         """``stamp_ns``: the stamp of the frame this status describes (None: not about a frame)."""
         status = dict(self.counts, last_error=self.last_error, reason=reason, source=source, stamp_ns=stamp_ns,
-                      body_clearance_margin_m=self.body_margin_m,
+                      body_clearance_margin_m=self.body_margin_m, extra_cameras=self.extra_cameras.status(),
                       timings_ms={k: round(v, 2) for k, v in (timings or {}).items()})
         self.status_pub.publish(String(data=json.dumps(status)))
 

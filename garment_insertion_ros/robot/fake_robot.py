@@ -90,6 +90,7 @@ class FakeRobot:
         self.seed = None
         self._episodes = 0               # resets so far: part of the key of the last rendered frame
         self._last_frame = None          # (key, CameraFrame)
+        self._last_extra_frames = None   # (key, CameraFrames of the scene's extra cameras)
         # False: the camera shows the body alone, as before the robot brings the garment in
         # (fake_robot_node garment_after_body_capture)
         self.garment_in_view = True
@@ -320,8 +321,7 @@ class FakeRobot:
         simulator state (commands accepted, cloth steps so far), not by how many frames came before: while
         the robot and the cloth are at rest every frame is the same, so what the planner observes after a
         motion does not depend on when it looks."""
-        key = (self._episodes, int(self.seed or 0), int(self.commands_accepted), int(self.sim_steps),
-               self.garment_in_view)
+        key = self._frame_key()
         if self._last_frame is None or self._last_frame[0] != key:
             # Rendering is most of the fake camera's CPU time; at rest the frame is the same anyway, so it
             # is rendered once and not again until the state changes (the planner's cores stay free).
@@ -331,6 +331,34 @@ class FakeRobot:
                 image.setflags(write=False)   # shared by every caller until the next render
             self._last_frame = (key, frame)
         return self._last_frame[1]
+
+    def _frame_key(self):
+        """What a camera frame depends on: the episode, its seed and the simulator's state."""
+        return (self._episodes, int(self.seed or 0), int(self.commands_accepted), int(self.sim_steps),
+                self.garment_in_view)
+
+    @property
+    def extra_cameras(self):
+        """The scene's cameras beside the body (CameraSpecs; none for most scenes)."""
+        return tuple(getattr(self.cloth, 'extra_cameras', ()))
+
+    def render_extra_cameras(self):
+        """The frames of the scene's extra cameras (beside the body), rendered like ``render``'s: once per
+        simulator state, their noise seeded by it and the camera's index."""
+        specs = self.extra_cameras
+        if not specs:
+            return ()
+        key = self._frame_key()
+        if self._last_extra_frames is None or self._last_extra_frames[0] != key:
+            frames = []
+            for index, spec in enumerate(specs, start=1):
+                rng = np.random.default_rng(list(key[1:4]) + [index])
+                frame = self.cloth.render(rng, before_garment=not self.garment_in_view, camera_spec=spec)
+                for image in (frame.rgb, frame.depth, frame.segmentation):
+                    image.setflags(write=False)
+                frames.append(frame)
+            self._last_extra_frames = (key, tuple(frames))
+        return self._last_extra_frames[1]
 
     def _opening_in_body_frame(self):
         """The opening where the body's rest pose is (the task and the success rule are defined there)."""

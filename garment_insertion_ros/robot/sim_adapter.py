@@ -66,10 +66,15 @@ class ClothDriver:
         """At most ``max_steps`` steps of settling: (steps done, settled)."""
         return self.env.world.settle(max_steps=max_steps)
 
-    def render(self, rng, before_garment=False):
-        """The scene's camera frame, its depth noise and dropout drawn from ``rng``; ``before_garment``: of the
-        body alone."""
-        return self.env.render(rng, before_garment=before_garment)
+    def render(self, rng, before_garment=False, camera_spec=None):
+        """The scene's camera frame (or ``camera_spec``'s), its depth noise and dropout drawn from ``rng``;
+        ``before_garment``: of the body alone."""
+        return self.env.render(rng, before_garment=before_garment, camera_spec=camera_spec)
+
+    @property
+    def extra_cameras(self):
+        """The scene's cameras beside the body (CameraSpecs), which the fake robot renders too."""
+        return tuple(self.env.scene.extra_cameras)
 
 
 def open_scene(name_or_path, motion=None, motion_speed=0.0, motion_start_s=-1.0):

@@ -199,15 +199,17 @@ class InsertionEnv:
     def release(self, which=(0, 1)):
         self._require().release(which)
 
-    def render(self, rng=None, before_garment=False):
-        """The scene camera's frame; depth noise and dropout from ``rng`` (default: the episode's generator).
-        ``before_garment``: of the body alone, where it is now (``body_alone``)."""
+    def render(self, rng=None, before_garment=False, camera_spec=None):
+        """The scene camera's frame (or ``camera_spec``'s, e.g. one of the scene's ``extra_cameras``); depth
+        noise and dropout from ``rng`` (default: the episode's generator). ``before_garment``: of the body
+        alone, where it is now (``body_alone``)."""
         rng = self._rng if rng is None else rng
+        spec = self.scene.camera if camera_spec is None else camera_spec
         if before_garment:
             with self.body_alone() as (client, classes):
-                return camera.render(client, self.scene.camera, self.scene.scale, classes, rng=rng)
+                return camera.render(client, spec, self.scene.scale, classes, rng=rng)
         world = self._require()
-        return camera.render(world.client, self.scene.camera, self.scene.scale, camera.classes_for(world), rng=rng)
+        return camera.render(world.client, spec, self.scene.scale, camera.classes_for(world), rng=rng)
 
     @contextlib.contextmanager
     def body_alone(self):
