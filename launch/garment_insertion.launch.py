@@ -13,7 +13,7 @@ import os
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.conditions import IfCondition, UnlessCondition
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
@@ -23,6 +23,16 @@ PACKAGE = 'garment_insertion_ros'
 
 def _config(name):
     return os.path.join(get_package_share_directory(PACKAGE), 'config', f'{name}.yaml')
+
+
+def _perception_node(context, namespace, fake):
+    """perception_node, with the fake robot's cameras beside the body when the scene has any."""
+    from garment_insertion_ros.nodes.camera_publishers import scene_extra_cameras
+    extra = {}
+    if LaunchConfiguration('use_fake_robot').perform(context).lower() == 'true':
+        extra = scene_extra_cameras(LaunchConfiguration('scenario').perform(context))
+    return [Node(package=PACKAGE, executable='perception_node', name='perception_node', output='screen',
+                 namespace=namespace, parameters=[_config('perception_node'), {'use_sim_time': fake}, extra])]
 
 
 def generate_launch_description():
@@ -44,8 +54,7 @@ def generate_launch_description():
              condition=IfCondition(fake)),
         Node(package=PACKAGE, executable='arm_bridge_node', name='arm_bridge_node', output='screen',
              namespace=namespace, parameters=[_config('arm_bridge_node')], condition=UnlessCondition(fake)),
-        Node(package=PACKAGE, executable='perception_node', name='perception_node', output='screen',
-             namespace=namespace, parameters=[_config('perception_node'), {'use_sim_time': fake}]),
+        OpaqueFunction(function=_perception_node, args=[namespace, fake]),
         Node(package=PACKAGE, executable='dynamics_node', name='dynamics_node', output='screen',
              namespace=namespace, parameters=[_config('dynamics_node'), {'use_sim_time': fake}]),
         Node(package=PACKAGE, executable='mpc_node', name='mpc_node', output='screen', namespace=namespace,

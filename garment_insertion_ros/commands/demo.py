@@ -56,17 +56,9 @@ def run(args):
     return Demo(args, checkpoint, output).run()
 
 
-def scene_extra_cameras(scene):
-    """perception_node's ``extra_cameras`` for the cameras the fake robot publishes beside the body of
-    ``scene`` (none for most scenes: then no parameter)."""
-    from garment_insertion_ros.nodes.camera_publishers import extra_camera_names
-    from garment_insertion_ros.sim.scene import load_scene
-    names = extra_camera_names(load_scene(scene).extra_cameras)
-    return {'extra_cameras': names} if names else {}
-
-
 class Demo:
     def __init__(self, args, checkpoint, output):
+        from garment_insertion_ros.nodes.camera_publishers import scene_extra_cameras
         from garment_insertion_ros.nodes.processes import NodeProcesses
         self.args, self.output = args, output
         self.processes = NodeProcesses(args.domain_id, output / 'logs')

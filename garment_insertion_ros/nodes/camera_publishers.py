@@ -44,3 +44,11 @@ def extra_camera_names(extra_cameras):
     """The namespaces of a scene's extra cameras: extra_camera_1, extra_camera_2, ... (perception_node's
     ``extra_cameras`` parameter takes the same names)."""
     return [f'extra_camera_{index}' for index in range(1, len(extra_cameras) + 1)]
+
+
+def scene_extra_cameras(scene):
+    """perception_node's parameters for the cameras the fake robot publishes beside the body of ``scene`` (a
+    name or path): ``{'extra_cameras': [...]}``, or {} for a scene without any."""
+    from garment_insertion_ros.sim.scene import load_scene
+    names = extra_camera_names(load_scene(scene).extra_cameras)
+    return {'extra_cameras': names} if names else {}
