@@ -144,7 +144,8 @@ def test_fake_robot_node_end_to_end(robot_process, ros_node):
     for _ in range(200):
         target_pub.publish(garbage)
     wait_until(lambda: latest_status().get('commands_refused', 0) >= len(bad) + 1, 10.0, message='flood refused')
-    wait_until(refusals_settled, 20.0, message='the whole flood refused')  # else its last NaN supersedes the next target
+    # else the flood's last NaN target supersedes the per-arm target below
+    wait_until(refusals_settled, 20.0, message='the whole flood refused')
     np.testing.assert_allclose(positions(ee.last()), here, atol=1e-4)
     assert robot_process.popen.poll() is None, 'refusals must not crash the node'
     assert sum('target refused' in line for line in robot_process.lines) - logged_before < 20

@@ -136,7 +136,8 @@ class PerceptionPipeline:
         a second camera: its points, moved into the first camera's frame, are ``process``'s
         ``extra_band_points``. Nothing of the pipeline's state changes."""
         intrinsics = validate_frame(rgb, depth, intrinsics)
-        view = self._segment(rgb, depth, intrinsics, self._checked_grippers(grippers), body=None)  # self.body: the first camera's
+        # no body gate: self.body is in the first camera's frame
+        view = self._segment(rgb, depth, intrinsics, self._checked_grippers(grippers), body=None)
         return trusted_band_points(view.depth, view.mask, view.intrinsics, view.trust)
 
     def _segment(self, rgb, depth, intrinsics, grippers, body):
@@ -171,21 +172,17 @@ class PerceptionPipeline:
 
     @staticmethod
     def _checked_points(points, name):
+        """None, or ``points`` as finite (K, 3) float64; else an InputError naming ``name``."""
         if points is None:
             return None
         points = np.asarray(points, np.float64)
         if points.ndim != 2 or points.shape[1] != 3 or not np.all(np.isfinite(points)):
-            raise InputError(f'{name} must be finite (K, 3) points, got shape {points.shape}')
+            raise InputError(f'{name} must be finite (K, 3) positions, got shape {points.shape}')
         return points
 
-    @staticmethod
-    def _checked_grippers(grippers):
-        if grippers is None:
-            return None
-        grippers = np.asarray(grippers, np.float64)
-        if grippers.ndim != 2 or grippers.shape[1] != 3 or not np.all(np.isfinite(grippers)):
-            raise InputError(f'grippers must be finite (G, 3) positions, got shape {grippers.shape}')
-        return grippers
+    @classmethod
+    def _checked_grippers(cls, grippers):
+        return cls._checked_points(grippers, 'grippers')
 
 
 def _elapsed_ms(start):

@@ -1,7 +1,9 @@
-"""The scarf with perception in the loop and more cameras (results/perception/README.md, "a second view"):
+"""The scarf with perception in the loop and more cameras (results/perception/README.md, "cameras beside the head
+for the scarf"):
 the offline perception observer, where the ring centre line (``ring_points``) also takes the band pixels of
 extra cameras beside the head, each run through the same segmentation, depth gate and depth trust as the
-scene camera's frame and moved into that camera's frame.
+scene camera's frame and moved into that camera's frame. It was run on top of fe034b2 with that selection of
+the band's pixels written out here; it is ``opening.trusted_band_points`` now, which this calls.
 
     PYTHONPATH=. .venv/bin/python results/perception/multiview/multiview.py VIEWS SCENARIO TRIALS PART PARTS
 
@@ -19,8 +21,7 @@ from garment_insertion_ros.control import evaluate
 from garment_insertion_ros.control.config import load_control_config
 from garment_insertion_ros.perception import opening as opening_module
 from garment_insertion_ros.perception.depth_gate import garment_depth_gate
-from garment_insertion_ros.perception.geometry import Intrinsics, back_project, transform_points
-from garment_insertion_ros.perception.inputs import valid_depth_mask
+from garment_insertion_ros.perception.geometry import Intrinsics, transform_points
 from garment_insertion_ros.perception.segmentation import colour_mask, depth_discontinuities, garment_mask, to_hsv
 from garment_insertion_ros.perception.sim_frames import render_realistic
 from garment_insertion_ros.perception.sim_observer import SimObserver
@@ -58,15 +59,7 @@ def band_points(pipeline, frame, grippers_world_m):
     depth_config = pipeline.config.depth
     trust = opening_module.DepthTrust(~depth_discontinuities(depth, depth_config.jump_m, depth_config.jump_ratio),
                                       depth_config)
-    rows, cols = np.nonzero(mask & valid_depth_mask(depth))
-    z = depth[rows, cols].astype(np.float64)
-    if trust.config.window_radius_px > 0 and len(z):
-        reference, _, _ = opening_module.window_reference(depth, mask, np.column_stack([cols, rows]),
-                                                          trust.config.window_radius_px, trust.config.tolerance_m,
-                                                          trust.reliable)
-        agrees = np.abs(z - reference) <= trust.config.tolerance_m
-        rows, cols, z = rows[agrees], cols[agrees], z[agrees]
-    return back_project(cols, rows, z, Intrinsics.from_any(frame.intrinsics))
+    return opening_module.trusted_band_points(depth, mask, Intrinsics.from_any(frame.intrinsics), trust)
 
 
 _shipped_ring_centre_line = opening_module.ring_centre_line
@@ -76,15 +69,7 @@ def ring_centre_line_with_views(depth, garment, intrinsics, config, trust=openin
     """``opening.ring_centre_line`` with the extra views' band points added before the sector medians."""
     if not EXTRA or not len(EXTRA[0]):
         return _shipped_ring_centre_line(depth, garment, intrinsics, config, trust)
-    rows, cols = np.nonzero(garment & valid_depth_mask(depth))
-    z = depth[rows, cols].astype(np.float64)
-    if trust.config.window_radius_px > 0 and len(z):
-        reference, _, _ = opening_module.window_reference(depth, garment, np.column_stack([cols, rows]),
-                                                          trust.config.window_radius_px, trust.config.tolerance_m,
-                                                          trust.reliable)
-        agrees = np.abs(z - reference) <= trust.config.tolerance_m
-        rows, cols, z = rows[agrees], cols[agrees], z[agrees]
-    points = np.concatenate([back_project(cols, rows, z, intrinsics), EXTRA[0]])
+    points = np.concatenate([opening_module.trusted_band_points(depth, garment, intrinsics, trust), EXTRA[0]])
     STATS['ring_frames'] += 1
     if len(points) >= config.min_points:
         points = opening_module.remove_ring_outliers(opening_module.filter_cloud(points, config), config)
