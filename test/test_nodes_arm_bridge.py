@@ -214,7 +214,11 @@ def _robot_at_rest_since(world, asked_ns):
 def _move_up(world, metres):
     """A long motion (metres / 4 cm/s) up, away from the body; returns (target, the joint velocity mid-way)."""
     target = world.at_rest() + [0.0, 0.0, metres]
-    verdict, _ = world.send(target)
+    for _ in range(3):   # a loaded machine may hold back the robot's joint states past the bridge's timeout:
+        verdict, _ = world.send(target)   # the bridge then refuses, as it must; the test is about what follows
+        if verdict['accepted'] or not verdict['reason'].startswith('robot not ready'):
+            break
+        time.sleep(1.0)
     assert verdict['accepted'], verdict
     wait_until(lambda: any(world.joints.last().velocity), 10, interval_s=0.01, message='the robot moving')
     time.sleep(0.3)

@@ -35,6 +35,10 @@ class CameraPublishers:
             self.pose.publish(matrix_to_pose_stamped(base_T_camera, self.base_frame, stamp))
             self._pose_sent = key
 
+    def wanted(self):
+        """Whether anyone subscribes to the images (a camera beside the body is rendered only then)."""
+        return self.colour.get_subscription_count() > 0 or self.depth.get_subscription_count() > 0
+
     def forget_pose(self):
         """Send the pose again with the next frame (after a reset)."""
         self._pose_sent = None

@@ -47,7 +47,8 @@ Publishes:
   /camera/pose              geometry_msgs/PoseStamped base_T_camera_color_optical_frame (latched): there is no
                             tf2 on PyPI, so this pose stands in for the static transform
   /extra_camera_<i>/...     the same four topics for each of the scene's extra_cameras (cameras beside the body;
-                            i = 1, 2, ...), frame extra_camera_<i>_color_optical_frame, stamped like /camera's frame
+                            i = 1, 2, ...), frame extra_camera_<i>_color_optical_frame, stamped like /camera's frame;
+                            a camera is rendered and published only while its images have a subscriber
   /sim/opening_points       sensor_msgs/PointCloud2 ground-truth ordered opening (x, y, z float32), frame base,
                             stamped like the camera frame it goes with
   /sim/body_points          sensor_msgs/PointCloud2 ground-truth body surface where the body is now (it moves
@@ -289,9 +290,12 @@ class FakeRobotNode(Node):
             return
         stamp = to_time_msg(self._now_ns())
         self.camera.publish(frame, self._base_T(frame), stamp)
-        if self.extra_cameras:    # rendered here, in the simulation thread, for the same state
-            for publishers, extra in zip(self.extra_cameras, self.runner.robot.render_extra_cameras()):
-                publishers.publish(extra, self._base_T(extra), stamp)
+        # Rendered here, in the simulation thread, for the same state; only those someone subscribes to (the
+        # rendering takes the simulation's CPU).
+        wanted = [index for index, publishers in enumerate(self.extra_cameras) if publishers.wanted()]
+        if wanted:
+            for index, extra in zip(wanted, self.runner.robot.render_extra_cameras(wanted)):
+                self.extra_cameras[index].publish(extra, self._base_T(extra), stamp)
         self.opening_pub.publish(xyz_to_pointcloud2(np.asarray(opening_base, np.float32), self._base, stamp))
         self.body_pub.publish(xyz_to_pointcloud2(np.asarray(body_base, np.float32), self._base, stamp))
 

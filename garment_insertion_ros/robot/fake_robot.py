@@ -90,7 +90,7 @@ class FakeRobot:
         self.seed = None
         self._episodes = 0               # resets so far: part of the key of the last rendered frame
         self._last_frame = None          # (key, CameraFrame)
-        self._last_extra_frames = None   # (key, CameraFrames of the scene's extra cameras)
+        self._extra_frames = {}          # extra camera index -> (key, CameraFrame)
         # False: the camera shows the body alone, as before the robot brings the garment in
         # (fake_robot_node garment_after_body_capture)
         self.garment_in_view = True
@@ -342,23 +342,24 @@ class FakeRobot:
         """The scene's cameras beside the body (CameraSpecs; none for most scenes)."""
         return tuple(getattr(self.cloth, 'extra_cameras', ()))
 
-    def render_extra_cameras(self):
-        """The frames of the scene's extra cameras (beside the body), rendered like ``render``'s: once per
-        simulator state, their noise seeded by it and the camera's index."""
+    def render_extra_cameras(self, indices=None):
+        """The frames of the scene's extra cameras (beside the body; ``indices`` into ``extra_cameras``,
+        default all), each rendered like ``render``'s: once per simulator state, its noise seeded by it and
+        the camera's index."""
         specs = self.extra_cameras
-        if not specs:
-            return ()
+        indices = range(len(specs)) if indices is None else indices
         key = self._frame_key()
-        if self._last_extra_frames is None or self._last_extra_frames[0] != key:
-            frames = []
-            for index, spec in enumerate(specs, start=1):
-                rng = np.random.default_rng(list(key[1:4]) + [index])
-                frame = self.cloth.render(rng, before_garment=not self.garment_in_view, camera_spec=spec)
+        frames = []
+        for index in indices:
+            cached = self._extra_frames.get(index)
+            if cached is None or cached[0] != key:
+                rng = np.random.default_rng(list(key[1:4]) + [index + 1])
+                frame = self.cloth.render(rng, before_garment=not self.garment_in_view, camera_spec=specs[index])
                 for image in (frame.rgb, frame.depth, frame.segmentation):
                     image.setflags(write=False)
-                frames.append(frame)
-            self._last_extra_frames = (key, tuple(frames))
-        return self._last_extra_frames[1]
+                cached = self._extra_frames[index] = (key, frame)
+            frames.append(cached[1])
+        return frames
 
     def _opening_in_body_frame(self):
         """The opening where the body's rest pose is (the task and the success rule are defined there)."""
