@@ -23,6 +23,7 @@
     perception_max_age_s: 1.0       # camera at 10 Hz: 10 frames missing -> hold
     dynamics_timeout_s: 1.0         # 128 candidates take 16 ms median, 27 ms p95 in the pipeline; a wide margin for a loaded machine
     motion_timeout_s: 5.0           # a 0.3-radius step (~2.5 cm) takes < 1 s at the fake robot's 0.1 m/s
+    command_ack_timeout_s: 10.0     # lock-step: a target the robot never reports ends the episode (robot_unresponsive)
     tracking_tolerance: 0.02        # m
     wait_for_robot_settled: true    # lock-step on /robot/motion_status (fake_robot_node); false on a robot without it
     arrival_tolerance: 0.005        # m; the fake robot's IK lands within 2 mm (used without wait_for_robot_settled)

@@ -108,3 +108,30 @@ def test_a_body_moving_fast_while_the_cloth_settles_is_followed_without_waiting_
     planner.published(follow, now_s=2.2)
     assert planner.settled_gate.arrival_only, 'a follow move waits for the arms only'
     assert planner.counts['follows'] == 1
+
+
+def test_a_target_the_robot_never_reports_ends_the_episode_as_robot_unresponsive():
+    """Lock-step: the robot echoes every target it receives (accepted or refused) in its motion status; one it
+    has not echoed after command_ack_timeout_s never arrived, and holding for ever would only hide that."""
+    planner, inputs, _ = _cycle_and_inputs()
+    timeout = planner.limits.command_ack_timeout_s
+    first = planner.cycle(inputs, now_s=0.1)
+    assert first.targets is not None, first
+    planner.published(first, now_s=0.1)
+    inputs.opening_received_s = inputs.grippers_received_s = inputs.body_received_s = 0.1 + timeout
+    waiting = planner.cycle(inputs, now_s=0.1 + timeout - 0.05)
+    assert waiting.state in ('moving', 'holding') and planner.result is None, waiting
+    ended = planner.cycle(inputs, now_s=0.1 + timeout + 0.05)
+    assert ended.state == 'done' and planner.result == 'robot_unresponsive', ended
+    assert 'has not reported the last target' in ended.status['end_reason']
+
+
+def test_a_target_the_robot_reported_does_not_time_out_however_long_it_takes():
+    planner, inputs, _ = _cycle_and_inputs()
+    first = planner.cycle(inputs, now_s=0.1)
+    planner.published(first, now_s=0.1)
+    inputs.robot_motion = {'settled': False, 'phase': 'moving', 'stamp_ns': 5, 'last_command_stamp_ns': first.stamp_ns}
+    late = 0.2 + 3 * planner.limits.command_ack_timeout_s
+    inputs.opening_received_s = inputs.grippers_received_s = inputs.body_received_s = late
+    result = planner.cycle(inputs, now_s=late)
+    assert planner.result is None and result.state != 'done', result

@@ -3,7 +3,9 @@
 Each cycle, from the newest inputs (``PlannerInputs``):
 1. watchdogs (control/watchdog.py): stale opening, gripper pose or body cloud, no body, a body far from the
    task's axis, grippers that do not follow the last command -> hold (not an episode decision);
-2. a refusal of the last target by the robot (lock-step) -> EpisodeRules.robot_refused;
+2. a refusal of the last target by the robot (lock-step) -> EpisodeRules.robot_refused; a target it never
+   reported receiving within ``command_ack_timeout_s`` ends the episode as ``robot_unresponsive`` (the planner
+   would otherwise hold for ever with the arms where they are);
 3. the step gate: wait until the robot executed the last command and came to rest, and an opening observed
    after that came in (``SettledGate`` with a robot that reports it, else ``StepGate``); after a move that
    follows the body, until the arms arrived (the offline evaluation does not settle those either); while
@@ -73,6 +75,7 @@ class PlannerLimits:
     body_max_offset: float = 0.15
     tracking_tolerance: float = 0.02
     motion_timeout_s: float = 5.0
+    command_ack_timeout_s: float = 10.0  # lock-step: a target the robot never reports is lost; 0 = wait forever
     arrival_tolerance: float = 0.005
     settle_time_s: float = 0.2
 
@@ -223,12 +226,33 @@ class PlanningCycle:
             return None
         return f'perception found no opening in {refused} frames in a row (last: {inputs.last_refusal})'
 
+    def _unacknowledged(self, inputs, now_s):
+        """Lock-step: why the last target counts as lost, or None - the robot's motion status has not echoed
+        its stamp ``command_ack_timeout_s`` after it was published (a robot that received it reports it at once,
+        accepted or refused)."""
+        timeout = self.limits.command_ack_timeout_s
+        gate = self.settled_gate
+        if timeout <= 0 or gate is None or gate.command_stamp_ns is None or self.gate.command_time_s is None:
+            return None
+        motion = inputs.robot_motion or {}
+        report = inputs.robot_command or {}
+        if gate.command_stamp_ns in (motion.get('last_command_stamp_ns'), report.get('stamp_ns')):
+            return None
+        waited = self.gate.seconds_since_command(now_s)
+        if waited <= timeout:
+            return None
+        return (f'the robot has not reported the last target {waited:.1f} s after it was published '
+                f'(command_ack_timeout_s {timeout:g}): it never arrived, or the robot stopped reporting')
+
     def cycle(self, inputs, now_s, extra_reasons=()):
         if self.result is not None:
             return self._done()
         lost = self._perception_lost(inputs, now_s)
         if lost:
             return self._end(Step('end', lost, failure='perception_lost'))
+        unacknowledged = self._unacknowledged(inputs, now_s)
+        if unacknowledged:
+            return self._end(Step('end', unacknowledged, failure='robot_unresponsive'))
         reasons = list(extra_reasons) + self.hold_reasons(inputs, now_s)
         if reasons:
             return CycleResult('holding', '; '.join(reasons))

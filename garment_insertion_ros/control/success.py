@@ -16,6 +16,7 @@ Failure reasons, first that applies:
   (a refused target is never executed; control/episode.py);
 - ``body_moving``: the body moved too fast for the robot to go on for ``motion.max_hold_s`` (control/motion.py);
 - ``robot_refused``: the robot refused that many targets in a row (the ROS planner only);
+- ``robot_unresponsive``: the robot never reported the last target (the ROS planner in lock-step only);
 - ``perception_lost``: perception refused more than ``evaluation.max_lost_frames`` camera frames in a row
   while the planner needed an opening;
 - ``caught_on_body``: out of steps (or holding) with part of the opening touching the body
@@ -30,7 +31,7 @@ from garment_insertion_ros.control.costs import coverage_fraction
 from garment_insertion_ros.control.cross_section import body_cross_section
 
 FAILURE_REASONS = ('blowup', 'unsafe', 'caught_on_body', 'overstretched', 'step_budget', 'body_moving',
-                   'robot_refused', 'perception_lost')
+                   'robot_refused', 'robot_unresponsive', 'perception_lost')
 
 
 @dataclass(frozen=True)

@@ -22,7 +22,8 @@ refused in a row can end the episode as perception_lost) (or
 /robot/motion_status (std_msgs/String JSON, latched: the lock-step and the halt's confirmation), /robot/command_status
 (std_msgs/String JSON; with wait_for_robot_settled: a refusal of the target the planner waits on makes it
 hold and plan again from the unchanged state, and evaluation.max_consecutive_holds refusals in a row end the
-episode as 'robot_refused'), /emergency_stop (std_msgs/Bool, True stops; reliable or best-effort publishers), /dynamics/reply.
+episode as 'robot_refused'; a target that neither reports within command_ack_timeout_s ends it as
+'robot_unresponsive'), /emergency_stop (std_msgs/Bool, True stops; reliable or best-effort publishers), /dynamics/reply.
 Publishes: /bimanual_target (geometry_msgs/PoseArray [left, right], frame base, stamped with the camera
 frame the target was planned from), /robot/halt (std_msgs/String, the reason), /robot/heartbeat
 (std_msgs/Header), /dynamics/request,

@@ -40,6 +40,9 @@ PARAMETERS = (
               min=0.05, max=60.0),
     ParamSpec('motion_timeout_s', 5.0, 'time the robot gets to reach a command before tracking counts',
               min=0.1, max=120.0),
+    ParamSpec('command_ack_timeout_s', 10.0, 'with wait_for_robot_settled: end the episode as robot_unresponsive '
+              'when /robot/motion_status has not reported the last target this long after it was published '
+              '(a target lost on the way); 0 = hold for ever', min=0.0, max=600.0),
     ParamSpec('tracking_tolerance', 0.02, 'hold when a gripper is further than this (m) from the last command '
               'after motion_timeout_s', min=0.001, max=0.5),
     ParamSpec('wait_for_robot_settled', True, 'lock-step with the robot: plan only from an opening and gripper '
@@ -62,12 +65,13 @@ PARAMETERS = (
 )
 # Parameters that the running planner picks up when set; the others shape the planner at start-up.
 LIVE_PARAMETERS = ('control_rate_hz', 'perception_max_age_s', 'body_max_age_s', 'dynamics_timeout_s', 'motion_timeout_s',
-                   'tracking_tolerance', 'arrival_tolerance', 'settle_time_s', 'body_max_offset', 'error_log_period_s')
+                   'command_ack_timeout_s', 'tracking_tolerance', 'arrival_tolerance', 'settle_time_s', 'body_max_offset', 'error_log_period_s')
 
 
 def planner_limits(p):
     """The planner's watchdog and lock-step limits from the node's parameters."""
     return PlannerLimits(perception_max_age_s=p['perception_max_age_s'], body_max_age_s=p['body_max_age_s'],
                          body_max_offset=p['body_max_offset'], tracking_tolerance=p['tracking_tolerance'],
-                         motion_timeout_s=p['motion_timeout_s'], arrival_tolerance=p['arrival_tolerance'],
+                         motion_timeout_s=p['motion_timeout_s'],
+                         command_ack_timeout_s=p['command_ack_timeout_s'], arrival_tolerance=p['arrival_tolerance'],
                          settle_time_s=p['settle_time_s'])

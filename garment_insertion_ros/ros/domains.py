@@ -4,12 +4,16 @@ Each domain is claimed with an exclusive flock on a file under the temp dir; the
 when the holder exits, so a crashed run never leaks domains. Two systems of nodes on one domain talk to
 each other (two robots answering one planner, two dynamics_nodes replying), which ruins any measurement:
 the pipeline benchmark claims its domain here unless it is given one.
+
+A claimed domain starts without the shared-memory ports that dead processes left on it (ros/shared_memory.py).
 """
 import fcntl
 import os
 import random
 import tempfile
 from pathlib import Path
+
+from garment_insertion_ros.ros.shared_memory import remove_stale_ports
 
 # Fast DDS derives UDP ports from the domain id; 1..200 stays clear of the default 0 and the upper end.
 DOMAIN_RANGE = range(1, 201)
@@ -49,5 +53,6 @@ def claim_domain():
             continue
         lock_file.write(f'{os.getpid()}\n')
         lock_file.flush()
+        remove_stale_ports(candidate)
         return DomainLease(candidate, lock_file)
     raise RuntimeError(f'every ROS domain in {DOMAIN_RANGE} is held by other runs')
