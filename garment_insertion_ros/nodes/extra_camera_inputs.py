@@ -26,6 +26,8 @@ class ExtraCamera:
         self.sync_tolerance_ns = int(sync_tolerance_s * 1e9)
         self.intrinsics = self.base_T_camera = None
         self.problem = 'no frame yet'       # why its last input could not be used (None: it could)
+        self._camera_info_problem = 'no CameraInfo yet'    # kept until a valid one comes
+        self._pose_problem = 'no pose yet'
         self._colour = self._depth = None
         self._frame = None                  # (stamp ns, colour msg, depth msg) of the newest paired frame
         self._band = None                   # (stamp ns, band points in this camera's frame) of that frame
@@ -37,15 +39,15 @@ class ExtraCamera:
 
     def _on_camera_info(self, msg):
         try:
-            self.intrinsics = Intrinsics.from_any(camera_info_to_intrinsics(msg))
+            self.intrinsics, self._camera_info_problem = Intrinsics.from_any(camera_info_to_intrinsics(msg)), None
         except (ValueError, PerceptionError) as exc:
-            self.intrinsics, self.problem = None, f'CameraInfo rejected: {exc}'
+            self.intrinsics, self._camera_info_problem = None, f'CameraInfo rejected: {exc}'
 
     def _on_pose(self, msg):
         try:
-            self.base_T_camera = pose_to_matrix(msg.pose)
+            self.base_T_camera, self._pose_problem = pose_to_matrix(msg.pose), None
         except ValueError as exc:
-            self.base_T_camera, self.problem = None, f'pose rejected: {exc}'
+            self.base_T_camera, self._pose_problem = None, f'pose rejected: {exc}'
 
     def _on_colour(self, msg):
         self._colour = msg
@@ -68,7 +70,7 @@ class ExtraCamera:
         ``grippers_in_camera(stamp_ns, base_T_camera)``: the grippers in this camera's frame at a stamp."""
         if self._frame is None or self.intrinsics is None or self.base_T_camera is None:
             self.problem = ('no frame yet' if self._frame is None else
-                            'no CameraInfo yet' if self.intrinsics is None else 'no pose yet')
+                            self._camera_info_problem if self.intrinsics is None else self._pose_problem)
             return None
         frame_ns, colour, depth = self._frame
         age_s = abs(stamp_ns - frame_ns) * 1e-9
