@@ -32,8 +32,9 @@ def nearest_neighbour_distances(points):
 
 def test_contour_is_extended_along_the_camera_axis():
     frame = head_scene()
-    body = PerceptionPipeline(body_config()).capture_body(frame.rgb, frame.depth, frame.intrinsics)
-    assert body.shape == (256, 3)
+    config = body_config()
+    body = PerceptionPipeline(config).capture_body(frame.rgb, frame.depth, frame.intrinsics)
+    assert body.shape == (config.body.num_points, 3)
     # Every point sits on the silhouette circle, up to the edge pixels' quantisation (x, y unchanged
     # by the extension) ...
     assert np.abs(np.hypot(body[:, 0], body[:, 1]) - SILHOUETTE_RADIUS).max() < 2.5 * PIXEL

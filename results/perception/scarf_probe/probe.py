@@ -3,7 +3,9 @@ offline evaluation's perception observer with one part of the observation swappe
 
     .venv/bin/python results/perception/scarf_probe/probe.py MODE scarf_head TRIALS
 
-MODE: perceived (as shipped); true_body (perceived opening, the simulator's body, no margin); true_opening (the
+MODE: perceived (as shipped); true_body (perceived opening, the simulator's body, no margin); true_body_margin
+(the same with the perceived body's margin); no_margin (as shipped without the body's margin); nb_N (the body cloud
+with N points: a denser cloud has a smaller margin); true_opening (the
 simulator's opening, the perceived body and margin); gt_resampled (the simulator's ring resampled by arc length
 between the grasped points, as perception orders its points); gt_noise_MM, gt_bias_MM (shallower), gt_shrink_MM
 (the simulator's ring with noise, a depth offset or shrunk); oracle_fix (perceived points more than 10 mm from
@@ -91,6 +93,10 @@ class Hybrid(SimObserver):
             obs = Observation(opening, obs.body, obs.grippers, extra_clearance=obs.extra_clearance)
         if mode == 'true_body':
             return Observation(obs.opening, env.body_points(), obs.grippers)
+        if mode == 'true_body_margin':
+            return Observation(obs.opening, env.body_points(), obs.grippers, extra_clearance=obs.extra_clearance)
+        if mode == 'no_margin':
+            return Observation(obs.opening, obs.body, obs.grippers)
         if mode == 'true_opening':
             return Observation(env.opening_points(), obs.body, obs.grippers, extra_clearance=obs.extra_clearance)
         if mode.startswith('gt_noise'):   # the true ring + independent noise per point and frame (mm in the name)
@@ -184,6 +190,12 @@ def make_observer(seed, max_lost_frames):
         config = PerceptionConfig.from_yaml()
         fraction = float(mode.split('_')[-1])
         config = dataclasses.replace(config, opening=dataclasses.replace(config.opening, min_visible_hole_fraction=fraction))
+        return Hybrid(config=config, seed=seed, max_lost_frames=max_lost_frames)
+    if mode.startswith('nb_'):    # the body cloud with N points instead of perception.yaml's N_b
+        import dataclasses
+        from garment_insertion_ros.perception.config import PerceptionConfig
+        config = PerceptionConfig.from_yaml()
+        config = dataclasses.replace(config, body=dataclasses.replace(config.body, num_points=int(mode.split('_')[1])))
         return Hybrid(config=config, seed=seed, max_lost_frames=max_lost_frames)
     return Hybrid(seed=seed, max_lost_frames=max_lost_frames)
 
