@@ -1,7 +1,7 @@
 """The scarf with perception in the loop (results/perception/README.md, "why the scarf catches"): the
 offline evaluation's perception observer with one part of the observation swapped or edited.
 
-    .venv/bin/python results/perception/scarf_probe/probe.py MODE scarf_head TRIALS
+    .venv/bin/python results/perception/scarf_probe/probe.py MODE scarf_head TRIALS [SEED]
 
 MODE: perceived (as shipped); true_body (perceived opening, the simulator's body, no margin); true_body_margin
 (the same with the perceived body's margin); no_margin (as shipped without the body's margin); nb_N (the body cloud
@@ -35,6 +35,7 @@ import numpy
 RNG = numpy.random.default_rng(0)
 np = numpy
 mode, scenario, trials = sys.argv[1], sys.argv[2], int(sys.argv[3])
+base_seed = int(sys.argv[4]) if len(sys.argv) > 4 else 0     # --seed of evaluate-control
 
 
 INSTANCES = []
@@ -280,7 +281,7 @@ original = evaluate.observer_for
 evaluate.observer_for = lambda observation, seed, max_lost_frames: (
     make_observer(seed, max_lost_frames) if observation == 'perception'
     else original(observation, seed, max_lost_frames))
-evaluate.evaluate(evaluate.resolve_scenarios(scenario), ['mpc'], trials, 0, observations=('perception',),
+evaluate.evaluate(evaluate.resolve_scenarios(scenario), ['mpc'], trials, base_seed, observations=('perception',),
                   json_path=None)
 if FIXED:
     import numpy as np
