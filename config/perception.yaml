@@ -67,7 +67,7 @@ opening:
   min_points: 12
 body:
   depth_range_m: [0.05, 2.0]
-  num_points: 256           # N_b
+  num_points: 1024          # N_b; a planner adds half its point spacing to its clearance (perception/body.py clearance_margin)
   depth_extent_m: 0.2        # beyond the deepest target: ears 0.13 m below the skull top, wrist 0.175 m behind the fingertips
   closing_px: 7             # fills dropped pixels and thin things (the band) crossing the silhouette
   depth_window_px: 3        # contour depth: median of +-3 pixels along the contour

@@ -87,7 +87,7 @@ class DepthConfig:
 @dataclass(frozen=True)
 class BodyConfig:
     depth_range_m: tuple = (0.05, 2.0)
-    num_points: int = 256                 # N_b
+    num_points: int = 1024                # N_b
     depth_extent_m: float = 0.2           # how far the contour is extended along the camera z axis
     closing_px: int = 7                   # fills dropouts and thin things crossing the silhouette
     depth_window_px: int = 3              # contour depth: median over +-w pixels along the contour
