@@ -227,9 +227,9 @@ class PlanningCycle:
         return f'perception found no opening in {refused} frames in a row (last: {inputs.last_refusal})'
 
     def _unacknowledged(self, inputs, now_s):
-        """Lock-step: why the last target counts as lost, or None - the robot's motion status has not echoed
-        its stamp ``command_ack_timeout_s`` after it was published (a robot that received it reports it at once,
-        accepted or refused)."""
+        """Lock-step: why the last target counts as lost, or None - neither the robot's motion status nor its
+        command status has echoed its stamp ``command_ack_timeout_s`` after it was published (a robot that
+        received it reports it at once, accepted or refused)."""
         timeout = self.limits.command_ack_timeout_s
         gate = self.settled_gate
         if timeout <= 0 or gate is None or gate.command_stamp_ns is None or self.gate.command_time_s is None:
