@@ -29,10 +29,14 @@ def test_the_body_is_captured_before_the_garment_is_brought_into_view(processes,
     wait_until(lambda: body.count() and opening.count() and truth.count() and status.count(), 120,
                message=f'a body cloud, then an opening (robot log:\n{robot.output}\n'
                        f'perception log:\n{perception.output})')
-    # stamps, not arrival times (DDS discovery may deliver the latched body late): the body's frame came first
-    assert time_msg_to_ns(body.messages[0].header.stamp) < time_msg_to_ns(opening.messages[0].header.stamp)
-    # the status counts are cumulative: a frame of the body alone was refused for having no garment in it
+    # stamps, not arrival times: the body's frame came first. The first body cloud received need not be the
+    # captured one (body tracking republishes it moved, on a latched topic of depth 1, and DDS discovery may
+    # match this subscriber after that); perception's status says which frame the body was captured from.
     reports = [json.loads(m.data) for m in status.messages]
+    captured = {r['body_capture_stamp_ns'] for r in reports if r.get('body_capture_stamp_ns') is not None}
+    assert len(captured) == 1, captured
+    assert captured.pop() < time_msg_to_ns(opening.messages[0].header.stamp)
+    # the status counts are cumulative: a frame of the body alone was refused for having no garment in it
     assert any(r['errors'] >= 1 and 'garment colour' in (r['last_error'] or '') for r in reports), reports[-1]
     cloud = pointcloud2_to_xyz(body.messages[0])
     head = pointcloud2_to_xyz(truth.last())

@@ -22,7 +22,8 @@ Publishes:
                               timings_ms, stamp_ns (the stamp of the frame it describes; null for an input
                               that is not a frame, e.g. a bad CameraInfo), body_clearance_margin_m (what a
                               planner keeping a clearance from the body cloud should add: perception/body.py),
-                              extra_cameras ({name: 'used' or why not} for the last frame)}
+                              body_capture_stamp_ns (the stamp of the frame the body was captured from; null
+                              before), extra_cameras ({name: 'used' or why not} for the last frame)}
   With body_tracking (nodes/body_tracking_publisher.py): /perception/body_points is the captured cloud moved
   to where the body is, on every tracked frame (nothing on a frame where tracking fails), with
   /perception/body_pose, /perception/body_velocity and /perception_node/body_tracking_status.
@@ -129,6 +130,7 @@ class PerceptionNode(Node):
         self.anchors = GripperAnchors(self.params['anchor_grippers'])   # the latest /ee_poses, the grasped indices
         self.last_error = None
         self.body_margin_m = None     # perception/body.py clearance_margin of the captured cloud (status)
+        self.body_capture_stamp_ns = None   # the frame it was captured from (status)
 
         sensor = sensor_data_qos(depth=1)  # only the newest frame matters; older ones would add latency
         colour, depth = self.params['colour_transport'], self.params['depth_transport']
@@ -246,7 +248,7 @@ class PerceptionNode(Node):
 
     def _restart(self, why):
         """Capture the body again from the next good frame and start the ordering afresh."""
-        self.pipeline.body = None
+        self.pipeline.body = self.body_capture_stamp_ns = None
         self.pipeline.reset()
         self.anchors.forget_indices()
         self.body_published = False
@@ -309,6 +311,7 @@ class PerceptionNode(Node):
         if self.pipeline.body is None:
             self.pipeline.capture_body(rgb, depth, self.intrinsics)
             self.body_margin_m = clearance_margin(self.pipeline.body, self.pipeline.config.body)
+            self.body_capture_stamp_ns = stamp_ns
         self.body_tracking.on_frame(rgb, depth, self.intrinsics, colour_msg.header, base_T_camera)
         if not self.body_published and not self.body_tracking.active:   # as soon as captured, opening or not
             self.body_pub.publish(xyz_to_pointcloud2(self._in_output_frame(self.pipeline.body, base_T_camera),
@@ -341,7 +344,8 @@ class PerceptionNode(Node):
     def _publish_status(self, timings, source, stamp_ns=None, reason=None):
         """``stamp_ns``: the stamp of the frame this status describes (None: not about a frame)."""
         status = dict(self.counts, last_error=self.last_error, reason=reason, source=source, stamp_ns=stamp_ns,
-                      body_clearance_margin_m=self.body_margin_m, extra_cameras=self.extra_cameras.status(),
+                      body_clearance_margin_m=self.body_margin_m, body_capture_stamp_ns=self.body_capture_stamp_ns,
+                      extra_cameras=self.extra_cameras.status(),
                       timings_ms={k: round(v, 2) for k, v in (timings or {}).items()})
         self.status_pub.publish(String(data=json.dumps(status)))
 
