@@ -3,6 +3,7 @@ says when its CameraInfo or pose is missing or was rejected."""
 import numpy as np
 from builtin_interfaces.msg import Time
 from sensor_msgs.msg import CameraInfo, Image
+from std_msgs.msg import Header
 
 from garment_insertion_ros.nodes.extra_camera_inputs import ExtraCamera
 
@@ -18,12 +19,8 @@ class _SubscriptionRecorder:
 
 
 def _image(encoding, step, stamp_s=1):
-    return Image(header=_header(stamp_s), height=2, width=2, encoding=encoding, step=step, data=bytes(step * 2))
-
-
-def _header(stamp_s):
-    from std_msgs.msg import Header
-    return Header(stamp=Time(sec=stamp_s), frame_id='side_color_optical_frame')
+    header = Header(stamp=Time(sec=stamp_s), frame_id='side_color_optical_frame')
+    return Image(header=header, height=2, width=2, encoding=encoding, step=step, data=bytes(step * 2))
 
 
 def test_a_rejected_camera_info_is_reported_as_rejected_until_a_valid_one_comes():

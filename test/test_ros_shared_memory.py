@@ -6,7 +6,8 @@ import subprocess
 import sys
 import time
 
-from garment_insertion_ros.ros.shared_memory import SHM_DIR, domain_of_port, remove_stale_ports, stale_ports
+from garment_insertion_ros.ros.shared_memory import (PORT_FILE, SHM_DIR, domain_of_port, remove_stale_ports,
+                                                     stale_ports)
 from helpers.polling import wait_until
 
 PARTICIPANT = '''
@@ -20,12 +21,8 @@ time.sleep(600)
 
 
 def _port_files(shm_dir, domain_id):
-    names = []
-    for name in os.listdir(shm_dir):
-        if name.startswith(('fastrtps_port', 'fastdds_port')) and name.split('port')[1].isdigit() and \
-                domain_of_port(int(name.split('port')[1])) == domain_id:
-            names.append(name)
-    return sorted(names)
+    matches = (PORT_FILE.match(name) for name in os.listdir(shm_dir))
+    return sorted(m.group(0) for m in matches if m and domain_of_port(int(m.group(2))) == domain_id)
 
 
 def test_ports_whose_lock_nobody_holds_are_removed_with_their_lock_files_and_semaphore(tmp_path):
@@ -64,6 +61,6 @@ def test_the_ports_of_a_participant_killed_with_sigkill_are_stale_and_a_live_one
     time.sleep(0.2)
     left = _port_files(SHM_DIR, ros_domain_id)
     assert left, 'SIGKILL left no port behind: nothing to clean (Fast DDS changed?)'
-    assert stale_ports(ros_domain_id) == [name for name in left]
+    assert stale_ports(ros_domain_id) == left
     remove_stale_ports(ros_domain_id)
     assert _port_files(SHM_DIR, ros_domain_id) == []
