@@ -28,6 +28,12 @@ def add_arguments(parser):
                              '(the simulated camera rendered with realistic artefacts after every move, through the '
                              'perception core); success is always judged from the ground truth; both: '
                              'ground_truth,perception')
+    from garment_insertion_ros.control.evaluate import EXECUTIONS
+    parser.add_argument('--execution', default='kinematic', choices=EXECUTIONS,
+                        help="how a move is made: kinematic (the simulator's grippers go straight to the target, "
+                             "then the cloth settles) or arms (the fake robot's arms execute it as fake_robot_node "
+                             'does: IK, a joint trajectory within the joint and velocity limits, the strain checked '
+                             'every control period)')
     parser.add_argument('--controllers', default='mpc,mpc_centroid,visual_feedback')
     parser.add_argument('--trials', type=int, default=10, help='trials per scenario and controller')
     parser.add_argument('--seed', type=int, default=0, help='base seed of the trial starts')
@@ -86,7 +92,8 @@ def run(args):
     try:
         _, summary, wall_s = evaluate(scenarios, controllers, args.trials, args.seed, args.checkpoint, config,
                                       args.workers, args.out, args.json, command, motions=motions,
-                                      motion_speed=args.motion_speed, observations=observations)
+                                      motion_speed=args.motion_speed, observations=observations,
+                                      execution=args.execution)
     except ValueError as exc:     # e.g. two checkpoints with the same file name
         print(f'error: {exc}', file=sys.stderr)
         return 2

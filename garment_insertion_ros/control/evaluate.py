@@ -37,6 +37,7 @@ class TrialSpec:
     motion: str = 'static'   # body motion profile (sim/body_motion.py); 'scene': the scene's own
     motion_speed: float = 0.0    # its speed (m/s or rad/s); 0: the profile's default
     observation: str = 'ground_truth'   # what the controller plans from: the simulator's state, or 'perception'
+    execution: str = 'kinematic'        # how a move is made: EXECUTIONS
 
 
 def trial_seed(base_seed, scenario, trial):
@@ -86,17 +87,33 @@ def _init_worker():
     torch.set_num_threads(1)
 
 
-def _env_for(scene_ref):
+def _env_for(scene_ref, execution='kinematic'):
     from garment_insertion_ros.sim.families import REF_PREFIX
-    if scene_ref not in _WORKER['envs']:
-        from garment_insertion_ros.sim.env import InsertionEnv
+    key = (scene_ref, execution)
+    if key not in _WORKER['envs']:
         from garment_insertion_ros.sim.families import load_scene_ref
         if scene_ref.startswith(REF_PREFIX):   # a new body every trial: keep one family world open at a time
-            for ref in [r for r in _WORKER['envs'] if r.startswith(REF_PREFIX)]:
-                _WORKER['envs'].pop(ref)[1].close()
+            for old in [k for k in _WORKER['envs'] if k[0].startswith(REF_PREFIX)]:
+                _WORKER['envs'].pop(old)[1].close()
         scene = load_scene_ref(scene_ref)
-        _WORKER['envs'][scene_ref] = (scene, InsertionEnv(scene))
-    return _WORKER['envs'][scene_ref]
+        _WORKER['envs'][key] = (scene, _new_env(scene, execution))
+    return _WORKER['envs'][key]
+
+
+# kinematic: the simulator's grippers go straight to each target, then the cloth settles (sim/env.py);
+# arms: the fake robot's arms execute it as fake_robot_node does (IK, a joint trajectory within the joint and
+# velocity limits, the cloth's strain checked every control period: robot/robot_env.py)
+EXECUTIONS = ('kinematic', 'arms')
+
+
+def _new_env(scene, execution):
+    if execution == 'kinematic':
+        from garment_insertion_ros.sim.env import InsertionEnv
+        return InsertionEnv(scene)
+    if execution == 'arms':
+        from garment_insertion_ros.robot.robot_env import robot_env_for
+        return robot_env_for(scene)
+    raise ValueError(f'execution must be one of {EXECUTIONS}, got {execution!r}')
 
 
 def _predictor_for(checkpoint):
@@ -111,7 +128,7 @@ def run_trial(spec):
     """One episode -> a JSON-able result row (plus the trajectory when recorded)."""
     from garment_insertion_ros.control.episode import run_episode
     from garment_insertion_ros.sim.families import trial_scene_ref
-    scene, env = _env_for(trial_scene_ref(spec.scene, spec.seed))
+    scene, env = _env_for(trial_scene_ref(spec.scene, spec.seed), spec.execution)
     task = task_from_scene(scene, spec.scenario)
     predictor = _predictor_for(spec.checkpoint) if uses_model(spec.controller) else None
     controller = make_controller(spec.controller, task, spec.config, predictor)
@@ -127,7 +144,7 @@ def run_trial(spec):
             raise
         result = observe.lost_result(lost)
     row = {'scenario': spec.scenario, 'controller': spec.label or spec.controller, 'trial': spec.trial, 'seed': spec.seed,
-           'motion': env.motion_spec.profile, 'observation': spec.observation,
+           'motion': env.motion_spec.profile, 'observation': spec.observation, 'execution': spec.execution,
            'success': result.success, 'failure': result.failure, 'steps': result.steps, 'moves': result.moves,
            'holds': result.holds, 'retreats': result.retreats, 'follows': result.follows,
            'motion_waits': result.motion_waits,
@@ -197,14 +214,14 @@ def checkpoint_name(checkpoint):
 
 
 def build_specs(scenarios, controllers, trials, seed, checkpoint, config, record_trials=1, runs=None,
-                motions=('static',), motion_speed=0.0, observations=('ground_truth',)):
+                motions=('static',), motion_speed=0.0, observations=('ground_truth',), execution='kinematic'):
     """One spec per (scenario, motion, run, observation, trial); ``runs`` as from ``model_runs`` (default: each
     controller with ``checkpoint``). Trial i of a scenario has the same seed in every run, under every motion
     and observation."""
     runs = runs or [(controller, controller, checkpoint) for controller in controllers]
     return [TrialSpec(label, scene_ref, controller, trial, trial_seed(seed, label, trial), run_checkpoint, config,
                       record=trial < record_trials, label=observation_label(run_label, observation), motion=motion,
-                      motion_speed=motion_speed, observation=observation)
+                      motion_speed=motion_speed, observation=observation, execution=execution)
             for label, scene_ref in scenarios for motion in motions for run_label, controller, run_checkpoint in runs
             for observation in observations for trial in range(trials)]
 
@@ -255,6 +272,7 @@ def summarise(rows):
         table.append({
             'scenario': scenario, 'controller': controller, 'motion': motion, 'trials': len(group),
             'observation': group[0].get('observation', 'ground_truth'),
+            'execution': group[0].get('execution', 'kinematic'),
             'successes': len(wins),
             'min_clearance_m': float(min(clearances)) if clearances else None,
             'robot_caused_clearance_violations': int(sum(r.get('robot_caused_clearance_violations', 0)
@@ -293,6 +311,8 @@ def markdown_table(summary, controllers, command=None, wall_s=None, model=None):
         lines += [f'Dynamics model: {model}', '']
     if wall_s is not None:
         lines += [f'Wall time of the whole table: {wall_s:.0f} s', '']
+    if any(r.get('execution', 'kinematic') == 'arms' for r in summary):
+        lines += ["Moves executed by the fake robot's arms, as fake_robot_node executes them", '']
     lines += ['## Successes / trials', '', '| controller | ' + ' | '.join(scenarios) + ' | total |',
               '|---|' + '---|' * (len(scenarios) + 1)]
     for controller in controllers:
@@ -377,8 +397,8 @@ def describe_model(checkpoint, shown_as=None):
 
 def evaluate(scenarios, controllers, trials, seed, checkpoint=None, config=None, workers=1, out_dir=None,
              json_path=None, command=None, stream=sys.stderr, motions=('static',), motion_speed=0.0,
-             observations=('ground_truth',)):
-    """``checkpoint``: one (path, None for the shipped one, or 'zero') or a list of them; with several, the
+             observations=('ground_truth',), execution='kinematic'):
+    """``execution``: one of EXECUTIONS. ``checkpoint``: one (path, None for the shipped one, or 'zero') or a list of them; with several, the
     model-based controllers run once per checkpoint on the same trials, labelled by file name."""
     config = config or load_control_config()
     checkpoints = list(checkpoint) if isinstance(checkpoint, (list, tuple)) else [checkpoint]
@@ -388,7 +408,7 @@ def evaluate(scenarios, controllers, trials, seed, checkpoint=None, config=None,
     if len(models) > 1:
         models = [f'`{checkpoint_name(c)}`: {m}' for c, m in zip(checkpoints, models)]
     specs = build_specs(scenarios, controllers, trials, seed, snapshots[0], config, runs=runs, motions=motions,
-                        motion_speed=motion_speed, observations=observations)
+                        motion_speed=motion_speed, observations=observations, execution=execution)
     started = time.time()
     rows = run_trials(specs, workers, stream)
     wall_s = time.time() - started

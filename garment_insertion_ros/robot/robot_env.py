@@ -6,13 +6,32 @@ ROS stack in lock-step, so an offline trial and the same trial through the nodes
 """
 import numpy as np
 
+from garment_insertion_ros.robot.fake_robot import FakeRobot
+from garment_insertion_ros.robot.frames import scene_frame_for
+from garment_insertion_ros.robot.sim_adapter import task_monitor_for
+from garment_insertion_ros.sim.env import InsertionEnv
 from garment_insertion_ros.sim.world import MoveResult
+
+
+def robot_env_for(scene):
+    """A RobotEnv over a new simulator of ``scene`` (a loaded Scene), its body moving on robot time as in
+    fake_robot_node; ``close()`` it."""
+    env = InsertionEnv(scene, body_clock='external')
+    return RobotEnv(FakeRobot(env, scene_frame_for(scene), task_monitor_factory=task_monitor_for(scene)))
 
 
 class RobotEnv:
     def __init__(self, robot, max_ticks_per_move=20000):
         self.robot = robot
         self.max_ticks_per_move = int(max_ticks_per_move)
+
+    def close(self):
+        self.robot.close()
+
+    def wait(self, seconds):
+        """Let ``seconds`` of robot time pass with the arms where they are (a moving body goes on moving)."""
+        for _ in range(max(1, int(round(float(seconds) / self.robot.config.control_period_s)))):
+            self.robot.tick()
 
     def __getattr__(self, name):   # the scene, clouds and body motion of the simulator underneath
         return getattr(self.robot.env, name)
@@ -48,3 +67,6 @@ class RobotEnv:
                             settled=robot.phase == 'idle', max_strain=float(strain), contacts=world.contact_count())
         result.refused = None if outcome.accepted else outcome.reason
         return result
+
+    # A follow move is a target like any other for the robot: it executes it, then the cloth settles.
+    follow_grippers = move_grippers

@@ -93,9 +93,13 @@ def open_scene(name_or_path, motion=None, motion_speed=0.0, motion_start_s=-1.0)
     if motion_start_s is not None and float(motion_start_s) >= 0:
         spec = spec.with_overrides(start_s=float(motion_start_s))
     env = InsertionEnv(scene, motion=spec, body_clock='external')
+    return env, scene, task_monitor_for(scene)
 
+
+def task_monitor_for(scene):
+    """The fake robot's task monitor factory for ``scene``: the task's progress on the env's body."""
     def task_monitor(current_env):
         task = scene.task
         return TaskMonitor(task.axis_origin, task.axis_direction, task.target_depth, scene.scale,
                            current_env.body_points())
-    return env, scene, task_monitor
+    return task_monitor

@@ -3,7 +3,7 @@ offline evaluation's perception observer with one part of the observation swappe
 
     .venv/bin/python results/perception/scarf_probe/probe.py MODE scarf_head TRIALS [SEED]
 
-MODE: perceived (as shipped); true_body (perceived opening, the simulator's body, no margin); true_body_margin
+MODE: perceived (as shipped); reversed (the opening's points labelled the other way round); still_bound (with the still body's clearance of mpc_node's planner); true_body (perceived opening, the simulator's body, no margin); true_body_margin
 (the same with the perceived body's margin); no_margin (as shipped without the body's margin); nb_N (the body cloud
 with N points: a denser cloud has a smaller margin); true_opening (the
 simulator's opening, the perceived body and margin); gt_resampled (the simulator's ring resampled by arc length
@@ -96,6 +96,17 @@ class Hybrid(SimObserver):
             return Observation(obs.opening, env.body_points(), obs.grippers)
         if mode == 'true_body_margin':
             return Observation(obs.opening, env.body_points(), obs.grippers, extra_clearance=obs.extra_clearance)
+        if mode == 'still_bound':   # as mpc_node plans a still tracked body: the captured cloud, clearance grown
+            import yaml              # by the most a point moves under the tracker's still thresholds
+            from garment_insertion_ros.control.motion import BodyStateEstimator
+            motion = yaml.safe_load(open('config/control.yaml'))['motion']
+            bodies = BodyStateEstimator(still_shift=motion['still_shift'], still_angle_deg=motion['still_angle_deg'])
+            bodies.update(obs.body, 0.0)
+            return Observation(obs.opening, obs.body, obs.grippers,
+                               extra_clearance=obs.extra_clearance + bodies.still_bound)
+        if mode == 'reversed':   # the same points labelled clockwise about the opening normal (grasped indices kept)
+            order = (-numpy.arange(len(obs.opening))) % len(obs.opening)
+            return Observation(numpy.asarray(obs.opening)[order], obs.body, obs.grippers, extra_clearance=obs.extra_clearance)
         if mode == 'no_margin':
             return Observation(obs.opening, obs.body, obs.grippers)
         if mode == 'true_opening':
