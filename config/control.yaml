@@ -96,3 +96,5 @@ evaluation:
   max_consecutive_holds: 5   # a controller that holds this many decisions in a row ends its trial
   max_lost_frames: 5         # perception refusing this many camera frames in a row after the first, while the
                              # planner needs an opening, ends the trial as perception_lost
+  still_body_clearance: true # with perception, the clearance mpc_node adds for a tracked body that counts as
+                             # still (control/still_body.py); false for a stack run without body tracking

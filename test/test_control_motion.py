@@ -318,3 +318,64 @@ def test_a_person_stepping_back_under_the_scarf_is_followed_not_dragged():
     assert followed.max_strain_while_body_moved < 0.7 * limit < held.max_strain_while_body_moved, \
         (followed.max_strain_while_body_moved, held.max_strain_while_body_moved)
     assert followed.robot_caused_clearance_violations == 0
+
+
+def _head_on_a_neck():
+    """A head-sized ball of points at the origin on a 1 m 'neck' below it: the centroid sits low, so a turn
+    moves the neck's far end the most."""
+    rng = np.random.default_rng(3)
+    head = rng.normal(scale=0.05, size=(200, 3))
+    neck = np.column_stack([np.zeros(100), np.zeros(100), np.linspace(-0.1, -1.0, 100)])
+    return np.vstack([head, neck])
+
+
+def test_a_still_body_grows_the_clearance_by_what_the_points_near_the_grippers_can_move():
+    from garment_insertion_ros.control.motion import BodyStateEstimator
+    captured = _head_on_a_neck()
+    estimator = BodyStateEstimator(still_shift=0.004, still_angle_deg=1.5)
+    estimator.update(captured, 0.0)
+    radii = np.linalg.norm(captured - captured.mean(axis=0), axis=1)
+    bounds = 0.004 + 2 * np.sin(np.deg2rad(0.75)) * radii
+    grippers = np.array([[0.1, 0.0, 0.0], [-0.1, 0.0, 0.0]])
+    reach = 0.05
+    _, near = estimator.planning_cloud(captured, grippers, reach)
+    within = np.linalg.norm(captured[:, None] - grippers[None], axis=2).min(axis=1) <= reach + bounds.max()
+    assert np.isclose(near, bounds[within].max())
+    assert near < 0.6 * estimator.still_bound       # the neck's far end is out of the grippers' reach
+    _, anywhere = estimator.planning_cloud(captured)
+    assert np.isclose(anywhere, bounds.max()) and np.isclose(anywhere, estimator.still_bound)
+    _, far = estimator.planning_cloud(captured, grippers + [0.0, 0.0, 3.0], reach)
+    assert far == 0.0                               # nothing within reach: nothing to keep a clearance from
+    _, unknown = estimator.planning_cloud(captured, np.full((2, 3), np.nan), reach)
+    assert unknown == estimator.still_bound         # grippers not known: every point counts
+
+
+def test_the_offline_observer_adds_the_clearance_the_planner_adds_for_a_still_tracked_body():
+    from garment_insertion_ros.control.config import load_control_config
+    from garment_insertion_ros.control.context import move_reach
+    from garment_insertion_ros.control.interface import Observation
+    from garment_insertion_ros.control.motion import BodyStateEstimator
+    from garment_insertion_ros.control.still_body import StillBodyObserver
+    config = load_control_config()
+    body = _head_on_a_neck() / 0.1                   # in opening radii, as the simulator's clouds are
+    grippers = np.array([[1.2, 0.0, 0.0], [-1.2, 0.0, 0.0]])
+    observed = Observation(np.zeros((8, 3)), body, grippers, extra_clearance=0.1)
+
+    class Observer:
+        calls = 0
+
+        def __call__(self, env):
+            Observer.calls += 1
+            return observed
+
+        def summary(self):
+            return {'frames': Observer.calls}
+
+    observer = StillBodyObserver(Observer(), config)
+    obs = observer(object())                         # an env without a moving body
+    estimator = BodyStateEstimator(still_shift=config['motion']['still_shift'],
+                                   still_angle_deg=config['motion']['still_angle_deg'])
+    estimator.update(body, 0.0)
+    _, expected = estimator.planning_cloud(body, grippers, move_reach(config['guard'], 1.0) + 0.1)
+    assert expected > 0 and np.isclose(obs.extra_clearance, 0.1 + expected)
+    assert obs.body is body and observer.summary() == {'frames': 1}

@@ -32,6 +32,12 @@ def task_safety_limits(guard_config, task, body_points=None):
     return safety_limits(guard_config_for(guard_config, task), task.scale, body_points)
 
 
+def move_reach(guard_config, scale):
+    """How near one guarded move can bring a gripper to a body point it keeps its clearance from: the longest
+    move plus the clearance (times ``scale``); a point farther from the gripper is out of its reach."""
+    return (float(guard_config['delta_max']) + float(guard_config['clearance'])) * scale
+
+
 def safety_limits(guard_config, scale, body_points=None):
     """SafetyLimits from the ``guard`` config section; lengths there are normalised, times ``scale``.
 

@@ -137,6 +137,9 @@ def run_trial(spec):
     env.set_motion(motion.with_overrides(speed=spec.motion_speed) if spec.motion_speed else motion)
     started = time.perf_counter()
     observe = observer_for(spec.observation, spec.seed, int(spec.config['evaluation']['max_lost_frames']))
+    if spec.observation == 'perception' and spec.config['evaluation'].get('still_body_clearance', True):
+        from garment_insertion_ros.control.still_body import StillBodyObserver
+        observe = StillBodyObserver(observe, spec.config)
     try:
         result = run_episode(env, controller, task, spec.config, spec.seed, record=spec.record, observe=observe)
     except LookupError as lost:       # perception lost the opening for good (PerceptionLost): a failure, with why

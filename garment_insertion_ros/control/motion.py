@@ -246,9 +246,9 @@ class BodyStateEstimator:
     centroid less than ``still_shift`` and turns it less than ``still_angle_deg`` is none, and on a body not
     displaced a speed under ``speed_floor`` (cloud units/s; the fastest point) is zero, so a person sitting
     still is planned around as still instead of being held off by the registration's jitter. Such a body is
-    planned around as the captured cloud, with the clearance grown by the farthest a point can move under those
-    two thresholds (``still_bound``): a bound, not the jitter seen in the latest cloud, so the plan does not
-    change with the frames the tracker happened to see."""
+    planned around as the captured cloud, with the clearance grown by the farthest a point near the grippers
+    can move under those two thresholds (``planning_cloud``): a bound, not the jitter seen in the latest cloud,
+    so the plan does not change with the frames the tracker happened to see."""
 
     def __init__(self, window_s=0.3, still_shift=0.0, still_angle_deg=0.0, speed_floor=0.0):
         self.window_s = float(window_s)
@@ -258,20 +258,22 @@ class BodyStateEstimator:
 
     def reset(self):
         self.captured = None
-        self.still_bound = 0.0
+        self.still_bound = 0.0      # the most any captured point moves while the body counts as still
+        self._point_bounds = None   # the same per captured point
         self._history = []      # (stamp_s, displacement, centre)
         self.state = None
 
     def _capture(self, cloud):
-        """A new captured cloud, and the farthest any of its points moves under a rigid motion that shifts its
+        """A new captured cloud, and how far each of its points moves under a rigid motion that shifts its
         centroid less than ``still_shift`` and turns it less than ``still_angle`` (about the centroid:
         |t| + 2 sin(angle / 2) x the point's distance from it)."""
         self.captured, self._history = cloud.copy(), []
         if self.still_shift > 0 or self.still_angle > 0:
-            radius = float(np.linalg.norm(cloud - cloud.mean(axis=0), axis=1).max())
-            self.still_bound = self.still_shift + 2.0 * np.sin(self.still_angle / 2.0) * radius
+            radii = np.linalg.norm(cloud - cloud.mean(axis=0), axis=1)
+            self._point_bounds = self.still_shift + 2.0 * np.sin(self.still_angle / 2.0) * radii
         else:
-            self.still_bound = 0.0
+            self._point_bounds = np.zeros(len(cloud))
+        self.still_bound = float(self._point_bounds.max(initial=0.0))
 
     def _fit(self, cloud):
         if np.array_equal(cloud, self.captured):   # a static body: exactly no motion, not a fit's rounding
@@ -308,13 +310,24 @@ class BodyStateEstimator:
             self.state = BodyState(displacement, linear, angular, centre)
         return self.state
 
-    def planning_cloud(self, cloud):
+    def planning_cloud(self, cloud, grippers=None, reach=np.inf):
         """(cloud to plan around, clearance to add) for the latest ``cloud``. While the body counts as still
         that is the captured cloud, so the tracker's jitter does not change the plan from frame to frame, with
-        ``still_bound`` (or the farthest any point of ``cloud`` lies from the captured one, if a cloud that is
-        not a rigid motion of it lies farther): clearance kept from the captured cloud plus that distance is
-        clearance kept from ``cloud``. Otherwise ``cloud`` itself and 0."""
+        the most a captured point can move while the body counts as still (or the farthest it lies from its
+        place in ``cloud``, if that is farther): clearance kept from the captured cloud plus that distance is
+        clearance kept from ``cloud``. Otherwise ``cloud`` itself and 0.
+
+        With ``grippers`` (K, 3) only the points within ``reach`` + ``still_bound`` of one count; ``reach`` is
+        how near a gripper's move can bring it to a point it must keep its clearance from (the longest move
+        plus the clearance before this addition): a point farther away cannot come within the clearance, and
+        on a body that turns the points far from the grippers move the most (a head's extruded neck)."""
         cloud = np.asarray(cloud, dtype=np.float64)
         if self.state is None or not self.state.still or self.captured is None or cloud.shape != self.captured.shape:
             return cloud, 0.0
-        return self.captured, max(self.still_bound, float(np.linalg.norm(cloud - self.captured, axis=1).max()))
+        moved = np.linalg.norm(cloud - self.captured, axis=1)
+        bounds = np.maximum(self._point_bounds, moved)
+        grippers = None if grippers is None else np.asarray(grippers, dtype=np.float64).reshape(-1, 3)
+        if grippers is not None and len(grippers) and np.all(np.isfinite(grippers)):   # else every point
+            gaps = np.linalg.norm(self.captured[:, None, :] - grippers[None, :, :], axis=2).min(axis=1)
+            bounds = bounds[gaps <= float(reach) + max(self.still_bound, float(moved.max(initial=0.0)))]
+        return self.captured, float(bounds.max(initial=0.0))

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from garment_insertion_ros.control.context import move_reach
 from garment_insertion_ros.control.episode import EpisodeRules, Step
 from garment_insertion_ros.control.interface import Observation
 from garment_insertion_ros.control.motion import BodyStateEstimator
@@ -278,10 +279,11 @@ class PlanningCycle:
         if waiting and not watching:
             return CycleResult('moving', None, status={'waiting_for': waiting, **body_status})
         status = {'waiting_for': None, **body_status}
-        planned_body, still_clearance = self.bodies.planning_cloud(body)
+        margin = inputs.body_margin or 0.0
+        reach = move_reach(self.config['guard'], self.task.scale) + margin
+        planned_body, still_clearance = self.bodies.planning_cloud(body, inputs.grippers, reach)
         status['still_body_clearance'] = round(still_clearance, 4)
-        obs = Observation(inputs.opening, planned_body, inputs.grippers,
-                          extra_clearance=(inputs.body_margin or 0.0) + still_clearance)
+        obs = Observation(inputs.opening, planned_body, inputs.grippers, extra_clearance=margin + still_clearance)
         step = self.rules.next_step(obs, state, now_s)
         if watching and step.kind == 'decide':     # the body slowed down: a planned move waits for the settling
             return CycleResult('moving', None, status={'waiting_for': waiting, **body_status})
