@@ -401,8 +401,9 @@ def describe_model(checkpoint, shown_as=None):
 def evaluate(scenarios, controllers, trials, seed, checkpoint=None, config=None, workers=1, out_dir=None,
              json_path=None, command=None, stream=sys.stderr, motions=('static',), motion_speed=0.0,
              observations=('ground_truth',), execution='kinematic'):
-    """``execution``: one of EXECUTIONS. ``checkpoint``: one (path, None for the shipped one, or 'zero') or a list of them; with several, the
-    model-based controllers run once per checkpoint on the same trials, labelled by file name."""
+    """``checkpoint``: one (path, None for the shipped one, or 'zero') or a list of them; with several, the
+    model-based controllers run once per checkpoint on the same trials, labelled by file name. ``execution``:
+    how the moves are made (EXECUTIONS)."""
     config = config or load_control_config()
     checkpoints = list(checkpoint) if isinstance(checkpoint, (list, tuple)) else [checkpoint]
     snapshots = [_snapshot(c) for c in checkpoints]

@@ -28,6 +28,8 @@ class StillBodyObserver:
         self.bodies = None
 
     def __getattr__(self, name):      # the wrapped observer's stats, summary() and lost_result()
+        if 'observe' not in self.__dict__:
+            raise AttributeError(name)
         return getattr(self.__dict__['observe'], name)
 
     def __call__(self, env):
