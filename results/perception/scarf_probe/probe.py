@@ -3,7 +3,7 @@ offline evaluation's perception observer with one part of the observation swappe
 
     .venv/bin/python results/perception/scarf_probe/probe.py MODE scarf_head TRIALS [SEED]
 
-MODE: perceived (as shipped); reversed (the opening's points labelled the other way round); still_bound (with the still body's clearance of mpc_node's planner); true_body (perceived opening, the simulator's body, no margin); true_body_margin
+MODE: perceived (as shipped); margin_MM (the body cloud's clearance_margin_m MM mm); reversed (the opening's points labelled the other way round); still_bound (with the still body's clearance of mpc_node's planner); true_body (perceived opening, the simulator's body, no margin); true_body_margin
 (the same with the perceived body's margin); no_margin (as shipped without the body's margin); nb_N (the body cloud
 with N points: a denser cloud has a smaller margin); true_opening (the
 simulator's opening, the perceived body and margin); gt_resampled (the simulator's ring resampled by arc length
@@ -202,6 +202,13 @@ def make_observer(seed, max_lost_frames):
         config = PerceptionConfig.from_yaml()
         fraction = float(mode.split('_')[-1])
         config = dataclasses.replace(config, opening=dataclasses.replace(config.opening, min_visible_hole_fraction=fraction))
+        return Hybrid(config=config, seed=seed, max_lost_frames=max_lost_frames)
+    if mode.startswith('margin_'):   # body.clearance_margin_m MM (mm) instead of perception.yaml's
+        import dataclasses
+        from garment_insertion_ros.perception.config import PerceptionConfig
+        config = PerceptionConfig.from_yaml()
+        margin = float(mode.split('_')[1]) / 1000
+        config = dataclasses.replace(config, body=dataclasses.replace(config.body, clearance_margin_m=margin))
         return Hybrid(config=config, seed=seed, max_lost_frames=max_lost_frames)
     if mode.startswith('nb_'):    # the body cloud with N points instead of perception.yaml's N_b
         import dataclasses
