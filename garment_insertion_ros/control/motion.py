@@ -256,6 +256,15 @@ class BodyStateEstimator:
         self.speed_floor = float(speed_floor)
         self.reset()
 
+    @classmethod
+    def from_config(cls, motion, scale=1.0, perceived=True):
+        """With the noise floors of the ``motion`` config section (lengths in opening radii, times ``scale``)
+        for a perceived body; none for the simulator's body clouds, which have no registration jitter."""
+        floors = {name: float(motion.get(name, 0.0)) if perceived else 0.0
+                  for name in ('still_shift', 'still_angle_deg', 'speed_floor')}
+        return cls(still_shift=floors['still_shift'] * scale, still_angle_deg=floors['still_angle_deg'],
+                   speed_floor=floors['speed_floor'] * scale)
+
     def reset(self):
         self.captured = None
         self.still_bound = 0.0      # the most any captured point moves while the body counts as still

@@ -114,13 +114,7 @@ class PlanningCycle:
         self.lock = threading.Lock()          # act() and reset() never overlap
         self.gate = StepGate(limits.arrival_tolerance, limits.settle_time_s)
         self.settled_gate = SettledGate() if lock_step else None
-        motion = config['motion']
-        # The noise floors are for perception's registration jitter; the simulator's body clouds have none.
-        floors = {name: float(motion.get(name, 0.0)) if perceived else 0.0
-                  for name in ('still_shift', 'still_angle_deg', 'speed_floor')}
-        self.bodies = BodyStateEstimator(still_shift=floors['still_shift'] * task.scale,
-                                         still_angle_deg=floors['still_angle_deg'],
-                                         speed_floor=floors['speed_floor'] * task.scale)
+        self.bodies = BodyStateEstimator.from_config(config['motion'], task.scale, perceived=perceived)
         self.counts = {'published': 0, 'guard_rejections': 0, 'holds': 0, 'robot_refusals': 0, 'retreats': 0,
                        'follows': 0, 'motion_waits': 0}
         self.rules = None

@@ -21,9 +21,7 @@ class StillBodyObserver:
         """``observe(env) -> Observation`` as run_episode takes it; ``config`` the control config; ``scale``:
         metres per observation unit (1 for the simulator's normalised clouds)."""
         self.observe = observe
-        motion = config['motion']
-        self.still_shift = float(motion['still_shift']) * scale
-        self.still_angle_deg = float(motion['still_angle_deg'])
+        self.motion, self.scale = config['motion'], scale
         self.reach = move_reach(config['guard'], scale)
         self.bodies = None
 
@@ -38,7 +36,7 @@ class StillBodyObserver:
         if state is not None and not state.still:
             return obs
         if self.bodies is None or not np.array_equal(self.bodies.captured, obs.body):   # a new capture
-            self.bodies = BodyStateEstimator(still_shift=self.still_shift, still_angle_deg=self.still_angle_deg)
+            self.bodies = BodyStateEstimator.from_config(self.motion, self.scale)
             self.bodies.update(obs.body, 0.0)
         _, extra = self.bodies.planning_cloud(obs.body, obs.grippers, self.reach + obs.extra_clearance)
         return dataclasses.replace(obs, extra_clearance=obs.extra_clearance + extra)
