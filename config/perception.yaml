@@ -65,6 +65,13 @@ opening:
   mls_order: 2
   mls_manifold: curve       # the opening is a 1-D curve; 'surface' is PCL's behaviour
   min_points: 12
+  # With the grippers known: an opening passing farther than this from one of them is not the garment's (a twisted
+  # ring whose projection crosses itself shows one lobe's hole, or two holes). The closed tour through the band's
+  # 3-D points is taken instead (perception/band_tour.py: downsampled to tour_voxel_m, contracted towards its
+  # centre line over tour_radius_m); if that misses a gripper too the frame is refused (off_grippers). 0: off.
+  max_grasp_gap_m: 0.04     # untwisted, the gown and the jacket passed at most 12 mm from a gripper
+  tour_voxel_m: 0.008
+  tour_radius_m: 0.012
 body:
   depth_range_m: [0.05, 2.0]
   num_points: 1024          # N_b; a planner adds half its point spacing to its clearance (perception/body.py clearance_margin)

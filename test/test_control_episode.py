@@ -8,7 +8,7 @@ from garment_insertion_ros.control.config import load_control_config
 from garment_insertion_ros.control.episode import EpisodeRules, run_episode
 from garment_insertion_ros.control.evaluate import markdown_table, summarise, trial_seed
 from garment_insertion_ros.control.factory import make_controller
-from garment_insertion_ros.control.interface import Decision
+from garment_insertion_ros.control.interface import Decision, ObservationLost
 from garment_insertion_ros.control.success import SuccessRule
 
 BODY = cylinder_cloud(radius=0.5)
@@ -51,6 +51,25 @@ def test_mpc_episode_succeeds_and_records(config):
     assert len(result.prediction_errors) == result.moves and max(result.prediction_errors) < 1e-9
     visual = run_episode(FakeRingEnv(), make_controller('visual_feedback', task, config), task, config, seed=3)
     assert visual.prediction_errors == []                  # no model, no model error
+
+
+def test_an_observer_lost_mid_episode_ends_it_with_its_moves_and_clearances(config):
+    """perception_lost after some moves keeps what those moves did (moves, the nearest the grippers came)."""
+    from garment_insertion_ros.control.episode import observe_ground_truth
+    task = head_task()
+    calls = []
+
+    def observe(env):
+        calls.append(1)
+        if len(calls) > 3:
+            raise ObservationLost('perception found no opening in 6 frames in a row (several_holes 6)')
+        return observe_ground_truth(env)
+
+    controller = make_controller('mpc', task, config, RingPredictor())
+    result = run_episode(FakeRingEnv(), controller, task, config, seed=3, observe=observe)
+    assert not result.success and result.failure == 'perception_lost'
+    assert result.moves == 3 and np.isfinite(result.min_clearance)
+    assert 'several_holes' in result.detail
 
 
 def test_blowup_ends_the_episode(config):

@@ -26,7 +26,7 @@ import numpy as np
 
 from garment_insertion_ros.control.context import task_safety_limits
 from garment_insertion_ros.control.guard import CommandGuard
-from garment_insertion_ros.control.interface import Observation
+from garment_insertion_ros.control.interface import Observation, ObservationLost
 from garment_insertion_ros.control.motion import BodyState, MotionLimits, MotionRules
 from garment_insertion_ros.control.success import SuccessRule
 
@@ -342,6 +342,14 @@ def run_episode(env, controller, task, config, seed, record=False, observe=obser
             now, was = _distances(after, before_body), _distances(before_grippers, before_body)
             result.robot_caused_clearance_violations += int(np.sum((now < clearance) & (now < was - 1e-9)))
 
+    def observe_or_lost():
+        """The next observation, or None (why in result.detail) once the observer has lost it for good."""
+        try:
+            return observe(env)
+        except ObservationLost as lost:
+            result.detail = str(lost)
+            return None
+
     def finish(step):
         opening, state = env.opening_points(), observe_body(env)
         truth = None
@@ -371,7 +379,9 @@ def run_episode(env, controller, task, config, seed, record=False, observe=obser
             before_grippers, before_body = env.gripper_positions(), env.body_points()
             _wait(env, wait_s)
             track_clearance(before_grippers, before_body, moved=False)
-            obs = observe(env)
+            obs = observe_or_lost()
+            if obs is None:
+                return finish(rules.end_now('perception_lost', result.detail))
             continue
         if step.kind == 'decide':
             start = time.perf_counter()
@@ -397,7 +407,9 @@ def run_episode(env, controller, task, config, seed, record=False, observe=obser
         track_clearance(before_grippers, before_body, moved=True)
         if record:
             result.strains.append(float(getattr(moved, 'max_strain', float('nan'))))
-        obs = observe(env)
+        obs = observe_or_lost()
+        if obs is None:
+            return finish(rules.end_now('perception_lost', result.detail))
         remember(obs)
         truth_opening = env.opening_points()
         predicted = decision.info.get('predicted_opening') if decision is not None else None

@@ -20,7 +20,7 @@ import numpy as np
 
 from garment_insertion_ros.control.config import load_control_config
 from garment_insertion_ros.control.factory import make_controller
-from garment_insertion_ros.control.interface import Task
+from garment_insertion_ros.control.interface import ObservationLost, Task
 
 
 @dataclass(frozen=True)
@@ -142,9 +142,7 @@ def run_trial(spec):
         observe = StillBodyObserver(observe, spec.config)
     try:
         result = run_episode(env, controller, task, spec.config, spec.seed, record=spec.record, observe=observe)
-    except LookupError as lost:       # perception lost the opening for good (PerceptionLost): a failure, with why
-        if not hasattr(observe, 'lost_result'):
-            raise
+    except ObservationLost as lost:   # perception lost before the first observation (no body cloud): why
         result = observe.lost_result(lost)
     row = {'scenario': spec.scenario, 'controller': spec.label or spec.controller, 'trial': spec.trial, 'seed': spec.seed,
            'motion': env.motion_spec.profile, 'observation': spec.observation, 'execution': spec.execution,

@@ -21,6 +21,11 @@ def _points(name, array, rows=None):
     return array
 
 
+class ObservationLost(LookupError):
+    """The observer cannot give an observation any more (perception lost the opening for good): the episode
+    ends as ``perception_lost`` with this reason."""
+
+
 @dataclass(frozen=True)
 class Observation:
     opening: np.ndarray     # (N_o, 3) ordered opening points

@@ -16,7 +16,10 @@ frame (x right, y down, z forward), metres.
 
 ``result.source`` says how the opening was found: ``inner`` (the hole's contour; the default
 ``contour: midline`` averages it with the outer contour), ``ring_points`` (no hole visible but a thin
-or broken ring: its pixels averaged per angular sector), ``outer`` (a filled blob: its outline).
+or broken ring: its pixels averaged per angular sector), ``outer`` (a filled blob: its outline),
+``band_tour`` (with the grippers known: the image gave no opening, or one passing more than
+``opening.max_grasp_gap_m`` from a gripper holding it, e.g. a twisted ring whose projection crosses itself;
+the closed tour through the band's 3-D points, ``band_tour``).
 
 Made for what a real RGB-D camera delivers: mixed ("flying") depth pixels at depth discontinuities,
 noise, dropout, a floor behind, skin-toned bodies, garments of any colour. The garment's depth is gated
@@ -29,11 +32,12 @@ Failures are :class:`PerceptionError` subclasses, one per frame, meant to become
 :class:`InputError` (also a ValueError: dtype, shape, colour/depth/intrinsics size mismatch, no valid
 depth pixel, bad anchors or config), :class:`OpeningNotFound` with ``reason`` in ``no_garment_pixels``,
 ``no_contour``, ``several_contours``, ``several_holes``, ``too_few_points``, ``discontinuous``,
-:class:`BodyNotFound` and ``calibration.CalibrationError``. A failed frame leaves the ordering state as
-it was.
+``off_grippers``, :class:`BodyNotFound` and ``calibration.CalibrationError``. A failed frame leaves the
+ordering state as it was.
 
 Modules: ``segmentation`` (masks), ``depth_gate``, ``opening`` (contours -> cloud), ``contour_depth``,
-``continuity``, ``mls`` (smoothing), ``ordering`` (N_o ordered points over time), ``body``,
+``continuity``, ``band_tour`` (a ring's centre line from its 3-D points), ``mls`` (smoothing), ``ordering``
+(N_o ordered points over time), ``body``,
 ``calibration``, ``geometry`` (pinhole, transforms), ``inputs`` (validation), ``config``, ``pipeline``;
 test and bench frames: ``synthetic`` (analytic shapes), ``sim_frames`` (the simulator's scenes),
 ``sensor`` (camera artefacts), ``appearance`` (looks); benches: ``bench``, ``accuracy``,

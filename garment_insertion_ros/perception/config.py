@@ -73,6 +73,9 @@ class OpeningConfig:
     mls_order: int = 2
     mls_manifold: str = 'curve'
     min_points: int = 12                  # fewer points after filtering -> OpeningNotFound
+    max_grasp_gap_m: float = 0.04         # an opening passing farther from a gripper holding it: band tour (0: off)
+    tour_voxel_m: float = 0.008           # band tour (band_tour.py): the band's points downsampled to this ...
+    tour_radius_m: float = 0.012          # ... and contracted towards its centre line over this radius
 
 
 @dataclass(frozen=True)
@@ -137,6 +140,8 @@ class PerceptionConfig:
                              f'{opening.mls_manifold!r}/{opening.mls_order}')
         if opening.num_points < 3 or self.body.num_points < 1:
             raise InputError('opening.num_points must be >= 3 and body.num_points >= 1')
+        if opening.max_grasp_gap_m < 0 or opening.tour_voxel_m <= 0 or opening.tour_radius_m <= 0:
+            raise InputError('opening.max_grasp_gap_m must be >= 0, tour_voxel_m and tour_radius_m > 0')
         if opening.mls_radius_m <= 0 or self.body.depth_extent_m < 0:
             raise InputError('opening.mls_radius_m must be > 0 and body.depth_extent_m >= 0')
         garment = self.garment

@@ -18,7 +18,8 @@ class OpeningNotFound(PerceptionError):
     """The frame is well formed but the garment opening cannot be extracted from it.
 
     ``reason`` is a short machine-readable tag (``no_garment_pixels``, ``no_contour``,
-    ``several_contours``, ``several_holes``, ``too_few_points``), ``detail`` says more for the log.
+    ``several_contours``, ``several_holes``, ``too_few_points``, ``discontinuous``, ``off_grippers``),
+    ``detail`` says more for the log.
     """
 
     def __init__(self, reason, detail=''):

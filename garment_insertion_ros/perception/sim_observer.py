@@ -32,7 +32,7 @@ from collections import Counter
 
 import numpy as np
 
-from garment_insertion_ros.control.interface import Observation
+from garment_insertion_ros.control.interface import Observation, ObservationLost
 
 from .appearance import SKIN_TONES
 from .body import clearance_margin
@@ -43,7 +43,7 @@ from .pipeline import PerceptionPipeline
 from .sim_frames import render_realistic
 
 
-class PerceptionLost(LookupError):
+class PerceptionLost(ObservationLost):
     """Perception has not found the opening (or the body) for too long: the reason, measured."""
 
 
@@ -128,8 +128,9 @@ class SimObserver:
                 'waited_frames': self.stats['waited_frames'], 'sources': dict(self.stats['sources'])}
 
     def lost_result(self, lost):
-        """The EpisodeResult of an episode that ended because perception was lost (``PerceptionLost``):
-        a failure ``perception_lost`` with its reason; steps are the observations made before."""
+        """The EpisodeResult of an episode that ended because perception was lost before its first observation
+        (``PerceptionLost``: no body cloud, no opening in the first frames): a failure ``perception_lost``
+        with its reason. Lost later, run_episode ends the episode itself, with its moves and clearances."""
         from garment_insertion_ros.control.episode import EpisodeResult
         return EpisodeResult(success=False, failure='perception_lost', steps=self.observations, detail=str(lost))
 
