@@ -67,8 +67,8 @@ opening:
   min_points: 12
   # With the grippers known: an opening passing farther than this from one of them is not the garment's (a twisted
   # ring whose projection crosses itself shows one lobe's hole, or two holes). The closed tour through the band's
-  # 3-D points is taken instead (perception/band_tour.py: downsampled to tour_voxel_m, contracted towards its
-  # centre line over tour_radius_m); if that misses a gripper too the frame is refused (off_grippers). 0: off.
+  # 3-D points is taken instead when it passes nearer them (perception/band_tour.py: downsampled to tour_voxel_m,
+  # contracted towards its centre line over tour_radius_m). 0: off.
   max_grasp_gap_m: 0.04     # untwisted, the gown and the jacket passed at most 12 mm from a gripper
   tour_voxel_m: 0.008
   tour_radius_m: 0.012

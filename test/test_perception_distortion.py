@@ -101,9 +101,7 @@ def opening_error_mm(scene_name, camera_shift):
     lens = dataclasses.replace(pinhole, distortion=WIDE_LENS, distortion_model='plumb_bob')
 
     def error(rgb, depth, intrinsics):
-        # Without the grasp-gap check: ignoring D bends the opening's end 42 mm from a gripper on the gown,
-        # which that check refuses (off_grippers); this measures the bend itself.
-        pipeline = PerceptionPipeline(PerceptionConfig.from_yaml(overrides={'opening': {'max_grasp_gap_m': 0.0}}))
+        pipeline = PerceptionPipeline(PerceptionConfig.from_yaml())
         pipeline.capture_body(rgb, depth, intrinsics)
         opening = pipeline.process(rgb, depth, intrinsics, anchors=anchors).opening
         return 1e3 * np.linalg.norm(opening[:, None] - truth[None], axis=2).min(axis=1).mean()

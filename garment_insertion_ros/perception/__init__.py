@@ -32,7 +32,7 @@ Failures are :class:`PerceptionError` subclasses, one per frame, meant to become
 :class:`InputError` (also a ValueError: dtype, shape, colour/depth/intrinsics size mismatch, no valid
 depth pixel, bad anchors or config), :class:`OpeningNotFound` with ``reason`` in ``no_garment_pixels``,
 ``no_contour``, ``several_contours``, ``several_holes``, ``too_few_points``, ``discontinuous``,
-``off_grippers``, :class:`BodyNotFound` and ``calibration.CalibrationError``. A failed frame leaves the
+:class:`BodyNotFound` and ``calibration.CalibrationError``. A failed frame leaves the
 ordering state as it was.
 
 Modules: ``segmentation`` (masks), ``depth_gate``, ``opening`` (contours -> cloud), ``contour_depth``,

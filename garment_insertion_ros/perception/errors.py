@@ -18,7 +18,7 @@ class OpeningNotFound(PerceptionError):
     """The frame is well formed but the garment opening cannot be extracted from it.
 
     ``reason`` is a short machine-readable tag (``no_garment_pixels``, ``no_contour``,
-    ``several_contours``, ``several_holes``, ``too_few_points``, ``discontinuous``, ``off_grippers``),
+    ``several_contours``, ``several_holes``, ``too_few_points``, ``discontinuous``),
     ``detail`` says more for the log.
     """
 

@@ -295,7 +295,12 @@ def extract_opening(depth, garment, intrinsics, config, previous=None, topology=
                     trust=DepthTrust(), extra_points=None):
     """Garment mask + depth -> ((N_o,3) ordered opening points, source); see ``_extract_opening``. The
     result has passed the continuity check (``continuity.check_ring``: isolated spikes repaired, else
-    ``OpeningNotFound('discontinuous')``)."""
+    ``OpeningNotFound('discontinuous')``).
+
+    With ``anchors`` (the grippers' positions) an opening that passes farther than
+    ``config.max_grasp_gap_m`` from a gripper holding it, or none at all, is checked against the band's
+    tour (``band_tour_opening``), which is taken when it passes nearer the grippers: a twisted ring whose
+    projection crosses itself shows one lobe's hole (or two holes) to the image's topology."""
     failure = None
     try:
         opening, source = _extract_opening(depth, garment, intrinsics, config, previous, topology, anchors, trust,
@@ -304,38 +309,33 @@ def extract_opening(depth, garment, intrinsics, config, previous=None, topology=
     except OpeningNotFound as error:
         if anchors is None or not config.max_grasp_gap_m:
             raise
-        failure = error
-    if anchors is not None and config.max_grasp_gap_m and (
-            failure is not None or gaps_to_curve(opening, anchors[1]).max() > config.max_grasp_gap_m):
-        opening, source = band_tour_opening(depth, garment, intrinsics, config, previous, anchors, trust,
-                                            extra_points, failure), 'band_tour'
+        opening, failure = None, error
+    if anchors is None or not config.max_grasp_gap_m:
+        return opening, source
+    gap = np.inf if opening is None else gaps_to_curve(opening, anchors[1]).max()
+    if gap > config.max_grasp_gap_m:
+        try:
+            toured = band_tour_opening(depth, garment, intrinsics, config, previous, anchors, trust, extra_points)
+        except OpeningNotFound:
+            toured = None
+        if toured is not None and gaps_to_curve(toured, anchors[1]).max() < gap:
+            return toured, 'band_tour'
+    if opening is None:
+        raise failure
     return opening, source
 
 
-def band_tour_opening(depth, garment, intrinsics, config, previous, anchors, trust, extra_points, failure=None):
+def band_tour_opening(depth, garment, intrinsics, config, previous, anchors, trust, extra_points):
     """The ordered opening as the closed tour through the band's trusted points (``band_tour.py``), for a
-    frame whose image topology gave no opening (``failure``) or none through the grippers (the ring's
-    projection crossing itself). When the tour fails too: ``failure`` again, else
-    ``OpeningNotFound('off_grippers')``."""
-    try:
-        points = trusted_band_points(depth, garment, intrinsics, trust)
-        if extra_points is not None and len(extra_points):
-            points = np.concatenate([points, np.asarray(extra_points, np.float64).reshape(-1, 3)])
-        _require_points(points, config, 'band')
-        tour = centre_line_tour(filter_cloud(points, config), config.tour_voxel_m, config.tour_radius_m)
-        _require_points(tour, config, 'band tour')
-        opening = check_ring(ordered_opening(tour, config.num_points, previous, anchors, in_order=True), config)
-    except OpeningNotFound:
-        if failure is not None:
-            raise failure from None
-        raise
-    gap = float(gaps_to_curve(opening, anchors[1]).max())
-    if gap > config.max_grasp_gap_m:
-        raise failure or OpeningNotFound(
-            'off_grippers', f'no opening through the grippers: the band\'s tour passes {gap * 1e3:.0f} mm from one '
-                            f'(at most {config.max_grasp_gap_m * 1e3:.0f} mm; a camera calibration or gripper pose that is off '
-                            f'does this too)')
-    return opening
+    frame whose image topology gave no opening or none through the grippers (the ring's projection crossing
+    itself). ``OpeningNotFound`` when the band has too few points."""
+    points = trusted_band_points(depth, garment, intrinsics, trust)
+    if extra_points is not None and len(extra_points):
+        points = np.concatenate([points, np.asarray(extra_points, np.float64).reshape(-1, 3)])
+    _require_points(points, config, 'band')
+    tour = centre_line_tour(filter_cloud(points, config), config.tour_voxel_m, config.tour_radius_m)
+    _require_points(tour, config, 'band tour')
+    return check_ring(ordered_opening(tour, config.num_points, previous, anchors, in_order=True), config)
 
 
 def _extract_opening(depth, garment, intrinsics, config, previous, topology, anchors, trust, extra_points):

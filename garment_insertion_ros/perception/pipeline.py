@@ -53,7 +53,7 @@ class OpeningTracker:
 class PerceptionResult:
     opening: np.ndarray              # (N_o,3) ordered, camera frame
     body: np.ndarray                 # (N_b,3) camera frame, or None before capture_body
-    source: str                      # 'inner' (hole contour), 'ring_points' or 'outer' (fallbacks)
+    source: str                      # 'inner' (hole contour), 'ring_points', 'outer' or 'band_tour' (fallbacks)
     timings_ms: dict = field(default_factory=dict)
 
 
