@@ -4,7 +4,7 @@ image topology fails because the ring's projection crosses itself.
 test/data/sleeve_twisted/ holds three frames of the sleeve scene as evaluate-control renders them (realistic
 artefacts, 640 x 480, cropped to the garment's window): seed 7000, trial 6 of Table I with perception,
 observations 8, 12 and 17, where the sleeve pulled along the hand is twisted so that it shows as a figure
-eight. Written by ``DUMP=8,12,17 results/perception/sleeve_start/episode_probe.py sleeve_hand 7000 6 OUT
+eight. Written by ``DUMP=8,12,17 results/perception/sleeve_twisted/episode_probe.py sleeve_hand 7000 6 OUT
 opening.max_grasp_gap_m=0``; each has the grippers and the simulator's opening in the camera frame."""
 from pathlib import Path
 
@@ -135,4 +135,15 @@ def test_without_the_grippers_known_the_tour_is_not_tried():
     pipeline = PerceptionPipeline(PerceptionConfig.from_yaml())
     with pytest.raises(OpeningNotFound) as refused:
         pipeline.process(frame['rgb'], frame['depth'], tuple(frame['intrinsics']))
+    assert refused.value.reason == 'several_holes'
+
+
+def test_a_frame_the_image_refuses_stays_refused_when_the_tour_misses_the_grippers_too():
+    """The tour replaces a refusal only where it passes near the grippers (here told 10 cm off their place)."""
+    frame = np.load(FIXTURES[-1])
+    pipeline = PerceptionPipeline(PerceptionConfig.from_yaml())
+    misplaced = frame['grippers'] + np.array([0.1, 0.0, 0.0])
+    with pytest.raises(OpeningNotFound) as refused:
+        pipeline.process(frame['rgb'], frame['depth'], tuple(frame['intrinsics']),
+                         anchors=(frame['anchor_indices'], misplaced), grippers=frame['grippers'])
     assert refused.value.reason == 'several_holes'

@@ -277,12 +277,18 @@ def trusted_band_points(depth, garment, intrinsics, trust=DepthTrust()):
     return back_project(cols, rows, z, intrinsics)
 
 
-def ring_centre_line(depth, garment, intrinsics, config, trust=DepthTrust(), extra_points=None):
-    """``trusted_band_points`` (with ``extra_points``, (K,3) in the same camera frame: the band as other
-    cameras see it) -> their per-sector medians around the ring (a band's centre line)."""
+def band_and_extra_points(depth, garment, intrinsics, trust, extra_points):
+    """``trusted_band_points`` and ``extra_points`` ((K,3) in the same camera frame, or None) together."""
     points = trusted_band_points(depth, garment, intrinsics, trust)
     if extra_points is not None and len(extra_points):
         points = np.concatenate([points, np.asarray(extra_points, np.float64).reshape(-1, 3)])
+    return points
+
+
+def ring_centre_line(depth, garment, intrinsics, config, trust=DepthTrust(), extra_points=None):
+    """``trusted_band_points`` (with ``extra_points``, (K,3) in the same camera frame: the band as other
+    cameras see it) -> their per-sector medians around the ring (a band's centre line)."""
+    points = band_and_extra_points(depth, garment, intrinsics, trust, extra_points)
     if len(points) >= config.min_points:
         points = remove_ring_outliers(filter_cloud(points, config), config)
     _require_points(points, config, 'ring')
@@ -318,7 +324,9 @@ def extract_opening(depth, garment, intrinsics, config, previous=None, topology=
             toured = band_tour_opening(depth, garment, intrinsics, config, previous, anchors, trust, extra_points)
         except OpeningNotFound:
             toured = None
-        if toured is not None and gaps_to_curve(toured, anchors[1]).max() < gap:
+        toured_gap = np.inf if toured is None else gaps_to_curve(toured, anchors[1]).max()
+        # Taken where it passes nearer the grippers; in place of a refusal only where it passes near them.
+        if toured_gap < gap and (opening is not None or toured_gap <= config.max_grasp_gap_m):
             return toured, 'band_tour'
     if opening is None:
         raise failure
@@ -329,9 +337,7 @@ def band_tour_opening(depth, garment, intrinsics, config, previous, anchors, tru
     """The ordered opening as the closed tour through the band's trusted points (``band_tour.py``), for a
     frame whose image topology gave no opening or none through the grippers (the ring's projection crossing
     itself). ``OpeningNotFound`` when the band has too few points."""
-    points = trusted_band_points(depth, garment, intrinsics, trust)
-    if extra_points is not None and len(extra_points):
-        points = np.concatenate([points, np.asarray(extra_points, np.float64).reshape(-1, 3)])
+    points = band_and_extra_points(depth, garment, intrinsics, trust, extra_points)
     _require_points(points, config, 'band')
     tour = centre_line_tour(filter_cloud(points, config), config.tour_voxel_m, config.tour_radius_m)
     _require_points(tour, config, 'band tour')

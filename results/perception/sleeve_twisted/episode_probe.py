@@ -1,8 +1,13 @@
-"""The sleeve with perception in the loop, one trial of evaluate-control: every observation's perceived opening
-against the simulator's (mean distance index-wise and to the nearest true point), its source, and the frames
-perception refused (colour written to OUT).
+"""One trial of evaluate-control with perception in the loop (MPC), observation by observation: the perceived
+opening against the simulator's (mean distance index-wise and to the nearest true point), its source, how far
+it passes from each gripper, and the frame with both rings drawn (OUT/frameNNN_rings.png; refused frames as
+OUT/frameNNN_REASON.png). DUMP=8,12 also writes those observations' frames as perception's test fixtures
+(OUT/frameNNN.npz, as in test/data/sleeve_twisted/).
 
-    .venv/bin/python results/perception/sleeve_start/episode_probe.py SCENARIO BASE_SEED TRIAL OUT
+    .venv/bin/python results/perception/sleeve_twisted/episode_probe.py SCENARIO BASE_SEED TRIAL OUT [SECTION.NAME=VALUE ...]
+
+SECTION.NAME=VALUE overrides a perception setting (config/perception.yaml), e.g. opening.max_grasp_gap_m=0 for the
+perception without the band tour.
 """
 import os
 import sys
