@@ -304,16 +304,18 @@ def extract_opening(depth, garment, intrinsics, config, previous=None, topology=
     ``OpeningNotFound('discontinuous')``).
 
     With ``anchors`` (the grippers' positions) an opening that passes farther than
-    ``config.max_grasp_gap_m`` from a gripper holding it, or none at all, is checked against the band's
-    tour (``band_tour_opening``), which is taken when it passes nearer the grippers: a twisted ring whose
-    projection crosses itself shows one lobe's hole (or two holes) to the image's topology."""
+    ``config.max_grasp_gap_m`` from a gripper holding it, or two holes and no opening, is checked against the
+    band's tour (``band_tour_opening``): a twisted ring whose projection crosses itself shows one lobe's hole
+    (or two holes) to the image's topology. The tour is taken where it passes nearer the grippers, and in place
+    of a refusal only where it passes within ``max_grasp_gap_m`` of them."""
     failure = None
     try:
         opening, source = _extract_opening(depth, garment, intrinsics, config, previous, topology, anchors, trust,
                                            extra_points)
         opening = check_ring(opening, config)
     except OpeningNotFound as error:
-        if anchors is None or not config.max_grasp_gap_m:
+        # Two holes are what a twisted ring shows; other refusals (a second blob, too few points) stay refused.
+        if anchors is None or not config.max_grasp_gap_m or error.reason != 'several_holes':
             raise
         opening, failure = None, error
     if anchors is None or not config.max_grasp_gap_m:
