@@ -297,6 +297,9 @@ def ring_centre_line(depth, garment, intrinsics, config, trust=DepthTrust(), ext
     return centre_line
 
 
+TOUR_REPLACES = ('several_holes', 'too_few_points')   # refusals the band tour may replace
+
+
 def extract_opening(depth, garment, intrinsics, config, previous=None, topology=None, anchors=None,
                     trust=DepthTrust(), extra_points=None):
     """Garment mask + depth -> ((N_o,3) ordered opening points, source); see ``_extract_opening``. The
@@ -304,9 +307,9 @@ def extract_opening(depth, garment, intrinsics, config, previous=None, topology=
     ``OpeningNotFound('discontinuous')``).
 
     With ``anchors`` (the grippers' positions) an opening that passes farther than
-    ``config.max_grasp_gap_m`` from a gripper holding it, or two holes and no opening, is checked against the
-    band's tour (``band_tour_opening``): a twisted ring whose projection crosses itself shows one lobe's hole
-    (or two holes) to the image's topology. The tour is taken where it passes nearer the grippers, and in place
+    ``config.max_grasp_gap_m`` from a gripper holding it, or a refusal in ``TOUR_REPLACES``, is checked
+    against the band's tour (``band_tour_opening``): a twisted ring whose projection crosses itself shows one
+    lobe's hole (or two holes) to the image's topology. The tour is taken where it passes nearer the grippers, and in place
     of a refusal only where it passes within ``max_grasp_gap_m`` of them."""
     failure = None
     try:
@@ -314,8 +317,9 @@ def extract_opening(depth, garment, intrinsics, config, previous=None, topology=
                                            extra_points)
         opening = check_ring(opening, config)
     except OpeningNotFound as error:
-        # Two holes are what a twisted ring shows; other refusals (a second blob, too few points) stay refused.
-        if anchors is None or not config.max_grasp_gap_m or error.reason != 'several_holes':
+        # What a twisted ring shows: two holes, or a hole whose edge is mostly hidden (too few points). A second
+        # blob stays refused (on harsh striped frames its tour ran over the hand).
+        if anchors is None or not config.max_grasp_gap_m or error.reason not in TOUR_REPLACES:
             raise
         opening, failure = None, error
     if anchors is None or not config.max_grasp_gap_m:
