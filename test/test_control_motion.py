@@ -133,6 +133,48 @@ def test_holding_for_a_fast_body_moves_the_grippers_with_it_only_while_the_garme
     assert above.next_step(Observation(ring, moved.from_body_frame(BODY), high), moved, 0.1).kind == 'wait'
 
 
+def test_a_follow_move_that_lags_the_body_is_sent_when_it_takes_the_grippers_away_from_it(config):
+    """A body that moved towards a gripper faster than one follow move goes (retreat_step): the move towards
+    the gripper's place leaves it nearer than when the hold began, but farther than it is now. Held still
+    instead, the person would drag the garment (and push into the gripper)."""
+    task = head_task()
+    slow_follow = dict(config, motion=dict(config['motion'], retreat_step=0.05))
+    rules = EpisodeRules(task, slow_follow, BODY)
+    near = np.array([[-0.6, 0.0, -task.target_depth / 2], [0.6, 0.0, -task.target_depth / 2]])  # 0.1 away
+    ring = ring_through(near[None])[0]
+    fast = BodyState(linear=[1.0, 0, 0])
+    assert rules.next_step(Observation(ring, BODY, near), fast, 0.0).kind == 'wait', 'the hold begins'
+    towards = BodyState(translation([0.09, 0, 0]), linear=[1.0, 0, 0])   # 0.01 from the right gripper now
+    step = rules.next_step(Observation(ring, towards.from_body_frame(BODY), near), towards, 0.1)
+    assert step.kind == 'move' and step.follow, step.reason
+    np.testing.assert_allclose(step.targets, near + [0.05, 0, 0], atol=1e-12)
+    # a follow move that would take a gripper nearer than it is now is still refused
+    squeezed_body = towards.from_body_frame(BODY) * [1.1, 1.1, 1.0]
+    refused = rules.next_step(Observation(ring, squeezed_body, near), towards, 0.2)
+    assert refused.kind == 'wait' and 'following the body breaks a guard rule' in refused.reason
+
+
+def test_a_follow_move_over_the_body_clouds_points_is_not_refused_for_passing_nearer_than_its_ends(config):
+    """The grippers' place lies between two of the body cloud's points and the straight path to it passes over
+    one: nearer to the cloud than either end, though the body's surface is no nearer (a person stepping back
+    under the scarf, through the nodes)."""
+    task = head_task()
+    sparse = cylinder_cloud(radius=0.5, n_around=24)         # points 15 degrees apart round the side
+    rows = np.linspace(0.0, -2.5, 16)
+    height = rows[np.argmin(np.abs(rows + task.target_depth / 2))]
+    half = np.deg2rad(7.5)
+    start = np.array([[-0.6 * np.cos(half), -0.6 * np.sin(half), height], [0.6 * np.cos(half), 0.6 * np.sin(half), height]])
+    rules = EpisodeRules(task, config, sparse)
+    ring = ring_through(start[None])[0]
+    fast = BodyState(linear=[0, 1.0, 0])
+    assert rules.next_step(Observation(ring, sparse, start), fast, 0.0).kind == 'wait', 'the hold begins'
+    shift = 2 * 0.6 * np.sin(half)        # the body moved along y: the grippers now sit 7.5 degrees the other side
+    moved = BodyState(translation([0, shift, 0]), linear=[0, 1.0, 0])
+    step = rules.next_step(Observation(ring, moved.from_body_frame(sparse), start), moved, 0.1)
+    assert step.kind == 'move' and step.follow, step.reason
+    np.testing.assert_allclose(step.targets, start + [0, shift, 0], atol=1e-12)
+
+
 def _world(offset_xy, height=0.8, theta=0.0):
     centre = np.array([offset_xy[0], offset_xy[1], height])
     direction = np.array([np.cos(theta), np.sin(theta), 0.0])

@@ -170,8 +170,8 @@ class EpisodeRules:
 
         The guard checks the move with the observation's clearance, without the body speed's margin (that
         margin is for moves planned towards the body), or the grippers' distance to the body when the hold
-        began where that is less: the body may have come nearer than the clearance on its own, and a follow
-        move keeps that distance where holding still would let the body come nearer still."""
+        began or now, where that is less: the body may have come nearer than the clearance on its own, and a
+        follow move keeps that distance where holding still would let the body come nearer still."""
         if not (assessment.touching or assessment.depth_quantile > 0):
             return None
         if verdict.speed < self.motion.limits.resume_speed:
@@ -181,11 +181,20 @@ class EpisodeRules:
             return None
         targets, kept_distance = follow
         limits = self.guard(obs.body, obs.extra_clearance).limits
-        guard = CommandGuard(replace(limits, clearance=min(limits.clearance, 0.999 * kept_distance)))
+        # A body faster than one follow move has come nearer than kept_distance: the move towards the grippers'
+        # place takes them away from it, and must not take them nearer than they are now.
+        nearest_now = float(_distances(obs.grippers, obs.body).min()) if len(obs.body) else np.inf
+        allowed = 0.999 * min(limits.clearance, kept_distance, nearest_now)
+        # The straight path to the grippers' place passes over the body cloud's points where the place itself
+        # may lie between them: it may come FOLLOW_PATH_SHARE of that distance near.
+        guard = CommandGuard(replace(limits, clearance=FOLLOW_PATH_SHARE * allowed))
         check = guard.check(obs.grippers, targets, obs.body)
-        if not check.ok:
-            reasons = '; '.join(check.reasons)
-            return Step('wait', f'{verdict.reason}; following the body breaks a guard rule: {reasons}',
+        reasons = list(check.reasons)
+        if len(obs.body) and _distances(targets, obs.body).min() < allowed:
+            reasons.append(f'a target nearer the body than {allowed:g} (the grippers\' distance to it when the '
+                           f'hold began or now, or the clearance)')
+        if reasons:
+            return Step('wait', f'{verdict.reason}; following the body breaks a guard rule: {"; ".join(reasons)}',
                         assessment=assessment)
         return Step('move', f'{verdict.reason}: following the body with the garment on it', targets=targets,
                     follow=True, assessment=assessment)
@@ -296,6 +305,9 @@ def ground_truth_body_state(env):
     linear, angular = env.body_velocity()
     centre = displacement[:3, :3] @ np.asarray(env.scene.body.position, float) + displacement[:3, 3]
     return BodyState(displacement, linear, angular, centre)
+
+
+FOLLOW_PATH_SHARE = 0.7   # a follow move's path may come this share of its allowed distance near the body cloud
 
 
 def _distances(grippers, body):
