@@ -17,9 +17,9 @@ frame (x right, y down, z forward), metres.
 ``result.source`` says how the opening was found: ``inner`` (the hole's contour; the default
 ``contour: midline`` averages it with the outer contour), ``ring_points`` (no hole visible but a thin
 or broken ring: its pixels averaged per angular sector), ``outer`` (a filled blob: its outline),
-``band_tour`` (with the grippers known: the image gave no opening, or one passing more than
-``opening.max_grasp_gap_m`` from a gripper holding it, e.g. a twisted ring whose projection crosses itself;
-the closed tour through the band's 3-D points, ``band_tour``).
+``band_tour`` (with the grippers known: the image gave two holes, a hole with too few points, or an opening
+passing more than ``opening.max_grasp_gap_m`` from a gripper holding it, as a twisted ring whose projection
+crosses itself does; the closed tour through the band's 3-D points, ``band_tour``).
 
 Made for what a real RGB-D camera delivers: mixed ("flying") depth pixels at depth discontinuities,
 noise, dropout, a floor behind, skin-toned bodies, garments of any colour. The garment's depth is gated
