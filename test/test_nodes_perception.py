@@ -83,6 +83,9 @@ def test_the_scarf_scenes_side_cameras_reach_perception(processes, ros_node):
                                              for name in names))
     last = wait_until(every_side_camera_used, 90, message=f'the side cameras used (log:\n{perception.output})')[-1]
     assert json.loads(last.data)['extra_cameras']['no_such_camera'] == 'no frame yet'
+    # perception_node may have its frames before this test's own best-effort subscription has one
+    wait_until(lambda: side.last() is not None and side_pose.last() is not None, 30,
+               message='a side camera frame and pose at the test')
     assert side.last().width == 320 and side.last().header.frame_id == 'extra_camera_1_color_optical_frame'
     assert side_pose.last().header.frame_id == 'base'
     wait_until(lambda: opening.count() >= 3, 30, message='openings with the side cameras')
