@@ -87,11 +87,17 @@ def ros_node(ros_context):
     from rclpy.node import Node
 
     executor = SingleThreadedExecutor(context=ros_context)
-    nodes, done = [], threading.Event()
+    nodes, done, errors = [], threading.Event(), []
 
     def spin():
+        # A callback that raises must not end the spinning silently: every later message would be lost.
         while not done.is_set() and ros_context.ok():
-            executor.spin_once(timeout_sec=0.05)
+            try:
+                executor.spin_once(timeout_sec=0.05)
+            except Exception as exc:  # noqa: BLE001  (reported at the end of the test)
+                if done.is_set() or not ros_context.ok():
+                    break
+                errors.append(repr(exc))
     thread = threading.Thread(target=spin, daemon=True)
 
     def make(name, **kwargs):
@@ -108,6 +114,7 @@ def ros_node(ros_context):
     executor.shutdown(timeout_sec=1.0)
     for node in nodes:
         node.destroy_node()
+    assert not errors, f'{len(errors)} callbacks of the test\'s own nodes raised, first: {errors[0]}'
 
 
 @pytest.hookimpl(hookwrapper=True)

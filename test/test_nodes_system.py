@@ -43,7 +43,11 @@ def _wait_targets(monitor, planner, count, timeout_s):
     def arrived():
         assert planner.popen.poll() is None, f'the planner exited:\n{planner.output[-3000:]}'
         return monitor.target_count() >= start + count
-    wait_until(arrived, timeout_s, message=f'{count} more targets (planner status {monitor.state()})')
+    try:
+        wait_until(arrived, timeout_s, message=f'{count} more targets')
+    except AssertionError as exc:  # a planner that sent nothing, or one that DDS never connected to the test?
+        raise AssertionError(f'{exc}: planner status {monitor.state()}, publishers matched at the test '
+                             f'{monitor.matched_publishers()}, nodes seen {monitor.node.get_node_names()}') from exc
 
 
 def test_controller_by_parameter_and_emergency_stop_mid_motion_on_the_full_stack(processes, ros_node, tmp_path):

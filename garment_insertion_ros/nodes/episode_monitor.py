@@ -47,14 +47,16 @@ class EpisodeMonitor:
         self.gt_body = None
         self.latest_opening = None
         self._record_openings = record_openings
-        node.create_subscription(String, 'sim/task_status', self._on_task_status, 10)
-        node.create_subscription(String, 'mpc_node/status', self._on_planner_status, 10)
-        node.create_subscription(PoseArray, 'bimanual_target', self._on_target, command_qos(depth=100))
-        node.create_subscription(PoseArray, 'ee_poses', self._on_ee_poses, sensor_data_qos())
-        node.create_subscription(PointCloud2, body_topic, self._on_body, latched_qos() if body_latched
-                                 else sensor_data_qos())
-        node.create_subscription(PointCloud2, 'sim/body_points', self._on_gt_body, sensor_data_qos())
-        node.create_subscription(PointCloud2, 'sim/opening_points', self._on_gt_opening, sensor_data_qos())
+        self.subscriptions = [
+            node.create_subscription(String, 'sim/task_status', self._on_task_status, 10),
+            node.create_subscription(String, 'mpc_node/status', self._on_planner_status, 10),
+            node.create_subscription(PoseArray, 'bimanual_target', self._on_target, command_qos(depth=100)),
+            node.create_subscription(PoseArray, 'ee_poses', self._on_ee_poses, sensor_data_qos()),
+            node.create_subscription(PointCloud2, body_topic, self._on_body, latched_qos() if body_latched
+                                     else sensor_data_qos()),
+            node.create_subscription(PointCloud2, 'sim/body_points', self._on_gt_body, sensor_data_qos()),
+            node.create_subscription(PointCloud2, 'sim/opening_points', self._on_gt_opening, sensor_data_qos()),
+        ]
 
     # --- callbacks --------------------------------------------------------------------------------------
 
@@ -122,6 +124,11 @@ class EpisodeMonitor:
     def state(self):
         with self.lock:
             return dict(self.planner_status or {})
+
+    def matched_publishers(self):
+        """Topic -> the publishers DDS has matched to this monitor's subscription: what a test that waited
+        in vain reports, to tell a planner that sent nothing from one that discovery never connected."""
+        return {sub.topic_name: sub.get_publisher_count() for sub in self.subscriptions}
 
     def sim(self):
         with self.lock:

@@ -15,8 +15,36 @@ from pathlib import Path
 
 from garment_insertion_ros.ros.shared_memory import remove_stale_ports
 
-# Fast DDS derives UDP ports from the domain id; 1..200 stays clear of the default 0 and the upper end.
-DOMAIN_RANGE = range(1, 201)
+# Fast DDS listens on UDP port 7400 + 250 * domain + 10 + 2 * participant + (0 discovery, 1 data) (RTPS
+# 9.6.1.1); under ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST it looks for participants 0..31. A port inside the
+# kernel's ephemeral range can be taken first by any socket's outgoing port, and a participant started
+# late then misses discovery; so only domains whose ports all lie below that range are claimed (on Linux's
+# default range, 1..101, the range the ROS 2 documentation calls safe). 0 is left to users' own stacks.
+PARTICIPANTS = 32
+EPHEMERAL_PORTS_FILE = Path('/proc/sys/net/ipv4/ip_local_port_range')
+
+
+def highest_port(domain_id, participants=PARTICIPANTS):
+    return 7400 + 250 * domain_id + 10 + 2 * (participants - 1) + 1
+
+
+def ephemeral_port_floor(path=EPHEMERAL_PORTS_FILE):
+    """The kernel's lowest ephemeral port (Linux's default, 32768, where it cannot be read)."""
+    try:
+        return int(path.read_text().split()[0])
+    except (OSError, ValueError, IndexError):
+        return 32768
+
+
+def safe_domain_range(port_floor=None):
+    port_floor = ephemeral_port_floor() if port_floor is None else port_floor
+    last = 1
+    while last < 232 and highest_port(last + 1) < port_floor:
+        last += 1
+    return range(1, last + 1)
+
+
+DOMAIN_RANGE = safe_domain_range()
 LOCK_DIR = Path(tempfile.gettempdir()) / 'garment_insertion_ros_domains'
 
 
