@@ -88,6 +88,13 @@ body:
   gate_gap_m: 0.1           # the body is the nearest cluster of depths (off depth discontinuities) separated from
   gate_margin_m: 0.05       # the rest by an empty gap of gate_gap_m, its depths +- gate_margin_m; farther is the
                             # floor / wall and the mixed pixels in front of it
+  carve_with_side_cameras: false  # true: the cameras beside the body (extra_cameras) carve the cloud at its capture
+                            # and add the surface they see (perception/body_views.py; a 4.7x smaller error on the
+                            # scarf's head, but the scarf inserted less often with it: results/perception/README.md)
+  carve_tolerance_m: 0.01   # a point of the cloud whose ray such a camera measured this far beyond the nearest
+  carve_edge_px: 2          # depth within carve_edge_px of its pixel is empty space and dropped
+  carve_max_conflict: 0.02  # a side camera that sees through more of the surface the scene camera measured has
+                            # a wrong pose or moment: the capture is refused (the node captures without it)
 # Depth where a real camera is least to be trusted (perception/contour_depth.py): at depth discontinuities
 # (neighbours differing by more than jump_m + jump_ratio * z) the camera returns mixed depths anywhere between
 # the surfaces. A contour pixel's depth comes from the object's own pixels within window_radius_px: the mode

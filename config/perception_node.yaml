@@ -16,6 +16,7 @@
     extra_cameras: []                 # cameras beside the body (e.g. [extra_camera_1, extra_camera_2]): their view
                                       # of the band fills what the main camera cannot see
     extra_camera_max_age_s: 0.25
+    body_capture_wait_s: 2.0          # with body.carve_with_side_cameras: how long the capture waits for their frames
     # Garment colour, OpenCV HSV (H 0..179, S and V 0..255); hue_min > hue_max wraps around 0: the sim's red.
     garment_hue_min: 172
     garment_saturation_min: 150

@@ -3,12 +3,14 @@ truth, the latched body cloud, frames and timing."""
 import json
 
 import numpy as np
+import yaml
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Float32, String
 
+from garment_insertion_ros.ros.paths import package_file
 from garment_insertion_ros.ros.poses import pose_to_matrix
 from garment_insertion_ros.perception.geometry import transform_points
 from garment_insertion_ros.ros.pointcloud import pointcloud2_to_xyz
@@ -65,13 +67,17 @@ def test_opening_and_body_from_the_live_camera_match_the_ground_truth(processes,
     assert _nearest_mean_mm(in_base, pointcloud2_to_xyz(reference)) < 15.0
 
 
-def test_the_scarf_scenes_side_cameras_reach_perception(processes, ros_node):
-    """The fake robot publishes the scene's extra_cameras; perception_node takes the band from each, and says
-    which it could not use (here one it has no frames from)."""
+def test_the_scarf_scenes_side_cameras_reach_perception(processes, ros_node, tmp_path):
+    """The fake robot publishes the scene's extra_cameras; perception_node takes the band from each and carves
+    the body cloud with their frames, and says which it could not use (here one it has no frames from)."""
     from sensor_msgs.msg import Image
     start_node(processes, 'fake_robot_node', {'scene': 'scarf_head'})
     names = [f'extra_camera_{index}' for index in range(1, 5)]
-    perception = start_node(processes, 'perception_node', {'extra_cameras': names + ['no_such_camera']})
+    config = yaml.safe_load(package_file('config/perception.yaml').read_text())
+    config['body']['carve_with_side_cameras'] = True
+    (tmp_path / 'perception.yaml').write_text(yaml.safe_dump(config))
+    perception = start_node(processes, 'perception_node', {'extra_cameras': names + ['no_such_camera'],
+                                                           'perception_config': str(tmp_path / 'perception.yaml')})
     node = ros_node('side_camera_check')
     side = Collector(node, Image, '/extra_camera_1/color/image_raw', sensor_data_qos())
     side_pose = Collector(node, PoseStamped, '/extra_camera_1/pose', latched_qos())
@@ -83,6 +89,10 @@ def test_the_scarf_scenes_side_cameras_reach_perception(processes, ros_node):
                                              for name in names))
     last = wait_until(every_side_camera_used, 90, message=f'the side cameras used (log:\n{perception.output})')[-1]
     assert json.loads(last.data)['extra_cameras']['no_such_camera'] == 'no frame yet'
+    # the body capture waited for the side cameras' frames, was carved by the four, and went on without the fifth
+    views = json.loads(last.data)['body_capture_views']
+    assert {name: views.get(name) for name in names} == {name: 'used' for name in names}, last.data
+    assert views['no_such_camera'] == 'not used: no frame yet'
     # perception_node may have its frames before this test's own best-effort subscription has one
     wait_until(lambda: side.last() is not None and side_pose.last() is not None, 30,
                message='a side camera frame and pose at the test')

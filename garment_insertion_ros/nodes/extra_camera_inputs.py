@@ -6,7 +6,8 @@ RealSense driver in namespace NAME plus the pose that stands in for tf2. For eve
 newest frame within ``max_age_s`` of it is segmented as the main frame is (``PerceptionPipeline.band_points``:
 colour, depth gate from the grippers, mixed pixels left out) and moved into the main camera's frame. A camera
 without a recent, valid frame is left out of that frame, with its reason in the status; it never holds up the
-main camera."""
+main camera. With ``body.carve_with_side_cameras`` the body capture also takes each camera's frame of the body
+alone (``body_frames``), which carves the main camera's extended silhouette (``perception/body_views.py``)."""
 import numpy as np
 from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import CameraInfo, Image
@@ -65,18 +66,36 @@ class ExtraCamera:
             self._frame = (stamp_ns, self._colour, self._depth)
             self._colour = self._depth = None
 
+    def _usable_frame(self, stamp_ns, max_age_s):
+        """(the newest paired frame, None) if it can be used with the main frame at ``stamp_ns``, else
+        (None, why not)."""
+        if self._frame is None or self.intrinsics is None or self.base_T_camera is None:
+            return None, ('no frame yet' if self._frame is None else
+                          self._camera_info_problem if self.intrinsics is None else self._pose_problem)
+        age_s = abs(stamp_ns - self._frame[0]) * 1e-9
+        if age_s > max_age_s:
+            return None, f'its newest frame is {age_s:.2f} s from the main frame (max {max_age_s} s)'
+        return self._frame, None
+
+    def body_frame(self, stamp_ns, max_age_s):
+        """((rgb, depth in metres, intrinsics, base_T_camera), None) for a body capture with the main frame at
+        ``stamp_ns``, or (None, why not)."""
+        frame, problem = self._usable_frame(stamp_ns, max_age_s)
+        if frame is None:
+            return None, problem
+        try:
+            rgb, metres = colour_message_to_rgb(frame[1]), depth_message_to_metres(frame[2])
+        except (ValueError, PerceptionError) as exc:
+            return None, f'frame rejected: {exc}'
+        return (rgb, metres, self.intrinsics, self.base_T_camera), None
+
     def band_points(self, pipeline, stamp_ns, max_age_s, grippers_in_camera):
         """(band points in this camera's frame, base_T_camera), or None with ``problem`` saying why.
         ``grippers_in_camera(stamp_ns, base_T_camera)``: the grippers in this camera's frame at a stamp."""
-        if self._frame is None or self.intrinsics is None or self.base_T_camera is None:
-            self.problem = ('no frame yet' if self._frame is None else
-                            self._camera_info_problem if self.intrinsics is None else self._pose_problem)
+        frame, self.problem = self._usable_frame(stamp_ns, max_age_s)
+        if frame is None:
             return None
         frame_ns, colour, depth = self._frame
-        age_s = abs(stamp_ns - frame_ns) * 1e-9
-        if age_s > max_age_s:
-            self.problem = f'its newest frame is {age_s:.2f} s from the main frame (max {max_age_s} s)'
-            return None
         if self._band is None or self._band[0] != frame_ns:
             try:
                 rgb, metres = colour_message_to_rgb(colour), depth_message_to_metres(depth)
@@ -107,6 +126,20 @@ class ExtraCameraInputs:
                 points, base_T_camera = seen
                 pooled.append(transform_points(points, main_T_base @ base_T_camera))
         return np.concatenate(pooled) if pooled else None
+
+    def body_frames(self, stamp_ns, base_T_main, max_age_s):
+        """({camera name: (rgb, depth, intrinsics, main_T_camera)}, {camera name: why not}): the cameras' frames
+        for a body capture with the main frame at ``stamp_ns`` (``PerceptionPipeline.capture_body``'s side
+        frames) and why the others have none."""
+        frames, problems = {}, {}
+        for camera in self.cameras:
+            frame, problem = camera.body_frame(stamp_ns, max_age_s) if base_T_main is not None else \
+                (None, 'no pose of the main camera yet')
+            if frame is None:
+                problems[camera.name] = problem
+            else:
+                frames[camera.name] = frame[:3] + (np.linalg.inv(base_T_main) @ frame[3],)
+        return frames, problems
 
     def status(self):
         """{camera: 'used' or why it was not} for the last main frame."""

@@ -23,12 +23,15 @@ Publishes:
                               that is not a frame, e.g. a bad CameraInfo), body_clearance_margin_m (what a
                               planner keeping a clearance from the body cloud should add: perception/body.py),
                               body_capture_stamp_ns (the stamp of the frame the body was captured from; null
-                              before), extra_cameras ({name: 'used' or why not} for the last frame)}
+                              before), extra_cameras ({name: 'used' or why not} for the last frame),
+                              body_capture_views ({name: 'used' or why not} in the body capture)}
   With body_tracking (nodes/body_tracking_publisher.py): /perception/body_points is the captured cloud moved
   to where the body is, on every tracked frame (nothing on a frame where tracking fails), with
   /perception/body_pose, /perception/body_velocity and /perception_node/body_tracking_status.
   With extra_cameras: each camera's NAME/color/image_raw, NAME/aligned_depth_to_color/image_raw,
-  NAME/color/camera_info and NAME/pose (nodes/extra_camera_inputs.py).
+  NAME/color/camera_info and NAME/pose (nodes/extra_camera_inputs.py); with body.carve_with_side_cameras (the
+  perception YAML) their frames of the body alone also carve the body cloud at its capture (the capture waits
+  up to body_capture_wait_s for them).
 Services: /perception_node/capture_body (std_srvs/Trigger): re-capture the body and restart the opening ordering.
   ~/calibrate_garment (std_srvs/Trigger): learn the garment's colour ranges from the last frame's pixels around
   the grippers (/ee_poses), set them as the garment_* parameters, re-capture the body and restart the ordering.
@@ -61,7 +64,7 @@ from garment_insertion_ros.perception.anchors import GripperAnchors
 from garment_insertion_ros.perception.body import clearance_margin
 from garment_insertion_ros.perception.calibration import CalibrationError
 from garment_insertion_ros.perception.config import PerceptionConfig
-from garment_insertion_ros.perception.errors import OpeningNotFound, PerceptionError
+from garment_insertion_ros.perception.errors import BodyViewConflict, OpeningNotFound, PerceptionError
 from garment_insertion_ros.perception.geometry import Intrinsics, transform_points
 from garment_insertion_ros.perception.pipeline import PerceptionPipeline
 from garment_insertion_ros.ros.camera_info import camera_info_to_intrinsics
@@ -103,6 +106,9 @@ PARAMETERS = (
               read_only=True),
     ParamSpec('extra_camera_max_age_s', 0.25, 'an extra camera frame further than this (s) from the main frame '
               'is not used with it', min=0.0, max=5.0),
+    ParamSpec('body_capture_wait_s', 2.0, 'with extra_cameras and body.carve_with_side_cameras: the body capture '
+              'waits this long (s of frame stamps) for a frame of each of them, which carve its cloud '
+              '(perception/body_views.py), then goes on without those that have none', min=0.0, max=30.0),
     ParamSpec('camera_info_wait_s', 1.0, 'a frame that arrives before the first CameraInfo is held this long '
               '(s) and processed when one comes (a driver or bag may start the images first); 0: dropped',
               min=0.0, max=10.0),
@@ -119,6 +125,7 @@ class PerceptionNode(Node):
         self.pipeline = PerceptionPipeline(PerceptionConfig.from_yaml(config_path).with_garment(
             **colour_overrides(self.params)))
         self.report_error = RateLimitedLogger(self.get_logger().error, self.params['error_log_period_s'])
+        self.report_wait = RateLimitedLogger(self.get_logger().info, self.params['error_log_period_s'])
         self.intrinsics = None
         self.base_T_camera = None
         self.body_published = False
@@ -131,6 +138,8 @@ class PerceptionNode(Node):
         self.last_error = None
         self.body_margin_m = None     # perception/body.py clearance_margin of the captured cloud (status)
         self.body_capture_stamp_ns = None   # the frame it was captured from (status)
+        self.body_capture_views = {}  # extra camera -> 'used' or why not, in the capture (status)
+        self._capture_since_ns = None  # stamp of the first frame the capture waited on the extra cameras for
 
         sensor = sensor_data_qos(depth=1)  # only the newest frame matters; older ones would add latency
         colour, depth = self.params['colour_transport'], self.params['depth_transport']
@@ -248,7 +257,8 @@ class PerceptionNode(Node):
 
     def _restart(self, why):
         """Capture the body again from the next good frame and start the ordering afresh."""
-        self.pipeline.body = self.body_capture_stamp_ns = None
+        self.pipeline.body = self.body_capture_stamp_ns = self._capture_since_ns = None
+        self.body_capture_views = {}
         self.pipeline.reset()
         self.anchors.forget_indices()
         self.body_published = False
@@ -283,6 +293,9 @@ class PerceptionNode(Node):
             timings, source = self._process(colour, depth)
         except OpeningNotFound as exc:
             self._error(f'opening:{exc.reason}', f'opening not found: {exc}', exc.reason, stamp_ns)
+        except CaptureWaiting as exc:   # not an error: the extra cameras start after the main one
+            self.report_wait('capture_wait', str(exc))
+            self._publish_status(None, None, stamp_ns, 'body_capture_waiting')
         except (ValueError, PerceptionError) as exc:
             self._error(type(exc).__name__ + str(exc)[:40], f'frame rejected: {exc}', type(exc).__name__, stamp_ns)
         except Exception as exc:  # a bug must not take the camera pipeline down; it is still reported
@@ -309,7 +322,7 @@ class PerceptionNode(Node):
         frame_id = self.params['base_frame'] if base_T_camera is not None else colour_msg.header.frame_id
         stamp = colour_msg.header.stamp
         if self.pipeline.body is None:
-            self.pipeline.capture_body(rgb, depth, self.intrinsics)
+            self._capture_body(rgb, depth, stamp_ns)
             self.body_margin_m = clearance_margin(self.pipeline.body, self.pipeline.config.body)
             self.body_capture_stamp_ns = stamp_ns
         self.body_tracking.on_frame(rgb, depth, self.intrinsics, colour_msg.header, base_T_camera)
@@ -328,6 +341,34 @@ class PerceptionNode(Node):
                                                     frame_id, stamp))
         return result.timings_ms, result.source
 
+    def _capture_body(self, rgb, depth, stamp_ns):
+        """The body from this frame; with body.carve_with_side_cameras (perception YAML), carved by the extra
+        cameras' frames of the same moment (perception/body_views.py). Until every extra camera has one,
+        frames are refused for at most body_capture_wait_s of frame stamps; a camera whose view disagrees with
+        this one's (BodyViewConflict: a wrong pose) is left out. body_capture_views says which were used."""
+        if not self.pipeline.config.body.carve_with_side_cameras:
+            self.pipeline.capture_body(rgb, depth, self.intrinsics)
+            return
+        frames, missing = self.extra_cameras.body_frames(stamp_ns, self.base_T_camera,
+                                                         self.params['extra_camera_max_age_s'])
+        if missing:
+            self._capture_since_ns = stamp_ns if self._capture_since_ns is None else self._capture_since_ns
+            waited_s = (stamp_ns - self._capture_since_ns) * 1e-9
+            if waited_s < self.params['body_capture_wait_s']:
+                raise CaptureWaiting(f'body capture waits for the extra cameras ({waited_s:.2f} s so far): '
+                                 + ', '.join(f'{name}: {problem}' for name, problem in missing.items()))
+        self.body_capture_views = {name: f'not used: {problem}' for name, problem in missing.items()}
+        while True:
+            try:
+                self.pipeline.capture_body(rgb, depth, self.intrinsics, side_frames=list(frames.values()))
+                break
+            except BodyViewConflict as exc:
+                name = list(frames)[exc.index]
+                self.body_capture_views[name] = f'not used: {exc}'
+                self.get_logger().warning(f'body captured without {name}: {exc}')
+                del frames[name]
+        self.body_capture_views.update({name: 'used' for name in frames})
+
     @staticmethod
     def _in_output_frame(points, base_T_camera):
         points = np.asarray(points, dtype=np.float64)
@@ -345,9 +386,13 @@ class PerceptionNode(Node):
         """``stamp_ns``: the stamp of the frame this status describes (None: not about a frame)."""
         status = dict(self.counts, last_error=self.last_error, reason=reason, source=source, stamp_ns=stamp_ns,
                       body_clearance_margin_m=self.body_margin_m, body_capture_stamp_ns=self.body_capture_stamp_ns,
-                      extra_cameras=self.extra_cameras.status(),
+                      extra_cameras=self.extra_cameras.status(), body_capture_views=self.body_capture_views,
                       timings_ms={k: round(v, 2) for k, v in (timings or {}).items()})
         self.status_pub.publish(String(data=json.dumps(status)))
+
+
+class CaptureWaiting(Exception):
+    """The body capture waits for the extra cameras' frames (the frame is not processed)."""
 
 
 def _image_topic(base_topic, transport):

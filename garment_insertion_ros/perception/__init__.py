@@ -32,19 +32,20 @@ Failures are :class:`PerceptionError` subclasses, one per frame, meant to become
 :class:`InputError` (also a ValueError: dtype, shape, colour/depth/intrinsics size mismatch, no valid
 depth pixel, bad anchors or config), :class:`OpeningNotFound` with ``reason`` in ``no_garment_pixels``,
 ``no_contour``, ``several_contours``, ``several_holes``, ``too_few_points``, ``discontinuous``,
-:class:`BodyNotFound` and ``calibration.CalibrationError``. A failed frame leaves the
+:class:`BodyNotFound`, :class:`BodyViewConflict` (a camera beside the body disagrees with the scene camera) and
+``calibration.CalibrationError``. A failed frame leaves the
 ordering state as it was.
 
 Modules: ``segmentation`` (masks), ``depth_gate``, ``opening`` (contours -> cloud), ``contour_depth``,
 ``continuity``, ``band_tour`` (a ring's centre line from its 3-D points), ``mls`` (smoothing), ``ordering``
-(N_o ordered points over time), ``body``,
+(N_o ordered points over time), ``body``, ``body_views`` (the body carved by cameras beside it),
 ``calibration``, ``geometry`` (pinhole, transforms), ``inputs`` (validation), ``config``, ``pipeline``;
 test and bench frames: ``synthetic`` (analytic shapes), ``sim_frames`` (the simulator's scenes),
 ``sensor`` (camera artefacts), ``appearance`` (looks); benches: ``bench``, ``accuracy``,
 ``pcl_reference`` (bench only).
 """
 from .config import PerceptionConfig
-from .errors import BodyNotFound, InputError, OpeningNotFound, PerceptionError
+from .errors import BodyNotFound, BodyViewConflict, InputError, OpeningNotFound, PerceptionError
 from .geometry import Intrinsics, transform_points
 
 _PIPELINE_NAMES = ('OpeningTracker', 'PerceptionPipeline', 'PerceptionResult')
@@ -59,4 +60,4 @@ def __getattr__(name):
     raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
 
 __all__ = ['PerceptionConfig', 'PerceptionPipeline', 'PerceptionResult', 'OpeningTracker', 'Intrinsics',
-           'transform_points', 'PerceptionError', 'InputError', 'OpeningNotFound', 'BodyNotFound']
+           'transform_points', 'PerceptionError', 'InputError', 'OpeningNotFound', 'BodyNotFound', 'BodyViewConflict']

@@ -16,7 +16,8 @@ import numpy as np
 import open3d as o3d
 
 from .config import DepthConfig
-from .errors import BodyNotFound
+from .errors import BodyNotFound, BodyViewConflict
+from .body_views import carved, image_pixels, seen_empty
 from .geometry import back_project
 from .inputs import valid_depth_mask
 from .contour_depth import contour_depths, occluded_edge
@@ -84,12 +85,44 @@ def fill_along_contour(z):
     return np.where(valid, z, np.interp(index, extended, values))
 
 
-def extract_body(depth, intrinsics, config, exclude=None, depth_config=None):
+def extract_body(depth, intrinsics, config, exclude=None, depth_config=None, views=()):
     """Depth frame (before the task) -> (N_b,3) body points in the camera frame. ``exclude``: pixels
     known not to be body (the garment, the grippers; their fringe of ``config.exclude_margin_px`` gives
     no depth either); ``depth_config``: config.DepthConfig (discontinuity
-    and contour-depth settings; default: its defaults)."""
-    depth_config = depth_config or DepthConfig()
+    and contour-depth settings; default: its defaults); ``views``: body_views.BodyView of cameras beside
+    the body, which carve the cloud and add the surface they see."""
+    cloud, surface, silhouette = dense_body_cloud(depth, intrinsics, config, exclude, depth_config or DepthConfig())
+    if views:
+        check_views_agree(surface, views, config)
+        # What the side cameras add is kept to the part of the body this camera's cloud stands for: inside its
+        # silhouette and no deeper than the extended contour (not the shoulders below a head, say).
+        bound, deepest = dilated(silhouette, config.carve_edge_px), cloud[:, 2].max()
+        cloud = carved(cloud, views, config.carve_tolerance_m,
+                       region=lambda points: in_silhouette(points, bound, intrinsics, deepest))
+    return uniform_downsample(cloud, config.num_points)
+
+
+def in_silhouette(points, silhouette, intrinsics, max_depth):
+    """(N,) bool: the camera-frame points that project into ``silhouette`` no deeper than ``max_depth``."""
+    inside = np.zeros(len(points), bool)
+    index, (u, v) = image_pixels(points, intrinsics, silhouette.shape, max_depth)
+    inside[index] = silhouette[v, u]
+    return inside
+
+
+def check_views_agree(surface, views, config):
+    """BodyViewConflict when a camera beside the body would see through more than
+    ``config.carve_max_conflict`` of the surface this camera measured: its pose (or its moment) is not the
+    one given, and carving with it would cut real body away."""
+    for index, view in enumerate(views):
+        share = float(seen_empty(surface, view, config.carve_tolerance_m).mean()) if len(surface) else 0.0
+        if share > config.carve_max_conflict:
+            raise BodyViewConflict(index, share)
+
+
+def dense_body_cloud(depth, intrinsics, config, exclude, depth_config):
+    """The extended silhouette contour (and the seen surface, if configured) before downsampling, the
+    surface this camera measured (back-projected body pixels off depth discontinuities) and the body's mask."""
     edges = depth_discontinuities(depth, depth_config.jump_m, depth_config.jump_ratio)
     mask = body_mask(depth, config.depth_range_m, exclude=None if exclude is None else dilated(exclude, 1),
                      closing_px=config.closing_px, edges=edges,
@@ -117,7 +150,8 @@ def extract_body(depth, intrinsics, config, exclude=None, depth_config=None):
     if config.depth_extent_m > 0:
         spacing = min(spacing, config.depth_extent_m / max(1, 2 * config.num_points // len(contour)))
     cloud = np.vstack([extend_along_camera_axis(contour[extend], config.depth_extent_m, spacing), contour[~extend]])
+    rows, cols = np.nonzero(measured & ~edges)
+    surface = back_project(cols, rows, depth[rows, cols], intrinsics)
     if config.include_visible_surface:
-        rows, cols = np.nonzero(measured & ~edges)
-        cloud = np.vstack([cloud, back_project(cols, rows, depth[rows, cols], intrinsics)])
-    return uniform_downsample(cloud, config.num_points)
+        cloud = np.vstack([cloud, surface])
+    return cloud, surface, mask

@@ -101,6 +101,10 @@ class BodyConfig:
     clearance_margin_m: float = 0.005     # the perceived surface's error a planner adds to its clearance
     gate_gap_m: float = 0.1               # body depth gate: the nearest depth cluster (gaps of this between) ...
     gate_margin_m: float = 0.05           # ... +- this
+    carve_with_side_cameras: bool = False  # side cameras' frames at capture carve the cloud (body_views.py)
+    carve_tolerance_m: float = 0.01       # a camera beside the body drops a point its depth passes this far beyond
+    carve_edge_px: int = 2                # pixels this near a depth discontinuity judge no point (mixed depths)
+    carve_max_conflict: float = 0.02      # a side camera seeing through more of the measured surface is refused
 
 
 @dataclass(frozen=True)
@@ -144,6 +148,8 @@ class PerceptionConfig:
             raise InputError('opening.max_grasp_gap_m must be >= 0, tour_voxel_m and tour_radius_m > 0')
         if opening.mls_radius_m <= 0 or self.body.depth_extent_m < 0:
             raise InputError('opening.mls_radius_m must be > 0 and body.depth_extent_m >= 0')
+        if self.body.carve_tolerance_m < 0 or self.body.carve_edge_px < 0 or not 0 <= self.body.carve_max_conflict <= 1:
+            raise InputError('body.carve_tolerance_m and carve_edge_px must be >= 0, carve_max_conflict in [0, 1]')
         garment = self.garment
         ranges = [('garment', (garment.hsv_lower, garment.hsv_upper))]
         ranges += [('garment extra', pair) for pair in garment.extra_hsv_ranges]

@@ -30,3 +30,15 @@ class OpeningNotFound(PerceptionError):
 
 class BodyNotFound(PerceptionError):
     """No body pixels in the configured depth range (or too few to build a cloud)."""
+
+
+class BodyViewConflict(PerceptionError):
+    """A camera beside the body sees through the body surface the scene camera measured (``share`` of its
+    points): that camera's pose or moment is not the one given. ``index`` is its place in the side frames;
+    the capture without it is still possible."""
+
+    def __init__(self, index, share):
+        self.index = index
+        self.share = share
+        super().__init__(f'side camera {index} sees through {100 * share:.1f} % of the body surface the scene '
+                         'camera measured: its pose or its moment does not match')

@@ -17,6 +17,7 @@ import time
 import numpy as np
 
 from .body import extract_body
+from .body_views import body_view
 from .calibration import learn_garment_colours
 from .config import PerceptionConfig
 from .depth_gate import garment_depth_gate
@@ -87,23 +88,37 @@ class PerceptionPipeline:
         self.tracker.reset()
         return learned
 
-    def capture_body(self, rgb, depth, intrinsics):
+    def capture_body(self, rgb, depth, intrinsics, side_frames=()):
         """Segment the body by depth (garment- and gripper-coloured pixels excluded when rgb is given, their
-        fringe too when measuring depth) and keep it."""
+        fringe too when measuring depth) and keep it. ``side_frames``: (rgb, depth, intrinsics,
+        camera_T_view) of cameras beside the body, the same moment, ``camera_T_view`` moving their optical
+        frame into this one's: with ``body.carve_with_side_cameras`` they carve what they see through and add
+        the surface they see (``body_views.py``); without it they are not used."""
+        intrinsics, exclude = self._body_frame(rgb, depth, intrinsics)
+        views = []
+        for side_rgb, side_depth, side_intrinsics, camera_T_view in \
+                (side_frames if self.config.body.carve_with_side_cameras else ()):
+            side_intrinsics, side_exclude = self._body_frame(side_rgb, side_depth, side_intrinsics)
+            views.append(body_view(side_depth, side_intrinsics, camera_T_view, self.config.body, self.config.depth,
+                                   exclude=side_exclude))
+        self.body = extract_body(depth, intrinsics, self.config.body, exclude=exclude, depth_config=self.config.depth,
+                                 views=views)
+        return self.body
+
+    def _body_frame(self, rgb, depth, intrinsics):
+        """The checked intrinsics of a frame of the body, and its pixels of the garment's or grippers'
+        colours (at any depth: the body's gate is its own), or None without rgb."""
         if rgb is None:
             validate_depth(depth)
-            intrinsics = Intrinsics.from_any(intrinsics)
-            exclude = None
-        else:
-            intrinsics = validate_frame(rgb, depth, intrinsics)
-            garment = self.config.garment
-            hsv = to_hsv(rgb)
-            exclude = colour_mask(hsv, garment.colour)      # at any depth: the body's gate is its own
-            occluders = colour_mask(hsv, garment.occluders)
-            if occluders is not None:
-                exclude |= occluders
-        self.body = extract_body(depth, intrinsics, self.config.body, exclude=exclude, depth_config=self.config.depth)
-        return self.body
+            return Intrinsics.from_any(intrinsics), None
+        intrinsics = validate_frame(rgb, depth, intrinsics)
+        garment = self.config.garment
+        hsv = to_hsv(rgb)
+        exclude = colour_mask(hsv, garment.colour)
+        occluders = colour_mask(hsv, garment.occluders)
+        if occluders is not None:
+            exclude |= occluders
+        return intrinsics, exclude
 
     def process(self, rgb, depth, intrinsics, anchors=None, grippers=None, extra_band_points=None):
         """One frame -> PerceptionResult. ``anchors`` = (indices (A,), positions (A,3) camera frame):

@@ -145,13 +145,23 @@ class SimObserver:
         try:
             if self.calibrate:
                 self.pipeline.calibrate_garment(frame.rgb, frame.depth, frame.intrinsics, grippers_camera)
+            side_frames = []
             if self.capture == 'before_garment':
                 frame = render_realistic(env, self.level, self.look, self.skin, self.rng, before_garment=True)
-            body = self.pipeline.capture_body(frame.rgb, frame.depth, frame.intrinsics)
+                if self.config.body.carve_with_side_cameras:
+                    side_frames = [self._side_frame(env, spec, camera_T_world) for spec in env.scene.extra_cameras]
+            body = self.pipeline.capture_body(frame.rgb, frame.depth, frame.intrinsics, side_frames=side_frames)
         except PerceptionError as error:
             raise PerceptionLost(f'no body cloud from the first frame: {error}') from None
         self.body = transform_points(body, np.linalg.inv(camera_T_world)) / scale
         self.margin = clearance_margin(body, self.config.body) / scale
+
+
+    def _side_frame(self, env, spec, camera_T_world):
+        """(rgb, depth, intrinsics, camera_T_view) of an extra camera's frame of the body alone."""
+        frame = render_realistic(env, self.level, self.look, self.skin, self.rng, before_garment=True,
+                                 camera_spec=spec)
+        return frame.rgb, frame.depth, frame.intrinsics, camera_T_world @ frame.world_T_camera
 
 
 def _turn(points, normal):
