@@ -87,7 +87,8 @@ def ros_node(ros_context):
     from rclpy.node import Node
 
     executor = SingleThreadedExecutor(context=ros_context)
-    nodes, done, errors = [], threading.Event(), []
+    nodes, done, errors = [], threading.Event(), []   # errors: the first few callbacks' exceptions, and a count
+    raised = [0]
 
     def spin():
         # A callback that raises must not end the spinning silently: every later message would be lost.
@@ -97,7 +98,9 @@ def ros_node(ros_context):
             except Exception as exc:  # noqa: BLE001  (reported at the end of the test)
                 if done.is_set() or not ros_context.ok():
                     break
-                errors.append(repr(exc))
+                raised[0] += 1
+                if len(errors) < 5:
+                    errors.append(repr(exc))
     thread = threading.Thread(target=spin, daemon=True)
 
     def make(name, **kwargs):
@@ -114,7 +117,7 @@ def ros_node(ros_context):
     executor.shutdown(timeout_sec=1.0)
     for node in nodes:
         node.destroy_node()
-    assert not errors, f'{len(errors)} callbacks of the test\'s own nodes raised, first: {errors[0]}'
+    assert not errors, f'{raised[0]} callbacks of the test\'s own nodes raised, first: {errors[0]}'
 
 
 @pytest.hookimpl(hookwrapper=True)

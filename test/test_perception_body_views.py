@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from garment_insertion_ros.perception import BodyViewConflict, InputError, PerceptionConfig, PerceptionPipeline
-from garment_insertion_ros.perception.body_views import BodyView, carved, seen_empty
+from garment_insertion_ros.perception.body_views import body_view, carved, seen_empty
 from garment_insertion_ros.perception.synthetic import camera_intrinsics
 
 from helpers.body_scene import DISTANCE, RADIUS, body_config, head_scene
@@ -80,27 +80,23 @@ def test_a_view_drops_only_points_it_saw_through():
     depth = np.full((48, 64), 1.0, np.float32)
     depth[:, :8] = 0.0                                      # no return (dark hair, out of range)
     depth[:, 40:44] = 0.7                                   # something nearer beside the point's pixel
-    unknown = np.zeros_like(depth, bool)
-    unknown[:, 8:16] = True                                 # the garment's colour
-    unknown |= depth == 0
-    nearest = np.where(unknown, np.inf, depth)
-    nearest[:, 38:46] = 0.7                                 # the nearest depth within 2 pixels
-    view = BodyView(nearest, intrinsics, unknown, np.eye(4), np.empty((0, 3)))
-    centre = [0.0, 0.0]
+    garment = np.zeros_like(depth, bool)
+    garment[:, 10:14] = True                                # the garment's colour (grown by its 2 px fringe)
+    config = PerceptionConfig()
+    view = body_view(depth, intrinsics, np.eye(4), config.body, config.depth, exclude=garment)
 
     def at(u, z):
-        x = (u - intrinsics.cx) / intrinsics.fx * z
-        return [x, centre[1], z]
+        return [(u - intrinsics.cx) / intrinsics.fx * z, 0.0, z]
     points = np.array([at(32, 0.5),      # in front of the measured plane: seen through
                        at(32, 0.995),    # within the tolerance of it: kept
-                       at(39, 0.9),      # in front of its pixel's depth, not of one 2 pixels away: kept
                        at(32, 1.5),      # behind it: hidden, kept
                        at(4, 0.5),       # on a pixel without a return: kept
-                       at(12, 0.5),      # on an unknown pixel: kept
+                       at(12, 0.5),      # on the garment's pixels: kept
+                       at(39, 0.9),      # in front of its pixel's depth, not of one 2 pixels away: kept
                        at(200, 0.5),     # outside the image: kept
                        [0.0, 0.0, -0.5]])  # behind the camera: kept
     assert seen_empty(points, view, 0.01).tolist() == [True, False, False, False, False, False, False, False]
-    assert len(carved(points, [view], 0.01)) == 7
+    assert len(carved(points, [view], 0.01)) == len(view.surface) + 7
 
 
 def test_a_side_camera_whose_pose_is_wrong_is_refused_not_used_to_cut_the_body():

@@ -103,7 +103,7 @@ class BodyConfig:
     gate_margin_m: float = 0.05           # ... +- this
     carve_with_side_cameras: bool = False  # side cameras' frames at capture carve the cloud (body_views.py)
     carve_tolerance_m: float = 0.01       # a camera beside the body drops a point its depth passes this far beyond
-    carve_edge_px: int = 2                # pixels this near a depth discontinuity judge no point (mixed depths)
+    carve_edge_px: int = 2                # a point is judged by the nearest depth this many pixels about its own
     carve_max_conflict: float = 0.02      # a side camera seeing through more of the measured surface is refused
 
 
@@ -148,7 +148,8 @@ class PerceptionConfig:
             raise InputError('opening.max_grasp_gap_m must be >= 0, tour_voxel_m and tour_radius_m > 0')
         if opening.mls_radius_m <= 0 or self.body.depth_extent_m < 0:
             raise InputError('opening.mls_radius_m must be > 0 and body.depth_extent_m >= 0')
-        if self.body.carve_tolerance_m < 0 or self.body.carve_edge_px < 0 or not 0 <= self.body.carve_max_conflict <= 1:
+        body = self.body
+        if body.carve_tolerance_m < 0 or body.carve_edge_px < 0 or not 0 <= body.carve_max_conflict <= 1:
             raise InputError('body.carve_tolerance_m and carve_edge_px must be >= 0, carve_max_conflict in [0, 1]')
         garment = self.garment
         ranges = [('garment', (garment.hsv_lower, garment.hsv_upper))]

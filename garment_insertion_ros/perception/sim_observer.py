@@ -156,7 +156,6 @@ class SimObserver:
         self.body = transform_points(body, np.linalg.inv(camera_T_world)) / scale
         self.margin = clearance_margin(body, self.config.body) / scale
 
-
     def _side_frame(self, env, spec, camera_T_world):
         """(rgb, depth, intrinsics, camera_T_view) of an extra camera's frame of the body alone."""
         frame = render_realistic(env, self.level, self.look, self.skin, self.rng, before_garment=True,
