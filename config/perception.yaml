@@ -74,7 +74,7 @@ opening:
   tour_radius_m: 0.012
 body:
   depth_range_m: [0.05, 2.0]
-  num_points: 1024          # N_b; a planner adds half its point spacing to its clearance (perception/body.py clearance_margin)
+  num_points: 1024          # N_b; a planner grows its clearance by half its point spacing (perception/body.py sample_gap)
   depth_extent_m: 0.2        # beyond the deepest target: ears 0.13 m below the skull top, wrist 0.175 m behind the fingertips
   closing_px: 7             # fills dropped pixels and thin things (the band) crossing the silhouette
   depth_window_px: 3        # contour depth: median of +-3 pixels along the contour
@@ -83,8 +83,9 @@ body:
   exclude_margin_px: 2      # garment and gripper pixels grown by this are not body (their anti-aliased fringe)
   hidden_bridge_px: 31      # garment pixels enclosed by the body (a closing this wide) are the body behind it: the
                             # outline goes on under a band across the body, its depths interpolated along it
-  clearance_margin_m: 0.005 # a planner keeping its clearance from this cloud adds this plus half its point spacing
-                            # (perception/body.py clearance_margin): the surface may lie between and off the points
+  clearance_margin_m: 0.005 # a planner keeping its clearance from this cloud adds this, and composes half its point
+                            # spacing at right angles (perception/body.py clearance_margin): the surface may lie off
+                            # and between the points
   gate_gap_m: 0.1           # the body is the nearest cluster of depths (off depth discontinuities) separated from
   gate_margin_m: 0.05       # the rest by an empty gap of gate_gap_m, its depths +- gate_margin_m; farther is the
                             # floor / wall and the mixed pixels in front of it

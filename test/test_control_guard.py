@@ -1,12 +1,14 @@
 """Command guard rules (issue 7) and the property that neither the guard nor the MPC's safety filter ever
 lets a rule violation through. Checked against a plain, loop-based reference of the rules."""
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
 from control_fixtures import RingPredictor, cylinder_cloud, head_task, ring_through
 from garment_insertion_ros.control.config import load_control_config
-from garment_insertion_ros.control.guard import CommandGuard, SafetyLimits, safe_mask
+from garment_insertion_ros.control.guard import CommandGuard, SafetyLimits, rule_violations, safe_mask
 from garment_insertion_ros.control.factory import make_controller
 from garment_insertion_ros.control.interface import Observation
 
@@ -170,3 +172,29 @@ def test_a_scene_can_allow_its_garment_a_wider_grasp_and_leave_the_other_guard_r
     limits = task_safety_limits(guard, task, np.zeros((1, 3)))
     assert limits.gripper_distance_max == pytest.approx(3.0 * task.scale)
     assert limits.clearance == pytest.approx(guard['clearance'] * task.scale)
+
+
+def test_a_sample_gap_composed_at_right_angles_keeps_the_clearance_from_the_sampled_surface():
+    """A flat surface (z = 0) sampled on a square grid: every point of it lies within s / sqrt(2) of a
+    sample. Grown by that gap at right angles, the guard accepts no target nearer the surface than the
+    clearance, and it accepts more of them than with the gap added; without the gap it accepts some nearer."""
+    spacing, clearance = 0.2, 0.15
+    grid = np.arange(-2.0, 2.0 + 1e-9, spacing)
+    body = np.stack(np.meshgrid(grid, grid, [0.0]), axis=-1).reshape(-1, 3)
+    gap = spacing / np.sqrt(2)
+    limits = replace(LIMITS, clearance=clearance, gripper_distance_min=0.0, gripper_distance_max=6.0)
+    rng = np.random.default_rng(3)
+    current = np.array([[-0.5, 0.0, 0.35], [0.5, 0.0, 0.35]])
+    targets = current + rng.uniform([-0.2, -0.2, -0.3], [0.2, 0.2, 0.0], size=(2000, 2, 3))
+    targets = targets[np.linalg.norm(targets - current, axis=-1).max(axis=1) <= limits.delta_max * 0.999]
+
+    def accepted(grown):
+        return ~rule_violations(grown, current, targets, body)['clearance']
+    composed, added = accepted(limits.with_extra_clearance(0.0, gap)), accepted(limits.with_extra_clearance(gap))
+    nearest_surface = targets[..., 2].min(axis=1)
+    assert composed.any() and (nearest_surface[composed] >= clearance).all()
+    assert (composed >= added).all() and composed.sum() > added.sum()
+    assert (nearest_surface[accepted(limits)] < clearance).any()
+    assert limits.with_extra_clearance(0.02, gap).clearance == pytest.approx(np.hypot(clearance + 0.02, gap))
+    with pytest.raises(ValueError):
+        limits.with_extra_clearance(0.0, float('nan'))

@@ -63,6 +63,13 @@ def test_perception_status_counts_refused_frames_until_one_is_taken_and_keeps_a_
     assert inputs.body_margin == 0.006
     inputs.note_perception_status({'stamp_ns': 4, 'reason': ''})
     assert inputs.refused_stamps_ns == () and inputs.last_refusal == ''
+    # the gap between the cloud's points, within the margin; a perception that reports none: all added
+    inputs.note_perception_status({'body_clearance_margin_m': 0.0104, 'body_sample_gap_m': 0.0054})
+    assert (inputs.body_margin, inputs.body_sample_gap) == (0.0104, 0.0054)
+    inputs.note_perception_status({'body_clearance_margin_m': 0.004, 'body_sample_gap_m': 0.0054})
+    assert inputs.body_sample_gap == 0.004
+    inputs.note_perception_status({'body_clearance_margin_m': 0.0104, 'body_sample_gap_m': float('nan')})
+    assert (inputs.body_margin, inputs.body_sample_gap) == (0.0104, 0.0)
 
 
 def test_an_opening_stamped_on_another_clock_holds_with_the_reason():
@@ -135,3 +142,19 @@ def test_a_target_the_robot_reported_does_not_time_out_however_long_it_takes():
     inputs.opening_received_s = inputs.grippers_received_s = inputs.body_received_s = late
     result = planner.cycle(inputs, now_s=late)
     assert planner.result is None and result.state != 'done', result
+
+
+def test_the_controller_gets_the_body_margin_with_its_sample_gap_apart():
+    """perception's margin is the surface's error plus the gap between the cloud's points: the gap goes to
+    the controller (and the guard) as the observation's sample_gap, the rest with the still body's clearance
+    as its extra_clearance."""
+    planner, inputs, _ = _cycle_and_inputs()
+    seen = []
+    act = planner.controller.act
+    planner.controller.act = lambda obs: seen.append(obs) or act(obs)
+    inputs.body_margin, inputs.body_sample_gap = 0.06, 0.04
+    result = planner.cycle(inputs, now_s=0.1)
+    assert result.state == 'moving' and result.targets is not None, result
+    still = result.status['still_body_clearance']
+    assert seen[-1].sample_gap == 0.04
+    assert abs(seen[-1].extra_clearance - (0.02 + still)) < 1e-4

@@ -3,6 +3,7 @@ truth, the latched body cloud, frames and timing."""
 import json
 
 import numpy as np
+import pytest
 import yaml
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.srv import SetParameters
@@ -193,6 +194,7 @@ def test_a_blue_garment_is_learned_by_the_calibrate_service_and_the_body_comes_f
     assert published and published[-1]['stamp_ns'] == opening.last().header.stamp.sec * 10 ** 9 + \
         opening.last().header.stamp.nanosec
     assert 0.005 < published[-1]['body_clearance_margin_m'] < 0.03     # half the point spacing + 5 mm
+    assert 0 < published[-1]['body_sample_gap_m'] == pytest.approx(published[-1]['body_clearance_margin_m'] - 0.005)
 
 
 def test_compressed_camera_topics_as_a_robots_bag_holds_them(processes, ros_node):

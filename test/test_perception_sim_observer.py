@@ -57,7 +57,7 @@ def test_the_body_is_captured_as_the_camera_saw_it_before_the_garment_came_in():
             observation = SimObserver(seed=0, capture=capture)(env)
             np.testing.assert_array_equal(env.node_positions(), nodes)
             _, gap = nearest_points(head, observation.body)
-            worst[capture] = (gap.max() - observation.extra_clearance) * env.scene.scale
+            worst[capture] = (gap.max() - observation.extra_clearance - observation.sample_gap) * env.scene.scale
     finally:
         env.close()
     assert worst['before_garment'] < 0.01 < 0.02 < worst['first_frame'], worst

@@ -66,7 +66,7 @@ class VisualFeedbackController(Controller):
         return min(self.delta, max(remaining, 0.0)) * frame.direction, coverage
 
     def act(self, obs):
-        context = self.bodies.get(obs.body, obs.extra_clearance)
+        context = self.bodies.get(obs.body, obs.extra_clearance, obs.sample_gap)
         displacement, coverage = self._displacement(obs, context.cross_section)
         info = {'phase': self.phase, 'coverage': coverage}
         if np.linalg.norm(displacement) < 1e-9 * self.task.scale:

@@ -77,8 +77,9 @@ class BodyContextCache:
         self._key = None
         self._context = None
 
-    def get(self, body, extra_clearance=0.0):
-        """The context of ``body``; its limits' clearance grown by ``extra_clearance`` (a moving body)."""
+    def get(self, body, extra_clearance=0.0, sample_gap=0.0):
+        """The context of ``body``; its limits' clearance grown by ``extra_clearance`` (a moving body, a perceived
+        cloud's error) and ``sample_gap`` (SafetyLimits.with_extra_clearance)."""
         key = (body.shape, hash(np.ascontiguousarray(body).tobytes()))
         if key != self._key:
             cross_section = body_cross_section(body, self.task.frame, max_depth=self.task.target_depth,
@@ -86,6 +87,6 @@ class BodyContextCache:
             limits = task_safety_limits(self.guard_config, self.task, body)
             self._context = BodyContext(body, cross_section, limits)
             self._key = key
-        if extra_clearance:
-            return replace(self._context, limits=self._context.limits.with_extra_clearance(extra_clearance))
+        if extra_clearance or sample_gap:
+            return replace(self._context, limits=self._context.limits.with_extra_clearance(extra_clearance, sample_gap))
         return self._context

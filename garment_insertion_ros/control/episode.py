@@ -9,7 +9,8 @@ The rules, in the order they apply before each decision:
    ``body_moving``; withdrawing -> a back-out move along the axis, guard-checked;
 4. otherwise the controller decides, in the body's frame. Its answer is a move when the command guard
    accepts the target (in the world, against the current body cloud, with the clearance grown by the body's
-   speed and by the observation's own ``extra_clearance``: how far a perceived body cloud may be off); a
+   speed and by the observation's own ``extra_clearance`` and ``sample_gap``: how far a perceived body cloud
+   may be off, and how far apart its points lie); a
    controller hold or a target the guard refuses is a hold: nothing moves and the next decision
    plans again from the same state. ``evaluation.max_consecutive_holds`` holds in a row end the episode:
    ``unsafe`` when the guard refused the last of them, else the success rule's reason.
@@ -98,12 +99,13 @@ class EpisodeRules:
         opening = np.asarray(opening, dtype=np.float64)
         return self.rule.assess(state.to_body_frame(opening) if state is not None and state.moved else opening)
 
-    def guard(self, body, extra_clearance=0.0):
-        """The CommandGuard for the current body cloud (world), with its clearance grown by ``extra_clearance``."""
+    def guard(self, body, extra_clearance=0.0, sample_gap=0.0):
+        """The CommandGuard for the current body cloud (world), with its clearance grown by ``extra_clearance``
+        and the cloud's ``sample_gap`` (SafetyLimits.with_extra_clearance)."""
         key = np.ascontiguousarray(body).tobytes()
         if self._guards[0] != key:
             self._guards = (key, task_safety_limits(self.guard_config, self.task, body))
-        return CommandGuard(self._guards[1].with_extra_clearance(extra_clearance))
+        return CommandGuard(self._guards[1].with_extra_clearance(extra_clearance, sample_gap))
 
     def _end(self, failure, reason, assessment=None):
         self.outcome = Step('end', reason, failure=failure, assessment=assessment)
@@ -142,7 +144,7 @@ class EpisodeRules:
         if verdict.action == 'hold':
             waiting = self._motion_wait(verdict.reason, now_s, assessment)
             return (self._follow(obs, state, verdict, assessment) or waiting) if waiting.kind == 'wait' else waiting
-        guard = self.guard(obs.body, extra)
+        guard = self.guard(obs.body, extra, obs.sample_gap)
         if verdict.action == 'retreat':
             targets = self.motion.retreat_targets(state, obs.grippers)
             check = guard.check(obs.grippers, targets, obs.body)
@@ -180,7 +182,7 @@ class EpisodeRules:
         if follow is None:
             return None
         targets, kept_distance = follow
-        limits = self.guard(obs.body, obs.extra_clearance).limits
+        limits = self.guard(obs.body, obs.extra_clearance, obs.sample_gap).limits
         # A body faster than one follow move has come nearer than kept_distance: the move towards the grippers'
         # place takes them away from it, and must not take them nearer than they are now.
         nearest_now = float(_distances(obs.grippers, obs.body).min()) if len(obs.body) else np.inf
@@ -204,7 +206,7 @@ class EpisodeRules:
             return replace(obs, extra_clearance=extra_clearance) if extra_clearance != obs.extra_clearance else obs
         body = self.captured_body if len(self.captured_body) == len(obs.body) else state.to_body_frame(obs.body)
         return Observation(state.to_body_frame(obs.opening), body, state.to_body_frame(obs.grippers),
-                           extra_clearance=extra_clearance)
+                           extra_clearance=extra_clearance, sample_gap=obs.sample_gap)
 
     def review(self, obs, decision, step, state=None):
         """The controller's ``decision`` (asked with ``step.observation``): a move when the guard accepts its
@@ -218,7 +220,8 @@ class EpisodeRules:
         targets = np.asarray(decision.targets, dtype=np.float64).reshape(2, 3)
         if state is not None and state.moved:
             targets = state.from_body_frame(targets)
-        check = self.guard(obs.body, step.observation.extra_clearance).check(obs.grippers, targets, obs.body)
+        check = self.guard(obs.body, step.observation.extra_clearance,
+                           step.observation.sample_gap).check(obs.grippers, targets, obs.body)
         if not check.ok:
             self.guard_rejections += 1
             return self._hold('guard refused the target: ' + '; '.join(check.reasons), step.assessment,

@@ -43,12 +43,18 @@ class SafetyLimits:
             raise ValueError('gripper distance range needs 0 <= min < max, got '
                              f'[{self.gripper_distance_min}, {self.gripper_distance_max}]')
 
-    def with_extra_clearance(self, extra):
-        """The same limits with the clearance grown by ``extra`` (a moving body: its speed x reaction time)."""
-        extra = float(extra)
-        if not (np.isfinite(extra) and extra >= 0):
-            raise ValueError(f'extra clearance must be finite and >= 0, got {extra}')
-        return self if extra == 0 else replace(self, clearance=self.clearance + extra)
+    def with_extra_clearance(self, extra, sample_gap=0.0):
+        """The same limits with the clearance grown by ``extra`` (how far the body may be nearer than its cloud
+        says: a moving body's speed x reaction time, a perceived surface's error), and then by ``sample_gap``,
+        how far along the surface a point of it may lie from the cloud's nearest sample. The gap is composed
+        at right angles: a point ``c`` off a surface that is flat across the gap is at most sqrt(c^2 + gap^2)
+        from a sample, so keeping that from the samples keeps ``c`` from the surface."""
+        extra, sample_gap = float(extra), float(sample_gap)
+        if not (np.isfinite(extra) and extra >= 0 and np.isfinite(sample_gap) and sample_gap >= 0):
+            raise ValueError(f'extra clearance and sample gap must be finite and >= 0, got {extra}, {sample_gap}')
+        if extra == 0 and sample_gap == 0:
+            return self
+        return replace(self, clearance=float(np.hypot(self.clearance + extra, sample_gap)))
 
     def tightened(self, margin):
         """Limits shrunk by a relative margin, so float rounding can never turn a pass into a guard failure."""

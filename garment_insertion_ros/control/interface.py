@@ -32,15 +32,17 @@ class Observation:
     body: np.ndarray        # (N_b, 3) body points of uniform density
     grippers: np.ndarray    # (2, 3) gripper (end-effector) positions
     extra_clearance: float = 0.0   # cloud units added to the guard's clearance (a moving body: control/motion.py)
+    sample_gap: float = 0.0        # cloud units between the body's samples, composed with it (SafetyLimits)
 
     def __post_init__(self):
         object.__setattr__(self, 'opening', _points('opening', self.opening))
         object.__setattr__(self, 'body', _points('body', self.body))
         object.__setattr__(self, 'grippers', _points('grippers', self.grippers, rows=2))
-        extra = float(self.extra_clearance)
-        if not (np.isfinite(extra) and extra >= 0):
-            raise ValueError(f'extra_clearance must be finite and >= 0, got {self.extra_clearance}')
-        object.__setattr__(self, 'extra_clearance', extra)
+        for name in ('extra_clearance', 'sample_gap'):
+            value = float(getattr(self, name))
+            if not (np.isfinite(value) and value >= 0):
+                raise ValueError(f'{name} must be finite and >= 0, got {getattr(self, name)}')
+            object.__setattr__(self, name, value)
 
 
 @dataclass(frozen=True)

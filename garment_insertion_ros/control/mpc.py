@@ -95,7 +95,7 @@ class MPCController(Controller):
             timings[stage] = timings.get(stage, 0.0) + (now - clock) * 1e3   # summed over CEM rounds
             clock = now
 
-        context = self.bodies.get(obs.body, obs.extra_clearance)
+        context = self.bodies.get(obs.body, obs.extra_clearance, obs.sample_gap)
         info = {'n_candidates': self.n_candidates, 'timings': timings}
         grasped = None
         if self.stretch_limit is not None:

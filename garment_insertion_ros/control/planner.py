@@ -35,6 +35,10 @@ from garment_insertion_ros.control.watchdog import (WAITING_FOR_OPENING, Settled
 MAX_REFUSALS_KEPT = 100   # perception's refused frames remembered (far more than evaluation.max_lost_frames)
 
 
+def _non_negative(value):
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and np.isfinite(value) and value >= 0
+
+
 @dataclass
 class PlannerInputs:
     """The newest of every input; ``*_received_s`` on the planner's clock, ``*_stamp_ns`` the messages'."""
@@ -50,15 +54,19 @@ class PlannerInputs:
     robot_motion: dict = None      # the robot's latest motion status (lock-step)
     robot_command: dict = None     # the robot's latest command status (lock-step)
     body_margin: float = 0.0       # how far the body cloud may be off (perception's body_clearance_margin_m)
+    body_sample_gap: float = 0.0   # the part of it that is the gap between its points (body_sample_gap_m)
     refused_stamps_ns: tuple = ()  # stamps of the camera frames perception refused since the last one it took
     last_refusal: str = ''         # perception's reason for the last refused frame
 
     def note_perception_status(self, status, kept=MAX_REFUSALS_KEPT):
-        """perception_node's status (a JSON object) into the inputs: its body margin, and whether the camera
+        """perception_node's status (a JSON object) into the inputs: its body margin and the sample gap within
+        it (none from a perception that does not report one: the whole margin is added), and whether the camera
         frame it is about (``stamp_ns``) was refused (``reason``) or taken; the last ``kept`` refusals are kept."""
         margin = status.get('body_clearance_margin_m')
-        if isinstance(margin, (int, float)) and np.isfinite(margin) and margin >= 0:
+        if _non_negative(margin):
             self.body_margin = float(margin)
+            gap = status.get('body_sample_gap_m')
+            self.body_sample_gap = min(float(gap), self.body_margin) if _non_negative(gap) else 0.0
         stamp_ns = status.get('stamp_ns')
         if not isinstance(stamp_ns, int):   # not a status about one camera frame
             return
@@ -273,11 +281,12 @@ class PlanningCycle:
         if waiting and not watching:
             return CycleResult('moving', None, status={'waiting_for': waiting, **body_status})
         status = {'waiting_for': None, **body_status}
-        margin = inputs.body_margin or 0.0
+        margin, gap = inputs.body_margin or 0.0, inputs.body_sample_gap or 0.0
         reach = move_reach(self.config['guard'], self.task.scale) + margin
         planned_body, still_clearance = self.bodies.planning_cloud(body, inputs.grippers, reach)
         status['still_body_clearance'] = round(still_clearance, 4)
-        obs = Observation(inputs.opening, planned_body, inputs.grippers, extra_clearance=margin + still_clearance)
+        obs = Observation(inputs.opening, planned_body, inputs.grippers,
+                          extra_clearance=margin - gap + still_clearance, sample_gap=gap)
         step = self.rules.next_step(obs, state, now_s)
         if watching and step.kind == 'decide':     # the body slowed down: a planned move waits for the settling
             return CycleResult('moving', None, status={'waiting_for': waiting, **body_status})

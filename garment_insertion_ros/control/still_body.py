@@ -38,5 +38,6 @@ class StillBodyObserver:
         if self.bodies is None or not np.array_equal(self.bodies.captured, obs.body):   # a new capture
             self.bodies = BodyStateEstimator.from_config(self.motion, self.scale)
             self.bodies.update(obs.body, 0.0)
-        _, extra = self.bodies.planning_cloud(obs.body, obs.grippers, self.reach + obs.extra_clearance)
+        _, extra = self.bodies.planning_cloud(obs.body, obs.grippers,
+                                               self.reach + obs.extra_clearance + obs.sample_gap)
         return dataclasses.replace(obs, extra_clearance=obs.extra_clearance + extra)

@@ -15,8 +15,9 @@ candidates: with the lock-step and the controller seeded on reset, the same seed
 whatever the timing of the processes.
 
 Subscribes: /perception/opening_points, /perception/body_points (latched), /perception_node/status (its
-body_clearance_margin_m, how far the perceived body may be off, is added to the guard's clearance; its frames
-refused in a row can end the episode as perception_lost) (or
+body_clearance_margin_m, how far the perceived body may be off, is added to the guard's clearance, its
+body_sample_gap_m part composed at right angles (control/guard.py); its frames refused in a row can end the
+episode as perception_lost) (or
 /sim/opening_points, /sim/body_points with observation_source=ground_truth), /ee_poses (geometry_msgs/PoseArray
 [left, right]),
 /robot/motion_status (std_msgs/String JSON, latched: the lock-step and the halt's confirmation), /robot/command_status

@@ -22,6 +22,8 @@ Publishes:
                               timings_ms, stamp_ns (the stamp of the frame it describes; null for an input
                               that is not a frame, e.g. a bad CameraInfo), body_clearance_margin_m (what a
                               planner keeping a clearance from the body cloud should add: perception/body.py),
+                              body_sample_gap_m (the part of it that is the gap between the cloud's points,
+                              which a planner may compose with its clearance at right angles instead),
                               body_capture_stamp_ns (the stamp of the frame the body was captured from; null
                               before), extra_cameras ({name: 'used' or why not} for the last frame),
                               body_capture_views ({name: 'used' or why not} in the body capture)}
@@ -61,7 +63,7 @@ from garment_insertion_ros.nodes.body_tracking_publisher import BODY_TRACKING_PA
 from garment_insertion_ros.nodes.extra_camera_inputs import ExtraCameraInputs
 from garment_insertion_ros.control.watchdog import RateLimitedLogger
 from garment_insertion_ros.perception.anchors import GripperAnchors
-from garment_insertion_ros.perception.body import clearance_margin
+from garment_insertion_ros.perception.body import clearance_margin, sample_gap
 from garment_insertion_ros.perception.calibration import CalibrationError
 from garment_insertion_ros.perception.config import PerceptionConfig
 from garment_insertion_ros.perception.errors import BodyViewConflict, OpeningNotFound, PerceptionError
@@ -137,6 +139,7 @@ class PerceptionNode(Node):
         self.anchors = GripperAnchors(self.params['anchor_grippers'])   # the latest /ee_poses, the grasped indices
         self.last_error = None
         self.body_margin_m = None     # perception/body.py clearance_margin of the captured cloud (status)
+        self.body_sample_gap_m = None  # its sample_gap
         self.body_capture_stamp_ns = None   # the frame it was captured from (status)
         self.body_capture_views = {}  # extra camera -> 'used' or why not, in the capture (status)
         self._capture_since_ns = None  # stamp of the first frame the capture waited on the extra cameras for
@@ -324,6 +327,7 @@ class PerceptionNode(Node):
         if self.pipeline.body is None:
             self._capture_body(rgb, depth, stamp_ns)
             self.body_margin_m = clearance_margin(self.pipeline.body, self.pipeline.config.body)
+            self.body_sample_gap_m = sample_gap(self.pipeline.body)
             self.body_capture_stamp_ns = stamp_ns
         self.body_tracking.on_frame(rgb, depth, self.intrinsics, colour_msg.header, base_T_camera)
         if not self.body_published and not self.body_tracking.active:   # as soon as captured, opening or not
@@ -385,7 +389,8 @@ class PerceptionNode(Node):
     def _publish_status(self, timings, source, stamp_ns=None, reason=None):
         """``stamp_ns``: the stamp of the frame this status describes (None: not about a frame)."""
         status = dict(self.counts, last_error=self.last_error, reason=reason, source=source, stamp_ns=stamp_ns,
-                      body_clearance_margin_m=self.body_margin_m, body_capture_stamp_ns=self.body_capture_stamp_ns,
+                      body_clearance_margin_m=self.body_margin_m, body_sample_gap_m=self.body_sample_gap_m,
+                      body_capture_stamp_ns=self.body_capture_stamp_ns,
                       extra_cameras=self.extra_cameras.status(), body_capture_views=self.body_capture_views,
                       timings_ms={k: round(v, 2) for k, v in (timings or {}).items()})
         self.status_pub.publish(String(data=json.dumps(status)))

@@ -56,15 +56,21 @@ def uniform_downsample(points, count):
 
 
 def clearance_margin(points, config):
-    """How much nearer than its nearest point (m) the body's surface may be to something: half the cloud's
-    median nearest-neighbour spacing (a point between samples) plus ``config.clearance_margin_m`` (the
-    perceived surface's own error). A planner keeping a clearance from this cloud adds it."""
+    """How much nearer than its nearest point (m) the body's surface may be to something: ``sample_gap`` (a
+    point between samples) plus ``config.clearance_margin_m`` (the perceived surface's own error). A planner
+    that adds both to its clearance keeps it from the surface; one that composes the gap at right angles
+    (control/guard.py SafetyLimits.with_extra_clearance) keeps it too, with less room lost."""
+    return sample_gap(points) + float(config.clearance_margin_m)
+
+
+def sample_gap(points):
+    """How far along the surface a point of it may lie from the cloud's nearest sample (m): half the cloud's
+    median nearest-neighbour spacing; 0 for fewer than two points."""
     points = np.asarray(points, np.float64)
     if len(points) < 2:
-        return float(config.clearance_margin_m)
+        return 0.0
     cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
-    spacing = np.asarray(cloud.compute_nearest_neighbor_distance())
-    return float(0.5 * np.median(spacing) + config.clearance_margin_m)
+    return float(0.5 * np.median(np.asarray(cloud.compute_nearest_neighbor_distance())))
 
 
 def median_spacing(points):

@@ -11,9 +11,9 @@ tone drawn from the seed) and runs the same perception core as perception_node:
   body alone, as a camera sees it before the robot brings the garment in (``capture='before_garment'``; with
   ``'first_frame'`` from the first frame, where the held garment hides part of the body's outline and the
   cloud misses up to 4-6 cm of a head: results/perception/README.md); every
-  observation carries the captured cloud's ``body.clearance_margin`` as its ``extra_clearance``, which the
-  command guard and the MPC add to their clearance (a gripper may be nearer the true surface than the
-  nearest perceived point);
+  observation carries the perceived surface's error (``body.clearance_margin_m``) as its ``extra_clearance``
+  and the captured cloud's ``body.sample_gap`` as its ``sample_gap``, which the command guard and the MPC add
+  to their clearance (a gripper may be nearer the true surface than the nearest perceived point);
 * every call: the opening with the grippers known (the robot's poses: depth gate and anchors), and the band
   as the scene's ``extra_cameras`` beside the body see it (``extra_band_points``), if it has any. The points
   are labelled as the simulator labels its opening: the grasped points are the grasped columns'
@@ -35,7 +35,7 @@ import numpy as np
 from garment_insertion_ros.control.interface import Observation, ObservationLost
 
 from .appearance import SKIN_TONES
-from .body import clearance_margin
+from .body import sample_gap
 from .config import PerceptionConfig
 from .errors import PerceptionError
 from .geometry import transform_points
@@ -107,7 +107,7 @@ class SimObserver:
                 opening = opening[order]
                 self.pipeline.tracker.update(result.opening[order])
         self.stats['sources'][result.source] += 1
-        return Observation(opening, self.body, grippers, extra_clearance=self.margin), None
+        return Observation(opening, self.body, grippers, extra_clearance=self.margin, sample_gap=self.gap), None
 
     def _extra_band_points(self, env, camera_T_world, grippers_m):
         """The band as the scene's ``extra_cameras`` see it now, in the scene camera's frame (metres); None
@@ -154,7 +154,8 @@ class SimObserver:
         except PerceptionError as error:
             raise PerceptionLost(f'no body cloud from the first frame: {error}') from None
         self.body = transform_points(body, np.linalg.inv(camera_T_world)) / scale
-        self.margin = clearance_margin(body, self.config.body) / scale
+        self.margin = float(self.config.body.clearance_margin_m) / scale
+        self.gap = sample_gap(body) / scale
 
     def _side_frame(self, env, spec, camera_T_world):
         """(rgb, depth, intrinsics, camera_T_view) of an extra camera's frame of the body alone."""
