@@ -155,3 +155,18 @@ def test_model_runs_repeat_only_the_model_based_controllers_per_checkpoint():
                                                'visual_feedback']
     with pytest.raises(ValueError, match='distinct file names'):
         model_runs(['mpc'], ['a/argcn.pt', 'b/argcn.pt'])
+
+
+def test_perceived_coverage_margin_asks_a_camera_for_more_of_the_cross_section(config):
+    """A ring slid sideways encloses less and less of the cross-section: where it encloses the threshold but
+    not the threshold plus the margin, the ground truth's rule calls it a success and a camera's does not."""
+    task = head_task(target_depth=1.5)
+    section = dict(config['success'], perceived_coverage_margin=0.03, perceived_depth_margin=0.0)
+    rules = dict(config, success=section)
+    truth, camera = EpisodeRules(task, rules, BODY), EpisodeRules(task, rules, BODY, perceived=True)
+    threshold = float(section['coverage_threshold'])
+    between = [ring([shift, 0, -1.5]) for shift in np.linspace(0.0, 0.6, 121)
+               if threshold <= truth.assess(ring([shift, 0, -1.5])).coverage < threshold + 0.03]
+    assert between
+    assert all(truth.assess(r).success and not camera.assess(r).success for r in between)
+    assert camera.assess(ring([0, 0, -1.5])).success

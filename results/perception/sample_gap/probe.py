@@ -3,9 +3,10 @@ clearance geometrically instead of added (results/perception/README.md, "the bod
 
     .venv/bin/python results/perception/sample_gap/probe.py MODE SCENARIO TRIALS SEED OUT_DIR
 
-MODE: linear (as the code of the probed commit does it: clearance + surface error + gap, added) or hypot
-(clearance sqrt((guard + surface + still)^2 + gap^2), gap = half the cloud's median point spacing).
-Runs in one process (the patch does not reach spawned workers).
+MODE: linear (the code of commit a075d6e as it is: clearance + surface error + gap + still, added) or hypot
+(the same code patched: clearance sqrt((guard + surface + still)^2 + gap^2), gap = half the cloud's median
+point spacing), as commit c053143 then built it in. Runs in one process (the patch does not reach spawned
+workers).
 """
 import sys
 
@@ -14,7 +15,6 @@ import numpy as np
 from garment_insertion_ros.control import evaluate
 from garment_insertion_ros.control import guard as guard_module
 from garment_insertion_ros.perception import sim_observer
-from garment_insertion_ros.perception.body import median_spacing  # noqa: F401 (kept for the record)
 
 mode, scenario, trials, seed, out_dir = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4]), sys.argv[5]
 GAP = [0.0]     # the current capture's gap, cloud units
