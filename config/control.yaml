@@ -91,8 +91,8 @@ success:                  # control/success.py
   perceived_depth_margin: 0.0    # from a camera's observations the planner wants the opening this much deeper
                                  # before it calls it a success (0: the ground truth's rule; a margin made the
                                  # gown push on past success into its strain limit: results/perception)
-  perceived_coverage_margin: 0.03   # and this much more of the cross-section enclosed: the sleeve's perceived
-                                    # successes fell up to 0.026 short of the coverage threshold (results/perception)
+  perceived_coverage_margin: 0.0   # and this much more of the cross-section enclosed (0.03 saved a sleeve and
+                                   # made the gown push on into its strain limit twice: results/perception)
 
 evaluation:
   max_consecutive_holds: 5   # a controller that holds this many decisions in a row ends its trial
