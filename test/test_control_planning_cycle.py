@@ -158,3 +158,5 @@ def test_the_controller_gets_the_body_margin_with_its_sample_gap_apart():
     still = result.status['still_body_clearance']
     assert seen[-1].sample_gap == 0.04
     assert abs(seen[-1].extra_clearance - (0.02 + still)) < 1e-4
+    base = planner.config['guard']['clearance'] * planner.task.scale
+    assert abs(result.status['clearance'] - np.hypot(base + 0.02 + still, 0.04)) < 1e-3   # reported in the status
