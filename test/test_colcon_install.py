@@ -11,6 +11,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -38,6 +39,7 @@ EXECUTABLES = tuple(console_scripts())
 # Every node executable (a module in nodes/ with the same name): all of them are started below.
 NODE_MODULES = tuple(name for name, target in console_scripts().items()
                      if target == f'{PACKAGE_NAME}.nodes.{name}:main')
+REASK_S = 5.0     # a parameter request unanswered this long is sent again
 
 
 @pytest.fixture(scope='module')
@@ -132,13 +134,18 @@ def test_every_node_starts_from_the_install_prefix_and_stops_on_ctrl_c(prefix, p
     observer = ros_node('install_check')
     clients = {module: observer.create_client(ListParameters, f'/{name}/list_parameters')
                for module, name in names.items()}
-    pending = {}
+    pending, asked_s = {}, {}
 
     def all_spinning():
         for module, process in started.items():
             assert process.popen.poll() is None, f'{module} exited ({process.popen.poll()}):\n{process.output}'
-            if module not in pending and clients[module].service_is_ready():
+            # service_is_ready() sees the request's path only: a reply sent before its path is matched is lost,
+            # so a request unanswered for REASK_S is sent again
+            unanswered = module in pending and not pending[module].done() and \
+                time.monotonic() - asked_s[module] > REASK_S
+            if (module not in pending or unanswered) and clients[module].service_is_ready():
                 pending[module] = clients[module].call_async(ListParameters.Request())
+                asked_s[module] = time.monotonic()
         return len(pending) == len(started) and all(future.done() for future in pending.values())
     try:
         wait_until(all_spinning, timeout_s=180, interval_s=0.2, message='every node spinning')
