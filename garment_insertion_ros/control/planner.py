@@ -301,8 +301,8 @@ class PlanningCycle:
             return CycleResult('holding', step.reason, status=status)
         decision = None
         if step.kind == 'decide':
-            planned = step.observation     # the clearance the guard keeps from the body cloud for this decision
-            status['clearance'] = round(self.rules.guard(planned.body, planned.extra_clearance,
+            planned = step.observation     # the clearance review() keeps from the world's body cloud
+            status['clearance'] = round(self.rules.guard(obs.body, planned.extra_clearance,
                                                          planned.sample_gap).limits.clearance, 4)
             rng_state = _random_state(self.controller)
             try:
