@@ -93,6 +93,10 @@ success:                  # control/success.py
                                  # gown push on past success into its strain limit: results/perception)
   perceived_coverage_margin: 0.0   # and this much more of the cross-section enclosed (0.03 saved a sleeve and
                                    # made the gown push on into its strain limit twice: results/perception)
+  perceived_opening_inset: 0.04    # and only the cross-section this far inside the perceived opening counts as
+                                   # enclosed (a camera's ring may lie that far outside the true one): a snug
+                                   # sleeve needs room round the wrist, a loose gown loses little
+                                   # (results/perception/README.md, "an inset for a perceived opening")
 
 evaluation:
   max_consecutive_holds: 5   # a controller that holds this many decisions in a row ends its trial

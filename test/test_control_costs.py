@@ -41,6 +41,21 @@ def test_ring_half_over_cylinder_covers_part(cylinder):
     assert 0.3 < partial < 0.7
 
 
+def test_coverage_with_an_inset_is_the_coverage_of_the_shrunk_opening(cylinder):
+    """A circle of radius 0.6 round a cylinder of radius 0.5 encloses all of it; counting only what lies 0.2
+    inside it, it encloses what a circle of radius 0.4 does, about (0.4 / 0.5)^2. The batch gives each the same
+    as one at a time."""
+    _, _, section = cylinder
+    loose, snug = ring([0, 0, 0.5], radius=0.6), ring([0, 0, 0.5], radius=0.4)
+    assert costs.coverage_fraction(loose, section)[0] == 1.0
+    inset = costs.coverage_fraction(loose, section, inset=0.2)[0]
+    assert inset == pytest.approx(costs.coverage_fraction(snug, section)[0], abs=0.04)
+    assert inset == pytest.approx(0.64, abs=0.08)
+    batch = costs.coverage_fraction(np.stack([loose, snug]), section, inset=0.05)
+    np.testing.assert_allclose(batch, [costs.coverage_fraction(o, section, inset=0.05)[0] for o in (loose, snug)])
+    assert batch[1] < costs.coverage_fraction(snug, section)[0]
+
+
 def test_progress_cost_zero_at_target_depth(cylinder):
     task, _, _ = cylinder
     at_target = ring([0, 0, -task.target_depth])

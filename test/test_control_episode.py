@@ -161,7 +161,8 @@ def test_perceived_coverage_margin_asks_a_camera_for_more_of_the_cross_section(c
     """A ring slid sideways encloses less and less of the cross-section: where it encloses the threshold but
     not the threshold plus the margin, the ground truth's rule calls it a success and a camera's does not."""
     task = head_task(target_depth=1.5)
-    section = dict(config['success'], perceived_coverage_margin=0.03, perceived_depth_margin=0.0)
+    section = dict(config['success'], perceived_coverage_margin=0.03, perceived_depth_margin=0.0,
+                   perceived_opening_inset=0.0)
     rules = dict(config, success=section)
     truth, camera = EpisodeRules(task, rules, BODY), EpisodeRules(task, rules, BODY, perceived=True)
     threshold = float(section['coverage_threshold'])
@@ -170,3 +171,17 @@ def test_perceived_coverage_margin_asks_a_camera_for_more_of_the_cross_section(c
     assert between
     assert all(truth.assess(r).success and not camera.assess(r).success for r in between)
     assert camera.assess(ring([0, 0, -1.5])).success
+
+
+def test_perceived_opening_inset_asks_a_camera_for_room_round_the_cross_section(config):
+    """A camera's opening may lie outside the true one: counting only the cross-section the inset inside it,
+    an opening snug round the body (radius 0.52 round 0.5) is a success from the ground truth and not from a
+    camera, and a loose one (0.8) from both."""
+    task = head_task(target_depth=1.5)
+    section = dict(config['success'], perceived_opening_inset=0.05, perceived_coverage_margin=0.0,
+                   perceived_depth_margin=0.0)
+    rules = dict(config, success=section)
+    truth, camera = EpisodeRules(task, rules, BODY), EpisodeRules(task, rules, BODY, perceived=True)
+    snug, loose = ring([0, 0, -1.5], radius=0.52), ring([0, 0, -1.5], radius=0.8)
+    assert truth.assess(snug).success and not camera.assess(snug).success
+    assert camera.assess(loose).success and camera.assess(loose).coverage == truth.assess(loose).coverage

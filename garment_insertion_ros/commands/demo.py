@@ -155,9 +155,22 @@ def progress_line(planner, sim):
              f'depth {depth:.3f} / {target:.3f} m' if depth is not None and target is not None else 'depth ?',
              f"coverage {sim['coverage']:.2f}" if sim.get('coverage') is not None else 'coverage ?',
              f"planner {planner.get('state', 'not started')}"]
+    seen = seen_against_truth(planner, sim)
+    if seen:
+        parts.append(seen)
     if planner.get('hold_reason'):
         parts.append(f"({planner['hold_reason']})")
     return '  '.join(parts)
+
+
+def seen_against_truth(planner, sim):
+    """What the success rule reads from the planner's observation next to the same figures from the ground
+    truth: a perceived opening that ends too early or too late shows here."""
+    if planner.get('coverage') is None or planner.get('depth') is None:
+        return ''
+    truth_depth = sim.get('depth_quantile_m')
+    truth = f' (truth {truth_depth:.3f})' if truth_depth is not None else ''
+    return f"[planner sees coverage {planner['coverage']:.2f}, depth quantile {planner['depth']:.3f} m{truth}]"
 
 
 def verdict(planner, sim):

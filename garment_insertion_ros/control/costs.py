@@ -43,11 +43,26 @@ def progress_cost(openings, frame, target_depth, scale=1.0):
     return np.abs(depth - target_depth).mean(axis=-1) / scale
 
 
-def coverage_fraction(openings, cross_section):
-    """(B,) share of the cross-section samples inside each projected opening polygon."""
+def coverage_fraction(openings, cross_section, inset=0.0):
+    """(B,) share of the cross-section samples inside each projected opening polygon; with ``inset`` > 0 (in
+    the clouds' units) only those at least that far inside, i.e. inside the polygon shrunk by ``inset``."""
     polygons = cross_section.frame.project(_as_batch(openings))
-    inside = points_in_polygons(polygons, cross_section.samples)
+    samples = np.asarray(cross_section.samples, dtype=np.float64)
+    inside = points_in_polygons(polygons, samples)
+    if inset > 0:
+        inside &= polygon_edge_distances(polygons, samples) >= inset
     return inside.mean(axis=-1)
+
+
+def polygon_edge_distances(polygons, points):
+    """(B, K) in-plane distance from each of the K points (K, 2) to the nearest edge of each closed polygon
+    (B, N, 2)."""
+    ax, ay = polygons[..., 0:1], polygons[..., 1:2]                                   # (B, N, 1) edge starts
+    dx = np.roll(polygons[..., 0], -1, axis=1)[..., None] - ax
+    dy = np.roll(polygons[..., 1], -1, axis=1)[..., None] - ay
+    rx, ry = points[:, 0] - ax, points[:, 1] - ay                                     # (B, N, K)
+    t = np.clip((rx * dx + ry * dy) / np.maximum(dx * dx + dy * dy, 1e-300), 0.0, 1.0)
+    return np.sqrt(((rx - t * dx) ** 2 + (ry - t * dy) ** 2).min(axis=1))
 
 
 def coverage_cost(openings, cross_section):
@@ -116,14 +131,8 @@ def tightness_cost(openings, cross_section, margin, scale=1.0, outline_points=32
         outline = outline[np.linspace(0, len(outline) - 1, outline_points).astype(int)]
     if len(outline) == 0:
         return np.zeros(len(planar))
-    ox, oy = outline[:, 0], outline[:, 1]
     out = np.empty(len(planar))
     for begin in range(0, len(planar), chunk):
-        part = planar[begin:begin + chunk]
-        ax, ay = part[..., 0:1], part[..., 1:2]                                   # (b, N, 1) edge starts
-        dx, dy = np.roll(part[..., 0], -1, axis=1)[..., None] - ax, np.roll(part[..., 1], -1, axis=1)[..., None] - ay
-        rx, ry = ox - ax, oy - ay                                                 # (b, N, K)
-        t = np.clip((rx * dx + ry * dy) / np.maximum(dx * dx + dy * dy, 1e-300), 0.0, 1.0)
-        gap = np.sqrt(((rx - t * dx) ** 2 + (ry - t * dy) ** 2).min(axis=1))     # (b, K)
+        gap = polygon_edge_distances(planar[begin:begin + chunk], outline)      # (b, K)
         out[begin:begin + chunk] = np.maximum(0.0, 1.0 - gap / margin).mean(axis=-1)
     return out

@@ -70,8 +70,8 @@ class EpisodeRules:
     def __init__(self, task, config, body, perceived=False):
         """``perceived``: the observations come from a camera, not the simulator: success then needs the
         opening ``success.perceived_depth_margin`` deeper and ``success.perceived_coverage_margin`` more of the
-        cross-section enclosed, so a perception error does not end an episode the ground truth would not call
-        a success."""
+        cross-section enclosed, counting only the cross-section ``success.perceived_opening_inset`` inside the
+        opening, so a perception error does not end an episode the ground truth would not call a success."""
         self.task = task
         self.guard_config = config['guard']
         self.success_section = config['success']
@@ -86,6 +86,7 @@ class EpisodeRules:
             section['depth_tolerance'] = float(section['depth_tolerance']) - margin
             coverage = float(section['coverage_threshold']) + float(section.get('perceived_coverage_margin', 0.0))
             section['coverage_threshold'] = min(coverage, 1.0)
+            section['opening_inset'] = float(section.get('perceived_opening_inset', 0.0))
         self.rule = SuccessRule(task, self.captured_body, section)
         self._guards = (None, None)
         self.decisions = self.moves = self.holds = self.retreats = self.follows = 0

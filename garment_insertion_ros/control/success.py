@@ -51,6 +51,9 @@ class SuccessRule:
         self.depth_tolerance = float(section['depth_tolerance']) * task.scale
         self.quantile = float(section['depth_quantile'])
         self.contact_distance = float(section['contact_distance']) * task.scale
+        # a camera's opening may sit this far (normalised) outside the true one: only the cross-section that
+        # far inside it counts as enclosed (0 for the ground truth; EpisodeRules sets it for a perceived one)
+        self.inset = float(section.get('opening_inset', 0.0)) * task.scale
         self.body = np.asarray(body_points, dtype=np.float64)
         thickness = float(section['slice_thickness']) * task.scale
         self.cross_section = body_cross_section(self.body, task.frame, max_depth=task.target_depth,
@@ -58,7 +61,7 @@ class SuccessRule:
 
     def assess(self, opening):
         opening = np.asarray(opening, dtype=np.float64)
-        coverage = float(coverage_fraction(opening, self.cross_section)[0])
+        coverage = float(coverage_fraction(opening, self.cross_section, inset=self.inset)[0])
         depth_q = float(np.quantile(self.task.frame.depth(opening), self.quantile))
         depth_reached = depth_q >= self.task.target_depth - self.depth_tolerance
         gaps = np.sqrt(((opening[:, None, :] - self.body[None]) ** 2).sum(-1)).min()
