@@ -7,6 +7,7 @@ import signal
 
 from std_msgs.msg import String
 
+from garment_insertion_ros.commands.demo import progress_line
 from helpers.polling import wait_until
 from node_fixtures import Collector
 
@@ -31,6 +32,7 @@ def test_demo_ends_with_the_ground_truth_result_and_a_figure(processes, ros_node
     code = demo.wait(timeout_s=300)
     output = demo.output
     assert 'step ' in output and 'coverage' in output, output
+    assert '[planner sees coverage ' in output, output
     result = re.search(r'result: (SUCCESS|FAILURE) after (\d+) steps.*coverage ([\d.]+)', output)
     assert result, f'no result line:\n{output}'
     assert code == (0 if result.group(1) == 'SUCCESS' else 1)
@@ -41,6 +43,14 @@ def test_demo_ends_with_the_ground_truth_result_and_a_figure(processes, ros_node
     assert figure.is_file() and figure.stat().st_size > 10_000
     assert f'trajectory figure: {figure}' in output
     assert not any(_alive(pid) for pid in _pids(output).values())
+
+
+def test_progress_puts_what_the_planner_sees_next_to_the_ground_truth():
+    sim = {'depth_m': 0.139, 'target_depth_m': 0.13, 'coverage': 1.0, 'depth_quantile_m': 0.097}
+    planner = {'step': 10, 'state': 'moving', 'coverage': 0.99, 'depth': 0.085}
+    assert progress_line(planner, sim) == ('step 10  depth 0.139 / 0.130 m  coverage 1.00  planner moving  '
+                                           '[planner sees coverage 0.99, depth quantile 0.085 m (truth 0.097)]')
+    assert progress_line({'step': 0}, sim) == 'step 0  depth 0.139 / 0.130 m  coverage 1.00  planner not started'
 
 
 def test_ctrl_c_stops_every_process(processes, ros_domain_id, tmp_path):
