@@ -98,7 +98,7 @@ def test_a_refused_frame_waits_for_the_next_one_then_perception_is_lost():
 def test_evaluation_rows_say_they_planned_from_perception(tmp_path):
     """One short trial (a 2-decision budget) through the evaluation's own path."""
     from garment_insertion_ros.control.config import load_control_config
-    from garment_insertion_ros.control.evaluate import build_specs, run_trial, summarise
+    from garment_insertion_ros.control.evaluate import build_specs, markdown_table, run_trial, summarise
     from garment_insertion_ros.sim.scene import resolve_scene_path
     scene = yaml.safe_load(open(resolve_scene_path('gown_head')))
     scene['task']['step_budget'] = 2
@@ -110,5 +110,13 @@ def test_evaluation_rows_say_they_planned_from_perception(tmp_path):
     row = run_trial(specs[1])
     assert row['observation'] == 'perception' and row['controller'] == 'mpc [perception]'
     assert row['perception']['frames'] >= 2 and row['steps'] <= 2
+    # every decision and the end: the success rule on what the planner saw, then on the ground truth
+    assert 2 <= len(row['seen_and_true']) <= 3
+    assert all(0 <= seen <= 1 and 0 <= true <= 1 for seen, _, true, _ in row['seen_and_true'])
+    assert row['seen_and_true'][-1][2:] == pytest.approx([row['coverage'], row['depth_quantile']])
     summary = summarise([row])
     assert summary[0]['observation'] == 'perception'
+    seen = summary[0]['seen_against_true']
+    assert seen['decisions'] == len(row['seen_and_true']) and seen['unconfirmed_successes'] == 0
+    assert 0 <= seen['coverage_median_abs_error'] <= 0.2 and 0 <= seen['depth_quantile_median_abs_error'] <= 0.5
+    assert 'What the success rule read from perception' in markdown_table(summary, ['mpc [perception]'])

@@ -36,6 +36,10 @@ from garment_insertion_ros.control.success import SuccessRule
 EXPLOSION_STRAIN = 1.0
 
 
+# The detail of a trial that ended on a success its observation showed and the ground truth did not confirm.
+UNCONFIRMED_SUCCESS = 'the observation showed success, the ground truth does not'
+
+
 def classify_strain_failure(max_strain, touching):
     """(failure, detail) for a move the simulator flagged (strain past the scene's limit): ``blowup`` for a
     real explosion (non-finite or >= EXPLOSION_STRAIN), else ``caught_on_body`` while ``touching`` the body
@@ -297,6 +301,9 @@ class EpisodeResult:
     openings: list = field(default_factory=list)   # (N_o, 3) per step, when recorded
     grippers: list = field(default_factory=list)   # (2, 3) per step, when recorded
     strains: list = field(default_factory=list)    # the simulator's largest edge strain per move, when recorded
+    # With an observer other than the ground truth, per decision (and at the end): the success rule's coverage
+    # and depth quantile on what the controller saw, then on the ground truth - where perception and truth part.
+    seen_and_true: list = field(default_factory=list)
 
 
 def observe_ground_truth(env):
@@ -337,7 +344,8 @@ def run_episode(env, controller, task, config, seed, record=False, observe=obser
     obs = observe(env)
     truth_body = env.body_points()
     # The rules see what the controller sees; success and failure are judged from the ground truth at the end.
-    rules = EpisodeRules(task, config, obs.body, perceived=observe is not observe_ground_truth)
+    perceived = observe is not observe_ground_truth
+    rules = EpisodeRules(task, config, obs.body, perceived=perceived)
     truth_rule = SuccessRule(task, truth_body, config['success'])
     clearance = float(config['guard']['clearance']) * task.scale
     wait_s = float(config['motion']['wait_s'])
@@ -369,18 +377,28 @@ def run_episode(env, controller, task, config, seed, record=False, observe=obser
             result.detail = str(lost)
             return None
 
-    def finish(step):
+    def truth_now():
+        """The ground truth's Assessment of the opening as it is (None once the simulation has blown up)."""
         opening, state = env.opening_points(), observe_body(env)
-        truth = None
-        if np.all(np.isfinite(opening)):
-            truth = truth_rule.assess(state.to_body_frame(opening) if state is not None and state.moved else opening)
+        if not np.all(np.isfinite(opening)):
+            return None
+        return truth_rule.assess(state.to_body_frame(opening) if state is not None and state.moved else opening)
+
+    def compare(step):
+        if perceived and step.assessment is not None and step.kind != 'wait':
+            truth, seen = truth_now(), step.assessment
+            result.seen_and_true.append([seen.coverage, seen.depth_quantile] +
+                                        ([truth.coverage, truth.depth_quantile] if truth else [None, None]))
+
+    def finish(step):
+        truth = truth_now()
         if truth is not None:
             result.coverage, result.depth_quantile = truth.coverage, truth.depth_quantile
         result.success = step.failure == '' and truth is not None and truth.success
         result.failure = step.failure if step.failure or result.success else \
             ('blowup' if truth is None else truth_rule.failure_reason(truth))
         result.detail = step.reason if step.failure or result.success else \
-            f'the observation showed success, the ground truth does not ({step.reason})'
+            f'{UNCONFIRMED_SUCCESS} ({step.reason})'
         result.steps, result.holds, result.retreats = rules.decisions, rules.holds, rules.retreats
         result.follows = rules.follows
         result.motion_waits, result.guard_rejections = rules.motion_waits, rules.guard_rejections
@@ -391,6 +409,7 @@ def run_episode(env, controller, task, config, seed, record=False, observe=obser
     while True:
         state = observe_body(env)
         step = rules.next_step(obs, state, getattr(env, 'sim_time', 0.0))
+        compare(step)
         decision = None
         if step.kind == 'end':
             return finish(step)

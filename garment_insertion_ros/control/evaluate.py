@@ -161,6 +161,7 @@ def run_trial(spec):
            'wall_s': time.perf_counter() - started}
     if spec.observation == 'perception':
         row['perception'] = observe.summary()
+        row['seen_and_true'] = result.seen_and_true   # [seen coverage, depth quantile, true coverage, depth]
     if spec.record and result.openings:       # (an episode perception lost has none)
         row['trajectory'] = {'openings': np.asarray(result.openings), 'grippers': np.asarray(result.grippers),
                              'body': env.body_points(), 'axis_direction': task.axis_direction}
@@ -288,7 +289,25 @@ def summarise(rows):
             'median_prediction_error': _median_of_lists([r.get('prediction_errors') for r in group]),
             'failures': dict(Counter(r['failure'] for r in group if not r['success'])),
         })
+        if any('seen_and_true' in r for r in group):
+            table[-1]['seen_against_true'] = seen_against_true(group)
     return table
+
+
+def seen_against_true(rows):
+    """How the success rule's readings from perception differ from the ground truth's over every decision of
+    ``rows`` (seen minus true: coverage, and depth quantile in opening radii), and how many trials ended on a
+    success perception saw and the ground truth did not confirm."""
+    pairs = np.array([p for r in rows for p in r.get('seen_and_true', []) if None not in p], dtype=float)
+    from garment_insertion_ros.control.episode import UNCONFIRMED_SUCCESS
+    out = {'decisions': int(len(pairs)),
+           'unconfirmed_successes': sum(1 for r in rows if not r['success']
+                                        and r['detail'].startswith(UNCONFIRMED_SUCCESS))}
+    for name, seen, true in (('coverage', 0, 2), ('depth_quantile', 1, 3)):
+        error = pairs[:, seen] - pairs[:, true] if len(pairs) else np.zeros(0)
+        out[f'{name}_median_error'] = float(np.median(error)) if len(error) else None
+        out[f'{name}_median_abs_error'] = float(np.median(np.abs(error))) if len(error) else None
+    return out
 
 
 def _column(row):
@@ -337,6 +356,18 @@ def markdown_table(summary, controllers, command=None, wall_s=None, model=None):
                      f'{fmt(r.get("median_prediction_error"), ".3f")} | '
                      f'{fmt(None if clearance is None else clearance * 1e3)} | '
                      f'{r.get("robot_caused_clearance_violations", "-")} | {_strain_cell(r)} | {failures} |')
+    perceived = [r for r in summary if r.get('seen_against_true')]
+    if perceived:
+        lines += ['', '## What the success rule read from perception against the ground truth', '',
+                  'Over every decision: the median of seen minus true, and of its size.', '',
+                  '| scenario | controller | decisions | coverage (median / median size) | depth quantile, R '
+                  '(median / median size) | successes the ground truth did not confirm |', '|---|---|---|---|---|---|']
+        for r in perceived:
+            seen = r['seen_against_true']
+            lines.append(f'| {_column(r)} | {r["controller"]} | {seen["decisions"]} | '
+                         f'{fmt(seen["coverage_median_error"], "+.3f")} / {fmt(seen["coverage_median_abs_error"], ".3f")} | '
+                         f'{fmt(seen["depth_quantile_median_error"], "+.3f")} / '
+                         f'{fmt(seen["depth_quantile_median_abs_error"], ".3f")} | {seen["unconfirmed_successes"]} |')
     return '\n'.join(lines) + '\n'
 
 
