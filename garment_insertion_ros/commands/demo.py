@@ -2,8 +2,8 @@
 
 Starts fake_robot_node, perception_node, dynamics_node and mpc_node with the venv's python, shows the
 progress (step, depth, coverage from /sim/task_status; the planner's state, hold reasons and what its success
-rule reads from its observation, from mpc_node/status), and ends with the result as the simulator's ground truth reports it plus a trajectory
-figure. Ctrl-C stops every process (SIGINT, then SIGTERM/SIGKILL if one does not exit).
+rule reads from its observation, from mpc_node/status), and ends with the result as the simulator's ground
+truth reports it plus a trajectory figure. Ctrl-C stops every process (SIGINT, then SIGTERM/SIGKILL if one does not exit).
 Exit status: 0 success, 1 failure (or a process died / no result in time), 2 bad setup, 130 Ctrl-C.
 """
 import os

@@ -298,8 +298,8 @@ def seen_against_true(rows):
     """How the success rule's readings from perception differ from the ground truth's over every decision of
     ``rows`` (seen minus true: coverage, and depth quantile in opening radii), and how many trials ended on a
     success perception saw and the ground truth did not confirm."""
-    pairs = np.array([p for r in rows for p in r.get('seen_and_true', []) if None not in p], dtype=float)
     from garment_insertion_ros.control.episode import UNCONFIRMED_SUCCESS
+    pairs = np.array([p for r in rows for p in r.get('seen_and_true', []) if None not in p], dtype=float)
     out = {'decisions': int(len(pairs)),
            'unconfirmed_successes': sum(1 for r in rows if not r['success']
                                         and r['detail'].startswith(UNCONFIRMED_SUCCESS))}
