@@ -39,15 +39,20 @@ def test_opening_and_body_from_the_live_camera_match_the_ground_truth(processes,
     wait_until(lambda: opening.count() >= 5 and body.count() and truth_body.count(), 90,
                message=f'perception output (log so far:\n{perception.output})')
 
-    # Match each perceived opening with the ground truth of the same camera frame (same stamp).
-    truths = {(m.header.stamp.sec, m.header.stamp.nanosec): m for m in truth.matching(lambda m: True)}
-    errors = []
-    for msg in opening.matching(lambda m: True):
-        reference = truths.get((msg.header.stamp.sec, msg.header.stamp.nanosec))
-        if reference is not None:
-            assert msg.header.frame_id == 'base'
-            errors.append(_nearest_mean_mm(pointcloud2_to_xyz(msg), pointcloud2_to_xyz(reference)))
-    assert errors, 'no perceived opening had a ground-truth frame with the same stamp'
+    # Match each perceived opening with the ground truth of the same camera frame (same stamp). The test's
+    # subscription to the ground truth may match later than perception's to the camera: wait for a few pairs.
+    def matched_errors():
+        truths = {(m.header.stamp.sec, m.header.stamp.nanosec): m for m in truth.matching(lambda m: True)}
+        errors = []
+        for msg in opening.matching(lambda m: True):
+            reference = truths.get((msg.header.stamp.sec, msg.header.stamp.nanosec))
+            if reference is not None:
+                assert msg.header.frame_id == 'base'
+                errors.append(_nearest_mean_mm(pointcloud2_to_xyz(msg), pointcloud2_to_xyz(reference)))
+        return errors if len(errors) >= 3 else None
+
+    errors = wait_until(matched_errors, 60, message='three perceived openings with a ground-truth frame of the '
+                        'same stamp')
     print(f'opening error vs ground truth: median {np.median(errors):.1f} mm over {len(errors)} frames')
     assert np.median(errors) < 15.0, f'mean opening-point error {errors} mm'  # scarf radius is 85 mm
     perceived_body = pointcloud2_to_xyz(body.last())
