@@ -51,8 +51,8 @@ def test_opening_and_body_from_the_live_camera_match_the_ground_truth(processes,
                 errors.append(_nearest_mean_mm(pointcloud2_to_xyz(msg), pointcloud2_to_xyz(reference)))
         return errors if len(errors) >= 3 else None
 
-    errors = wait_until(matched_errors, 60, message='three perceived openings with a ground-truth frame of the '
-                        'same stamp')
+    errors = wait_until(matched_errors, 60, interval_s=0.5,   # each poll converts every cloud collected so far
+                        message='three perceived openings with a ground-truth frame of the same stamp')
     print(f'opening error vs ground truth: median {np.median(errors):.1f} mm over {len(errors)} frames')
     assert np.median(errors) < 15.0, f'mean opening-point error {errors} mm'  # scarf radius is 85 mm
     perceived_body = pointcloud2_to_xyz(body.last())
